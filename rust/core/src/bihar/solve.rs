@@ -1,0 +1,159 @@
+//! The reduced system: W_b = I on handle rows, A_uu W_u = -A_ub on the others, all c right-hand
+//! sides through one sparse Cholesky factorization (faer; AMD ordering, supernodal where it pays).
+
+use super::operator::CrOperator;
+use crate::{Error, Result};
+use faer::linalg::solvers::Solve;
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
+use faer::{Mat, Side};
+use ndarray::Array2;
+use rayon::prelude::*;
+
+const NOT_UNKNOWN: usize = usize::MAX;
+
+pub fn solve(op: &CrOperator, n: usize, handles: &[usize]) -> Result<Array2<f64>> {
+    let incidence = Incidence::new(op, n);
+    let mut unknown_index = vec![0usize; n];
+    for &h in handles {
+        unknown_index[h] = NOT_UNKNOWN;
+    }
+    let mut unknowns = Vec::with_capacity(n - handles.len());
+    for (v, slot) in unknown_index.iter_mut().enumerate() {
+        if *slot != NOT_UNKNOWN {
+            *slot = unknowns.len();
+            unknowns.push(v);
+        }
+    }
+    let nu = unknowns.len();
+    let c = handles.len();
+
+    // Lower triangle of A_uu, column by column.
+    let columns: Vec<Vec<(usize, f64)>> = unknowns
+        .par_iter()
+        .enumerate()
+        .map(|(col, &v)| {
+            incidence.column(op, v, |u| {
+                let r = unknown_index[u];
+                (r != NOT_UNKNOWN && r >= col).then_some(r)
+            })
+        })
+        .collect();
+    let mut col_ptr = Vec::with_capacity(nu + 1);
+    col_ptr.push(0usize);
+    let nnz: usize = columns.iter().map(Vec::len).sum();
+    let mut row_idx = Vec::with_capacity(nnz);
+    let mut values = Vec::with_capacity(nnz);
+    for column in &columns {
+        row_idx.extend(column.iter().map(|e| e.0));
+        values.extend(column.iter().map(|e| e.1));
+        col_ptr.push(row_idx.len());
+    }
+    drop(columns);
+
+    // -A_ub: the handle columns of A on the unknown rows.
+    let mut rhs = Mat::<f64>::zeros(nu, c);
+    let handle_columns: Vec<Vec<(usize, f64)>> = handles
+        .par_iter()
+        .map(|&h| incidence.column(op, h, |u| (unknown_index[u] != NOT_UNKNOWN).then(|| unknown_index[u])))
+        .collect();
+    for (j, column) in handle_columns.iter().enumerate() {
+        for &(r, a) in column {
+            rhs[(r, j)] = -a;
+        }
+    }
+
+    if nu > 0 {
+        let symbolic = SymbolicSparseColMatRef::new_checked(nu, nu, &col_ptr, None, &row_idx);
+        let a_uu = SparseColMatRef::new(symbolic, &values);
+        let llt = a_uu.sp_cholesky(Side::Lower).map_err(|e| {
+            Error::Solve(format!(
+                "the system is not positive definite ({e:?}); the mesh or its control points leave \
+                 some weights undetermined"
+            ))
+        })?;
+        llt.solve_in_place(rhs.as_mut());
+    }
+
+    let mut w = Array2::<f64>::zeros((n, c));
+    for (j, &h) in handles.iter().enumerate() {
+        w[(h, j)] = 1.0;
+    }
+    for (r, &v) in unknowns.iter().enumerate() {
+        for j in 0..c {
+            w[(v, j)] = rhs[(r, j)];
+        }
+    }
+    check_solution(&w)?;
+    Ok(w)
+}
+
+/// A near-singular system can factor and still give garbage: refuse weights that are not finite
+/// or absurdly large (biharmonic coordinates of a sane mesh stay within a few units).
+fn check_solution(w: &Array2<f64>) -> Result<()> {
+    const LIMIT: f64 = 1e4;
+    let worst = w.iter().fold(0.0f64, |m, &x| if x.is_finite() { m.max(x.abs()) } else { f64::INFINITY });
+    if worst > LIMIT {
+        return Err(Error::Solve(format!(
+            "the weights came out {} (largest magnitude {worst:.3e}): the system is numerically \
+             singular; some part of the mesh has too few control points",
+            if worst.is_finite() { "huge" } else { "non-finite" }
+        )));
+    }
+    Ok(())
+}
+
+/// For each vertex, the interior facets whose row k_e touches it, with k_e[v].
+struct Incidence {
+    ptr: Vec<usize>,
+    facet: Vec<usize>,
+    value: Vec<f64>,
+}
+
+impl Incidence {
+    fn new(op: &CrOperator, n: usize) -> Self {
+        let mut ptr = vec![0usize; n + 1];
+        for &v in &op.k_vertex {
+            ptr[v + 1] += 1;
+        }
+        for v in 0..n {
+            ptr[v + 1] += ptr[v];
+        }
+        let mut next = ptr.clone();
+        let mut facet = vec![0usize; op.k_vertex.len()];
+        let mut value = vec![0.0; op.k_vertex.len()];
+        for e in 0..op.interior_facets() {
+            let (verts, vals) = op.row(e);
+            for (&v, &k) in verts.iter().zip(vals) {
+                facet[next[v]] = e;
+                value[next[v]] = k;
+                next[v] += 1;
+            }
+        }
+        Incidence { ptr, facet, value }
+    }
+
+    /// Column v of A = Σ_e k_e (1/M_e) k_eᵀ, on the rows `keep` maps (to their new index).
+    fn column(&self, op: &CrOperator, v: usize, keep: impl Fn(usize) -> Option<usize>) -> Vec<(usize, f64)> {
+        let mut out = Vec::new();
+        for r in self.ptr[v]..self.ptr[v + 1] {
+            let e = self.facet[r];
+            let scale = op.inv_mass[e] * self.value[r];
+            let (verts, vals) = op.row(e);
+            for (&u, &k) in verts.iter().zip(vals) {
+                if let Some(row) = keep(u) {
+                    out.push((row, scale * k));
+                }
+            }
+        }
+        out.sort_unstable_by_key(|e| e.0);
+        out.dedup_by(|next, kept| {
+            if next.0 == kept.0 {
+                kept.1 += next.1;
+                true
+            } else {
+                false
+            }
+        });
+        out
+    }
+}

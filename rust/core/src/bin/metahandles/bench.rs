@@ -1,0 +1,1 @@
+#[derive(clap::Args)] pub struct Args {} pub fn run(_: Args) -> metahandles::Result<()> { Ok(()) }

@@ -1,0 +1,40 @@
+//! `metahandles`: the command-line tool. Each subcommand lives in its own module; this file
+//! only parses arguments and reports errors.
+
+mod bench;
+mod npz;
+mod progress;
+mod weights_cmd;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "metahandles", version, about = "Learned meta-handles for meshes")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Control points, biharmonic coordinates and surface samples of a mesh, to an .npz file.
+    Weights(weights_cmd::Args),
+    /// Time and memory of the weights pipeline over meshes, resolutions and sizes.
+    Bench(bench::Args),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Weights(args) => weights_cmd::run(args),
+        Command::Bench(args) => bench::run(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,118 @@
+//! `metahandles weights MESH -o OUT.npz`: the public interface scripts rely on.
+
+use crate::npz::Npz;
+use crate::progress::StageSpinner;
+use clap::ValueEnum;
+use metahandles::embed::lattice::DEFAULT_RESOLUTION;
+use metahandles::mesh::{self, PreparedMesh, TetMesh};
+use metahandles::weights::{
+    compute_weights_with_progress, ControlPoints, Method, WeightOptions, Weights, DEFAULT_CONTROL_POINTS,
+    DEFAULT_SAMPLE_POINTS,
+};
+use metahandles::{Error, Result};
+use std::path::PathBuf;
+use std::time::Instant;
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum MethodName {
+    Lattice,
+    Tet,
+    Surface,
+}
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Input mesh (.obj, .off, .ply, .stl, .gltf, .glb).
+    mesh: PathBuf,
+    /// Output .npz.
+    #[arg(short, long)]
+    output: PathBuf,
+    #[arg(long, value_enum, default_value = "lattice")]
+    method: MethodName,
+    /// Tet mesh (MEDIT .mesh, e.g. fTetWild's output) for --method tet, in MESH's frame, whose
+    /// vertices include MESH's.
+    #[arg(long)]
+    tet: Option<PathBuf>,
+    /// Number of control points (farthest point sampling over the mesh's edges).
+    #[arg(long, default_value_t = DEFAULT_CONTROL_POINTS)]
+    control_points: usize,
+    /// Lattice cells along the longest side of the bounding box (--method lattice).
+    #[arg(long, default_value_t = DEFAULT_RESOLUTION)]
+    resolution: usize,
+    /// Surface samples.
+    #[arg(long, default_value_t = DEFAULT_SAMPLE_POINTS)]
+    points: usize,
+    /// Seed of the surface sample.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let start = Instant::now();
+    let prepared = mesh::load(&args.mesh)?;
+    let tet = match (args.method, &args.tet) {
+        (MethodName::Tet, Some(path)) => Some(normalized_tets(path, &prepared)?),
+        (MethodName::Tet, None) => {
+            return Err(Error::InvalidArgument("--method tet needs --tet TET.mesh".into()));
+        }
+        (_, Some(_)) => {
+            return Err(Error::InvalidArgument("--tet is only used with --method tet".into()));
+        }
+        _ => None,
+    };
+    let method = match (args.method, &tet) {
+        (MethodName::Lattice, _) => Method::Lattice { resolution: args.resolution },
+        (MethodName::Surface, _) => Method::Surface,
+        (MethodName::Tet, Some(t)) => Method::Tet { vertices: &t.vertices, tets: &t.tets },
+        (MethodName::Tet, None) => unreachable!("checked above"),
+    };
+    let options = WeightOptions {
+        method,
+        control_points: ControlPoints::Count(args.control_points),
+        points: args.points,
+        seed: args.seed,
+    };
+    let spinner = StageSpinner::new(&args.mesh.display().to_string());
+    let result = compute_weights_with_progress(&prepared.mesh, &options, &mut |s| spinner.stage(s));
+    spinner.finish();
+    let weights = result?;
+    write(&args.output, &prepared, &weights)?;
+    let lattice = weights
+        .lattice
+        .as_ref()
+        .map(|r| format!(", lattice {} nodes / {} tets", r.nodes, r.tets))
+        .unwrap_or_default();
+    eprintln!(
+        "wrote {}: {} vertices, {} control points{lattice}, {:.2} s",
+        args.output.display(),
+        prepared.mesh.vertices.len(),
+        weights.control_points.len(),
+        start.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+/// The tet mesh in the normalized frame of the surface mesh.
+fn normalized_tets(path: &std::path::Path, prepared: &PreparedMesh) -> Result<TetMesh> {
+    let mut t = mesh::read_medit(path)?;
+    for v in &mut t.vertices {
+        *v = prepared.normalization.apply(*v);
+    }
+    Ok(t)
+}
+
+fn write(path: &std::path::Path, prepared: &PreparedMesh, w: &Weights) -> Result<()> {
+    let mut npz = Npz::create(path)?;
+    npz.add_points("vertices", &prepared.mesh.vertices)?;
+    npz.add_triangles("faces", &prepared.mesh.faces)?;
+    npz.add_indices("control_points", &w.control_points)?;
+    npz.add_points("control_positions", &w.control_positions)?;
+    npz.add("weights", &w.weights)?;
+    npz.add_points("points", &w.points)?;
+    npz.add("point_weights", &w.point_weights)?;
+    // how to get back to the file: file vertex i is vertices[file_vertex_map[i]] * scale + center
+    npz.add_indices("file_vertex_map", &prepared.vertex_map)?;
+    npz.add("normalization_center", &ndarray::Array1::from(prepared.normalization.center.to_vec()))?;
+    npz.add("normalization_scale", &ndarray::arr0(prepared.normalization.scale))?;
+    npz.finish()
+}

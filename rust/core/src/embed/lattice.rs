@@ -1,0 +1,209 @@
+//! The default embedding: a lattice of Kuhn tets over the cells that touch the surface or lie
+//! inside it, biharmonic coordinates on it, interpolated to every vertex of the mesh.
+//!
+//! Control points sit on lattice nodes (the corner of the vertex's cell nearest to it), so the
+//! interpolated weights keep partition of unity and linear precision exactly: W C0 = V.
+
+use super::grid::Grid;
+use super::tet::orient_positive;
+use super::voxelize;
+use crate::geometry::{affine_rank, distance, Vec3};
+use crate::{Error, Result};
+use ndarray::Array2;
+use rayon::prelude::*;
+
+pub const DEFAULT_RESOLUTION: usize = 32;
+pub const MAX_RESOLUTION: usize = 256;
+
+/// What the lattice looked like, for reports and benchmarks.
+#[derive(Debug, Clone, Default)]
+pub struct LatticeReport {
+    pub resolution: usize,
+    pub grid_cells: usize,
+    pub cells: usize,
+    pub nodes: usize,
+    pub tets: usize,
+    /// Pieces that had too few control points and were joined to a neighbour.
+    pub bridges: usize,
+}
+
+/// The lattice as a tet mesh, with what is needed to interpolate from it.
+pub struct Lattice {
+    pub grid: Grid,
+    pub nodes: Vec<Vec3>,
+    pub tets: Vec<[usize; 4]>,
+    /// Node index of each grid point (usize::MAX where no kept cell uses it).
+    node_of_point: Vec<usize>,
+    /// The node each control point sits on.
+    pub handles: Vec<usize>,
+    pub report: LatticeReport,
+}
+
+impl Lattice {
+    pub fn build(vertices: &[Vec3], faces: &[[usize; 3]], control_vertices: &[usize], resolution: usize) -> Result<Lattice> {
+        if !(2..=MAX_RESOLUTION).contains(&resolution) {
+            return Err(Error::InvalidArgument(format!(
+                "lattice resolution {resolution} is out of range: use 2 to {MAX_RESOLUTION} (default {DEFAULT_RESOLUTION})"
+            )));
+        }
+        if vertices.is_empty() {
+            return Err(Error::InvalidMesh("the mesh has no vertices".into()));
+        }
+        if control_vertices.len() < 4 {
+            return Err(Error::InvalidArgument(format!(
+                "{} control point(s) given: the lattice needs at least 4 (not on one plane)",
+                control_vertices.len()
+            )));
+        }
+        let (lo, hi) = bounding_box(vertices);
+        let grid = Grid::around(lo, hi, resolution);
+        let mut keep = voxelize::band(&grid, vertices, faces);
+        voxelize::fill_inside(&grid, &mut keep);
+        let handle_points = snap_to_grid_points(&grid, vertices, control_vertices)?;
+        let bridges = join_underdetermined_pieces(&grid, &mut keep, &handle_points)?;
+
+        let mut node_of_point = vec![usize::MAX; grid.point_dims().iter().product()];
+        let mut nodes = Vec::new();
+        let kept: Vec<usize> = (0..keep.len()).filter(|&i| keep[i]).collect();
+        for &idx in &kept {
+            for p in grid.cell_corners(grid.cell_coords(idx)) {
+                node_of_point[grid.point_index(p)] = 0;
+            }
+        }
+        let pd = grid.point_dims();
+        for z in 0..pd[2] {
+            for y in 0..pd[1] {
+                for x in 0..pd[0] {
+                    let i = grid.point_index([x, y, z]);
+                    if node_of_point[i] == 0 {
+                        node_of_point[i] = nodes.len();
+                        nodes.push(grid.point_position([x, y, z]));
+                    }
+                }
+            }
+        }
+        let tets: Vec<[usize; 4]> = kept
+            .par_iter()
+            .flat_map_iter(|&idx| {
+                let c = grid.cell_coords(idx);
+                let corners = grid.cell_corners(c).map(|p| node_of_point[grid.point_index(p)]);
+                Grid::cell_tets(c).into_iter().map(move |t| t.map(|k| corners[k]))
+            })
+            .map(|t| orient_positive(&nodes, t))
+            .collect();
+        let handles = handle_points.iter().map(|&p| node_of_point[grid.point_index(p)]).collect();
+        let report = LatticeReport {
+            resolution,
+            grid_cells: grid.cell_count(),
+            cells: kept.len(),
+            nodes: nodes.len(),
+            tets: tets.len(),
+            bridges,
+        };
+        Ok(Lattice { grid, nodes, tets, node_of_point, handles, report })
+    }
+
+    /// Rows of W for arbitrary points of the kept cells, by barycentric interpolation in the tet
+    /// that holds each point.
+    pub fn interpolate(&self, w_nodes: &Array2<f64>, points: &[Vec3]) -> Array2<f64> {
+        let c = w_nodes.ncols();
+        let mut out = Array2::<f64>::zeros((points.len(), c));
+        let flat = out.as_slice_mut().expect("a new array is contiguous");
+        flat.par_chunks_mut(c.max(1)).zip(points.par_iter()).for_each(|(row, &x)| {
+            let (cell, corners, lambda) = self.grid.locate(x);
+            let pts = self.grid.cell_corners(cell);
+            for (k, &corner) in corners.iter().enumerate() {
+                let node = self.node_of_point[self.grid.point_index(pts[corner])];
+                for (r, &w) in row.iter_mut().zip(w_nodes.row(node)) {
+                    *r += lambda[k] * w;
+                }
+            }
+        });
+        out
+    }
+}
+
+fn bounding_box(vertices: &[Vec3]) -> (Vec3, Vec3) {
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for v in vertices {
+        for k in 0..3 {
+            lo[k] = lo[k].min(v[k]);
+            hi[k] = hi[k].max(v[k]);
+        }
+    }
+    (lo, hi)
+}
+
+/// The grid point of each control vertex: the nearest corner of its cell not already taken by
+/// an earlier control point.
+fn snap_to_grid_points(grid: &Grid, vertices: &[Vec3], control_vertices: &[usize]) -> Result<Vec<[usize; 3]>> {
+    let mut taken = std::collections::HashSet::new();
+    let mut out = Vec::with_capacity(control_vertices.len());
+    for (j, &v) in control_vertices.iter().enumerate() {
+        let x = *vertices.get(v).ok_or_else(|| {
+            Error::InvalidArgument(format!("control point {j} is vertex {v}, out of range ({} vertices)", vertices.len()))
+        })?;
+        let mut corners = grid.cell_corners(grid.cell_of(x));
+        corners.sort_by(|a, b| distance(grid.point_position(*a), x).total_cmp(&distance(grid.point_position(*b), x)));
+        let free = corners.into_iter().find(|p| !taken.contains(p)).ok_or_else(|| {
+            Error::InvalidArgument(format!(
+                "control point {j} (vertex {v}) is too close to other control points for lattice \
+                 resolution {}: raise the resolution or use fewer control points",
+                grid.dims.iter().max().copied().unwrap_or(0)
+            ))
+        })?;
+        taken.insert(free);
+        out.push(free);
+    }
+    Ok(out)
+}
+
+/// Each face-connected piece of the lattice needs 4 control points not on one plane, or its
+/// weights are undetermined. Pieces short of that are joined to their nearest neighbour by a
+/// bridge of cells, until every piece is determined. Returns the number of bridges.
+fn join_underdetermined_pieces(grid: &Grid, keep: &mut [bool], handle_points: &[[usize; 3]]) -> Result<usize> {
+    let mut bridges = 0;
+    loop {
+        let (label, count) = voxelize::pieces(grid, keep);
+        let mut positions: Vec<Vec<Vec3>> = vec![Vec::new(); count];
+        for &p in handle_points {
+            let mut pieces_here: Vec<usize> = cells_around(grid, p).filter_map(|c| keep[c].then(|| label[c])).collect();
+            pieces_here.sort_unstable();
+            pieces_here.dedup();
+            for piece in pieces_here {
+                positions[piece].push(grid.point_position(p));
+            }
+        }
+        let Some(piece) = (0..count).find(|&i| affine_rank(&positions[i]) < 3) else {
+            return Ok(bridges);
+        };
+        if voxelize::bridge(grid, keep, &label, piece).is_none() {
+            return Err(Error::InvalidArgument(format!(
+                "the {} control points lie on one plane or line, so the lattice weights are \
+                 undetermined: use more control points, spread over the shape",
+                handle_points.len()
+            )));
+        }
+        bridges += 1;
+    }
+}
+
+/// The (up to 8) cells that have grid point p as a corner.
+fn cells_around(grid: &Grid, p: [usize; 3]) -> impl Iterator<Item = usize> + '_ {
+    (0..8).filter_map(move |b: usize| {
+        let mut c = [0usize; 3];
+        for k in 0..3 {
+            let down = (b >> k) & 1 == 1;
+            if down {
+                c[k] = p[k].checked_sub(1)?;
+            } else {
+                c[k] = p[k];
+                if c[k] >= grid.dims[k] {
+                    return None;
+                }
+            }
+        }
+        Some(grid.cell_index(c))
+    })
+}

@@ -1,0 +1,37 @@
+//! The one error type of the core. Every message says what went wrong and, where it can, what
+//! the user can do about it: these strings reach artists through Python exceptions.
+
+use std::path::Path;
+
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    #[error("cannot open {path}: {source}")]
+    Io { path: String, source: std::io::Error },
+
+    #[error("{path}: {message}")]
+    Parse { path: String, message: String },
+
+    #[error("{path}: unknown mesh format (expected .obj, .off, .ply, .stl, .gltf, .glb or .mesh)")]
+    UnknownFormat { path: String },
+
+    #[error("invalid mesh: {0}")]
+    InvalidMesh(String),
+
+    #[error("invalid argument: {0}")]
+    InvalidArgument(String),
+
+    #[error("biharmonic solve failed: {0}")]
+    Solve(String),
+}
+
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+impl Error {
+    pub fn io(path: &Path, source: std::io::Error) -> Self {
+        Error::Io { path: path.display().to_string(), source }
+    }
+
+    pub fn parse(path: &Path, message: impl Into<String>) -> Self {
+        Error::Parse { path: path.display().to_string(), message: message.into() }
+    }
+}

@@ -1,0 +1,12 @@
+//! metahandles core: mesh input, control points, biharmonic coordinates on a volumetric
+//! embedding. No Python here: the bindings crate (rust/python) is a thin layer over this one.
+
+pub mod bihar;
+pub mod embed;
+pub mod error;
+pub mod geometry;
+pub mod mesh;
+pub mod sampling;
+pub mod weights;
+
+pub use error::{Error, Result};

@@ -1,0 +1,40 @@
+"""metahandles: learned meta-handles for meshes.
+
+The native core (Rust) computes control points and biharmonic coordinates on a volumetric
+embedding of any mesh. Arrays in, arrays out (numpy, float64 / int64); the GIL is released while
+the core works. Errors are ``MeshError`` (a mesh or mesh file that cannot be used),
+``SolveError`` (weights that cannot be determined), ``ValueError`` (bad arguments) and
+``OSError`` (files), each with a message that says what to do.
+"""
+
+from ._native import (
+    DEFAULT_RESOLUTION,
+    MeshError,
+    MetahandlesError,
+    SolveError,
+    __version__,
+    biharmonic_coordinates,
+    compute_weights,
+    control_points,
+    load_mesh,
+    prepare_mesh,
+    read_tet_mesh,
+    sample_surface,
+    write_tet_mesh,
+)
+
+__all__ = [
+    "DEFAULT_RESOLUTION",
+    "MeshError",
+    "MetahandlesError",
+    "SolveError",
+    "__version__",
+    "biharmonic_coordinates",
+    "compute_weights",
+    "control_points",
+    "load_mesh",
+    "prepare_mesh",
+    "read_tet_mesh",
+    "sample_surface",
+    "write_tet_mesh",
+]

@@ -1,0 +1,75 @@
+"""Type stubs of the native module (rust/python/src). Keep in step with the Rust signatures;
+tests/test_stubs.py checks that every public name here exists and the other way round."""
+
+from os import PathLike
+from typing import Literal, Sequence, TypedDict
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+DEFAULT_RESOLUTION: int
+
+class MetahandlesError(Exception): ...
+class MeshError(MetahandlesError): ...
+class SolveError(MetahandlesError): ...
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+
+class PrepareReport(TypedDict):
+    file_vertices: int
+    welded: int
+    polygons: int
+    triangles: int
+    degenerate_dropped: int
+    loose_vertices: int
+
+class PreparedMesh(TypedDict):
+    vertices: FloatArray  # (n, 3), normalized into the unit sphere
+    faces: IntArray  # (f, 3)
+    vertex_map: IntArray  # (file vertices,): file vertex -> row of `vertices`
+    center: list[float]  # normalized = (x - center) / scale
+    scale: float
+    report: PrepareReport
+
+class SurfaceSample(TypedDict):
+    points: FloatArray  # (p, 3)
+    faces: IntArray  # (p,)
+    barycentric: FloatArray  # (p, 3)
+
+class LatticeReport(TypedDict):
+    resolution: int
+    cells: int
+    nodes: int
+    tets: int
+    bridges: int
+
+class Weights(TypedDict):
+    control_points: IntArray  # (c,) vertex indices
+    control_positions: FloatArray  # (c, 3): C0, with W @ C0 == vertices (lattice, tet)
+    weights: FloatArray  # (n, c)
+    points: FloatArray  # (p, 3)
+    point_weights: FloatArray  # (p, c)
+    lattice: LatticeReport | None
+
+def load_mesh(path: str | PathLike[str]) -> PreparedMesh: ...
+def prepare_mesh(positions: npt.ArrayLike, faces: npt.ArrayLike | Sequence[Sequence[int]]) -> PreparedMesh: ...
+def read_tet_mesh(path: str | PathLike[str]) -> tuple[FloatArray, IntArray]: ...
+def write_tet_mesh(path: str | PathLike[str], vertices: npt.ArrayLike, tets: npt.ArrayLike) -> None: ...
+def control_points(vertices: npt.ArrayLike, faces: npt.ArrayLike, count: int) -> IntArray: ...
+def biharmonic_coordinates(vertices: npt.ArrayLike, elements: npt.ArrayLike, handles: npt.ArrayLike) -> FloatArray: ...
+def sample_surface(vertices: npt.ArrayLike, faces: npt.ArrayLike, count: int, seed: int = 0) -> SurfaceSample: ...
+def compute_weights(
+    vertices: npt.ArrayLike,
+    faces: npt.ArrayLike,
+    *,
+    method: Literal["lattice", "tet", "surface"] = "lattice",
+    control_points: npt.ArrayLike | None = None,
+    count: int = 50,
+    resolution: int = ...,
+    points: int = 4096,
+    seed: int = 0,
+    tet_vertices: npt.ArrayLike | None = None,
+    tets: npt.ArrayLike | None = None,
+) -> Weights: ...

@@ -1,0 +1,70 @@
+//! Mesh input from Python: read a file, or prepare arrays (e.g. from Blender) the same way.
+
+use crate::convert::{index_rows, indices_array, points, points_array, rows_array, IndexRows, Points};
+use crate::errors::to_py;
+use metahandles::mesh::{self, PreparedMesh, RawMesh};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::path::PathBuf;
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(load_mesh, m)?)?;
+    m.add_function(wrap_pyfunction!(prepare_mesh, m)?)?;
+    m.add_function(wrap_pyfunction!(read_tet_mesh, m)?)?;
+    m.add_function(wrap_pyfunction!(write_tet_mesh, m)?)?;
+    Ok(())
+}
+
+/// Read a mesh file and prepare it (weld, triangulate, drop degenerate faces, normalize).
+#[pyfunction]
+fn load_mesh<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyDict>> {
+    let prepared = py.detach(|| mesh::load(&path)).map_err(to_py)?;
+    prepared_dict(py, &prepared)
+}
+
+/// Prepare a mesh given as arrays: positions (n, 3) and triangles (f, 3) or polygons (a list of
+/// index lists).
+#[pyfunction]
+fn prepare_mesh<'py>(py: Python<'py>, positions: Points<'py>, faces: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
+    let positions = points("positions", &positions)?;
+    let polygons: Vec<Vec<usize>> = match faces.extract::<IndexRows<'py>>() {
+        Ok(a) if a.as_array().ncols() == 3 => index_rows::<3>("faces", &a)?.into_iter().map(|f| f.to_vec()).collect(),
+        _ => faces.extract::<Vec<Vec<usize>>>()?,
+    };
+    let raw = RawMesh { positions, polygons };
+    let prepared = py.detach(|| mesh::prepare(&raw)).map_err(to_py)?;
+    prepared_dict(py, &prepared)
+}
+
+fn prepared_dict<'py>(py: Python<'py>, p: &PreparedMesh) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("vertices", points_array(py, &p.mesh.vertices))?;
+    d.set_item("faces", rows_array(py, &p.mesh.faces))?;
+    d.set_item("vertex_map", indices_array(py, &p.vertex_map))?;
+    d.set_item("center", p.normalization.center.to_vec())?;
+    d.set_item("scale", p.normalization.scale)?;
+    let r = &p.report;
+    let report = PyDict::new(py);
+    report.set_item("file_vertices", r.file_vertices)?;
+    report.set_item("welded", r.welded)?;
+    report.set_item("polygons", r.polygons)?;
+    report.set_item("triangles", r.triangles)?;
+    report.set_item("degenerate_dropped", r.degenerate_dropped)?;
+    report.set_item("loose_vertices", r.loose_vertices)?;
+    d.set_item("report", report)?;
+    Ok(d)
+}
+
+/// Read a MEDIT .mesh tet mesh (fTetWild's output): (vertices (n, 3), tets (m, 4)).
+#[pyfunction]
+fn read_tet_mesh<'py>(py: Python<'py>, path: PathBuf) -> PyResult<(Bound<'py, numpy::PyArray2<f64>>, Bound<'py, numpy::PyArray2<i64>>)> {
+    let t = py.detach(|| mesh::read_medit(&path)).map_err(to_py)?;
+    Ok((points_array(py, &t.vertices), rows_array(py, &t.tets)))
+}
+
+/// Write a MEDIT .mesh tet mesh.
+#[pyfunction]
+fn write_tet_mesh(py: Python<'_>, path: PathBuf, vertices: Points<'_>, tets: IndexRows<'_>) -> PyResult<()> {
+    let t = mesh::TetMesh { vertices: points("vertices", &vertices)?, tets: index_rows::<4>("tets", &tets)? };
+    py.detach(|| mesh::write_medit(&path, &t)).map_err(to_py)
+}
