@@ -60,7 +60,7 @@ impl Default for WeightOptions<'_> {
 }
 
 /// The steps of `compute_weights`, reported as they start.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Stage {
     ControlPoints,
     Embedding,

@@ -8,9 +8,11 @@
 //! - `simplices`: per-element geometry (measure, barycentric gradients).
 //! - `operator`: unique facets, the rows k_e of K and the CR masses, and the assembly of A.
 //! - `wellposed`: the connected pieces of the mesh and the check that each is pinned down.
+//! - `ordering`: a nested dissection order that keeps the Cholesky factor sparse.
 //! - `solve`: the reduced system A_uu W_u = -A_ub, factored once with faer's sparse Cholesky.
 
 mod operator;
+mod ordering;
 mod simplices;
 mod solve;
 mod wellposed;
@@ -35,7 +37,7 @@ pub fn biharmonic_coordinates(
     check_inputs(vertices, elements, handles)?;
     let op = operator::CrOperator::new(vertices, elements)?;
     wellposed::check(vertices, elements, &op, handles)?;
-    solve::solve(&op, vertices.len(), handles)
+    solve::solve(&op, vertices, handles)
 }
 
 fn check_inputs(vertices: &[[f64; 3]], elements: Elements<'_>, handles: &[usize]) -> Result<()> {

@@ -1,17 +1,24 @@
 //! The reduced system: W_b = I on handle rows, A_uu W_u = -A_ub on the others, all c right-hand
-//! sides through one sparse Cholesky factorization (faer; AMD ordering, supernodal where it pays).
+//! sides through one sparse Cholesky factorization (faer, supernodal where it pays), in a nested
+//! dissection order (see `ordering`).
 
 use super::operator::CrOperator;
+use super::ordering::{nested_dissection, Adjacency};
+use crate::geometry::Vec3;
 use crate::{Error, Result};
-use faer::linalg::solvers::Solve;
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::cholesky::llt::factor::LltRegularization;
+use faer::perm::Perm;
+use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, SymmetricOrdering};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
-use faer::{Mat, Side};
+use faer::{Conj, Mat, Side};
 use ndarray::Array2;
 use rayon::prelude::*;
 
 const NOT_UNKNOWN: usize = usize::MAX;
 
-pub fn solve(op: &CrOperator, n: usize, handles: &[usize]) -> Result<Array2<f64>> {
+pub fn solve(op: &CrOperator, vertices: &[Vec3], handles: &[usize]) -> Result<Array2<f64>> {
+    let n = vertices.len();
     let incidence = Incidence::new(op, n);
     let mut unknown_index = vec![0usize; n];
     for &h in handles {
@@ -63,15 +70,8 @@ pub fn solve(op: &CrOperator, n: usize, handles: &[usize]) -> Result<Array2<f64>
     }
 
     if nu > 0 {
-        let symbolic = SymbolicSparseColMatRef::new_checked(nu, nu, &col_ptr, None, &row_idx);
-        let a_uu = SparseColMatRef::new(symbolic, &values);
-        let llt = a_uu.sp_cholesky(Side::Lower).map_err(|e| {
-            Error::Solve(format!(
-                "the system is not positive definite ({e:?}); the mesh or its control points leave \
-                 some weights undetermined"
-            ))
-        })?;
-        llt.solve_in_place(rhs.as_mut());
+        let positions: Vec<Vec3> = unknowns.iter().map(|&v| vertices[v]).collect();
+        factor_and_solve(nu, &col_ptr, &row_idx, &values, &positions, &mut rhs)?;
     }
 
     let mut w = Array2::<f64>::zeros((n, c));
@@ -85,6 +85,38 @@ pub fn solve(op: &CrOperator, n: usize, handles: &[usize]) -> Result<Array2<f64>
     }
     check_solution(&w)?;
     Ok(w)
+}
+
+/// Solves A_uu X = rhs in place; A_uu is given by its lower triangle.
+fn factor_and_solve(n: usize, col_ptr: &[usize], row_idx: &[usize], values: &[f64], positions: &[Vec3], rhs: &mut Mat<f64>) -> Result<()> {
+    let not_positive = |detail: String| {
+        Error::Solve(format!(
+            "the system is not positive definite ({detail}); the mesh or its control points leave \
+             some weights undetermined"
+        ))
+    };
+    let symbolic = SymbolicSparseColMatRef::new_checked(n, n, col_ptr, None, row_idx);
+    let a = SparseColMatRef::new(symbolic, values);
+    let order = nested_dissection(positions, &Adjacency::from_lower(n, col_ptr, row_idx));
+    let mut inverse = vec![0usize; n];
+    for (k, &v) in order.iter().enumerate() {
+        inverse[v] = k;
+    }
+    let perm = Perm::new_checked(order.into_boxed_slice(), inverse.into_boxed_slice(), n);
+    let factor = factorize_symbolic_cholesky(symbolic, Side::Lower, SymmetricOrdering::Custom(perm.as_ref()), Default::default())
+        .map_err(|e| not_positive(format!("{e:?}")))?;
+    let par = faer::get_global_parallelism();
+    let mut l_values = vec![0.0; factor.len_val()];
+    let mut mem = MemBuffer::new(
+        factor
+            .factorize_numeric_llt_scratch::<f64>(par, Default::default())
+            .or(factor.solve_in_place_scratch::<f64>(rhs.ncols(), par)),
+    );
+    let llt = factor
+        .factorize_numeric_llt(&mut l_values, a, Side::Lower, LltRegularization::default(), par, MemStack::new(&mut mem), Default::default())
+        .map_err(|e| not_positive(format!("{e:?}")))?;
+    llt.solve_in_place_with_conj(Conj::No, rhs.as_mut(), par, MemStack::new(&mut mem));
+    Ok(())
 }
 
 /// A near-singular system can factor and still give garbage: refuse weights that are not finite
