@@ -113,7 +113,7 @@ pub fn compute_weights_with_progress(
     on_stage(Stage::ControlPoints);
     let control_points = match &options.control_points {
         ControlPoints::Count(c) => farthest_point_sampling(&mesh.vertices, &mesh.faces, *c)?,
-        ControlPoints::Vertices(v) => v.clone(),
+        ControlPoints::Vertices(v) => checked_control_vertices(v, mesh.vertices.len())?,
     };
     let (weights, control_positions, lattice) = match options.method {
         Method::Lattice { resolution } => {
@@ -148,6 +148,19 @@ pub fn compute_weights_with_progress(
     let samples = sample_surface(&mesh.vertices, &mesh.faces, options.points, options.seed)?;
     let point_weights = samples.interpolate(&mesh.faces, &weights);
     Ok(Weights { control_points, control_positions, weights, points: samples.points, point_weights, lattice })
+}
+
+fn checked_control_vertices(v: &[usize], n: usize) -> Result<Vec<usize>> {
+    let mut seen = std::collections::HashSet::new();
+    for (j, &x) in v.iter().enumerate() {
+        if x >= n {
+            return Err(Error::InvalidArgument(format!("control point {j} is vertex {x}, out of range ({n} vertices)")));
+        }
+        if !seen.insert(x) {
+            return Err(Error::InvalidArgument(format!("vertex {x} is given as a control point twice")));
+        }
+    }
+    Ok(v.to_vec())
 }
 
 fn loose_vertex(mesh: &Mesh) -> Option<usize> {

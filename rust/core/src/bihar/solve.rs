@@ -115,8 +115,43 @@ fn factor_and_solve(n: usize, col_ptr: &[usize], row_idx: &[usize], values: &[f6
     let llt = factor
         .factorize_numeric_llt(&mut l_values, a, Side::Lower, LltRegularization::default(), par, MemStack::new(&mut mem), Default::default())
         .map_err(|e| not_positive(format!("{e:?}")))?;
+    // One step of iterative refinement: with few or far-apart handles A_uu is ill-conditioned,
+    // and correcting by the residual brings partition of unity back to rounding level.
+    let b = rhs.clone();
     llt.solve_in_place_with_conj(Conj::No, rhs.as_mut(), par, MemStack::new(&mut mem));
+    let mut residual = b;
+    subtract_symmetric_product(&mut residual, col_ptr, row_idx, values, rhs);
+    llt.solve_in_place_with_conj(Conj::No, residual.as_mut(), par, MemStack::new(&mut mem));
+    *rhs += &residual;
     Ok(())
+}
+
+/// r -= A x for symmetric A given by its lower triangle, column by column over the right-hand
+/// sides in parallel.
+fn subtract_symmetric_product(r: &mut Mat<f64>, col_ptr: &[usize], row_idx: &[usize], values: &[f64], x: &Mat<f64>) {
+    let n = r.nrows();
+    let columns: Vec<Vec<f64>> = (0..x.ncols())
+        .into_par_iter()
+        .map(|k| {
+            let xk = x.col(k);
+            let mut ax = vec![0.0; n];
+            for j in 0..n {
+                for p in col_ptr[j]..col_ptr[j + 1] {
+                    let (i, a) = (row_idx[p], values[p]);
+                    ax[i] += a * xk[j];
+                    if i != j {
+                        ax[j] += a * xk[i];
+                    }
+                }
+            }
+            ax
+        })
+        .collect();
+    for (k, ax) in columns.iter().enumerate() {
+        for (i, v) in ax.iter().enumerate() {
+            r[(i, k)] -= v;
+        }
+    }
 }
 
 /// A near-singular system can factor and still give garbage: refuse weights that are not finite

@@ -1,7 +1,8 @@
 //! The default embedding: a lattice of Kuhn tets over the cells that touch the surface or lie
 //! inside it, biharmonic coordinates on it, interpolated to every vertex of the mesh.
 //!
-//! Control points sit on lattice nodes (the corner of the vertex's cell nearest to it), so the
+//! Control points sit on lattice nodes (a corner of the vertex's cell, the nearest one unless it
+//! is taken or the piece is flat), so the
 //! interpolated weights keep partition of unity and linear precision exactly: W C0 = V.
 
 use super::grid::Grid;
@@ -59,8 +60,8 @@ impl Lattice {
         let grid = Grid::around(lo, hi, resolution);
         let mut keep = voxelize::band(&grid, vertices, faces);
         voxelize::fill_inside(&grid, &mut keep);
-        let handle_points = snap_to_grid_points(&grid, vertices, control_vertices)?;
-        let bridges = join_underdetermined_pieces(&grid, &mut keep, &handle_points)?;
+        let mut snapping = Snapping::new(&grid, vertices, control_vertices)?;
+        let bridges = join_underdetermined_pieces(&grid, &mut keep, &mut snapping)?;
 
         let mut node_of_point = vec![usize::MAX; grid.point_dims().iter().product()];
         let mut nodes = Vec::new();
@@ -91,7 +92,7 @@ impl Lattice {
             })
             .map(|t| orient_positive(&nodes, t))
             .collect();
-        let handles = handle_points.iter().map(|&p| node_of_point[grid.point_index(p)]).collect();
+        let handles = snapping.choice.iter().map(|&p| node_of_point[grid.point_index(p)]).collect();
         let report = LatticeReport {
             resolution,
             grid_cells: grid.cell_count(),
@@ -135,54 +136,95 @@ fn bounding_box(vertices: &[Vec3]) -> (Vec3, Vec3) {
     (lo, hi)
 }
 
-/// The grid point of each control vertex: the nearest corner of its cell not already taken by
-/// an earlier control point.
-fn snap_to_grid_points(grid: &Grid, vertices: &[Vec3], control_vertices: &[usize]) -> Result<Vec<[usize; 3]>> {
-    let mut taken = std::collections::HashSet::new();
-    let mut out = Vec::with_capacity(control_vertices.len());
-    for (j, &v) in control_vertices.iter().enumerate() {
-        let x = *vertices.get(v).ok_or_else(|| {
-            Error::InvalidArgument(format!("control point {j} is vertex {v}, out of range ({} vertices)", vertices.len()))
-        })?;
-        let mut corners = grid.cell_corners(grid.cell_of(x));
-        corners.sort_by(|a, b| distance(grid.point_position(*a), x).total_cmp(&distance(grid.point_position(*b), x)));
-        let free = corners.into_iter().find(|p| !taken.contains(p)).ok_or_else(|| {
-            Error::InvalidArgument(format!(
-                "control point {j} (vertex {v}) is too close to other control points for lattice \
-                 resolution {}: raise the resolution or use fewer control points",
-                grid.dims.iter().max().copied().unwrap_or(0)
-            ))
-        })?;
-        taken.insert(free);
-        out.push(free);
+/// Where each control point can sit: the corners of its vertex's cell, nearest first, and the
+/// one it sits on. Control points start on their nearest corner not taken by an earlier one.
+struct Snapping {
+    candidates: Vec<[[usize; 3]; 8]>,
+    choice: Vec<[usize; 3]>,
+}
+
+impl Snapping {
+    fn new(grid: &Grid, vertices: &[Vec3], control_vertices: &[usize]) -> Result<Snapping> {
+        let mut taken = std::collections::HashSet::new();
+        let mut candidates = Vec::with_capacity(control_vertices.len());
+        let mut choice = Vec::with_capacity(control_vertices.len());
+        for (j, &v) in control_vertices.iter().enumerate() {
+            let x = *vertices.get(v).ok_or_else(|| {
+                Error::InvalidArgument(format!("control point {j} is vertex {v}, out of range ({} vertices)", vertices.len()))
+            })?;
+            let mut corners = grid.cell_corners(grid.cell_of(x));
+            corners.sort_by(|a, b| distance(grid.point_position(*a), x).total_cmp(&distance(grid.point_position(*b), x)));
+            let free = corners.into_iter().find(|p| !taken.contains(p)).ok_or_else(|| {
+                Error::InvalidArgument(format!(
+                    "control point {j} (vertex {v}) is too close to other control points for lattice \
+                     resolution {}: raise the resolution or use fewer control points",
+                    grid.dims.iter().max().copied().unwrap_or(0)
+                ))
+            })?;
+            taken.insert(free);
+            candidates.push(corners);
+            choice.push(free);
+        }
+        Ok(Snapping { candidates, choice })
     }
-    Ok(out)
+
+    /// Moves control points of `members` to other corners of their cells until their positions
+    /// span 3-D (a flat piece, such as a single plane, puts every nearest corner on one grid
+    /// plane). Returns whether they do.
+    fn lift(&mut self, grid: &Grid, members: &[usize]) -> bool {
+        let positions = |s: &Snapping| -> Vec<Vec3> { members.iter().map(|&j| grid.point_position(s.choice[j])).collect() };
+        let mut rank = affine_rank(&positions(self));
+        for &j in members {
+            for k in 0..8 {
+                if rank == 3 {
+                    return true;
+                }
+                let p = self.candidates[j][k];
+                if self.choice.contains(&p) {
+                    continue;
+                }
+                let old = std::mem::replace(&mut self.choice[j], p);
+                let r = affine_rank(&positions(self));
+                if r > rank {
+                    rank = r;
+                } else {
+                    self.choice[j] = old;
+                }
+            }
+        }
+        rank == 3
+    }
 }
 
 /// Each face-connected piece of the lattice needs 4 control points not on one plane, or its
-/// weights are undetermined. Pieces short of that are joined to their nearest neighbour by a
-/// bridge of cells, until every piece is determined. Returns the number of bridges.
-fn join_underdetermined_pieces(grid: &Grid, keep: &mut [bool], handle_points: &[[usize; 3]]) -> Result<usize> {
+/// weights are undetermined. A flat piece with enough control points gets some of them moved
+/// off its plane (to another corner of their cell); a piece with too few is joined to its
+/// nearest neighbour by a bridge of cells. Returns the number of bridges.
+fn join_underdetermined_pieces(grid: &Grid, keep: &mut [bool], snapping: &mut Snapping) -> Result<usize> {
     let mut bridges = 0;
     loop {
         let (label, count) = voxelize::pieces(grid, keep);
-        let mut positions: Vec<Vec<Vec3>> = vec![Vec::new(); count];
-        for &p in handle_points {
+        let mut members: Vec<Vec<usize>> = vec![Vec::new(); count];
+        for (j, &p) in snapping.choice.iter().enumerate() {
             let mut pieces_here: Vec<usize> = cells_around(grid, p).filter_map(|c| keep[c].then(|| label[c])).collect();
             pieces_here.sort_unstable();
             pieces_here.dedup();
             for piece in pieces_here {
-                positions[piece].push(grid.point_position(p));
+                members[piece].push(j);
             }
         }
-        let Some(piece) = (0..count).find(|&i| affine_rank(&positions[i]) < 3) else {
+        let spans = |m: &[usize], s: &Snapping| affine_rank(&m.iter().map(|&j| grid.point_position(s.choice[j])).collect::<Vec<_>>()) == 3;
+        let Some(piece) = (0..count).find(|&i| !spans(&members[i], snapping)) else {
             return Ok(bridges);
         };
+        if members[piece].len() >= 4 && snapping.lift(grid, &members[piece]) {
+            continue;
+        }
         if voxelize::bridge(grid, keep, &label, piece).is_none() {
             return Err(Error::InvalidArgument(format!(
-                "the {} control points lie on one plane or line, so the lattice weights are \
-                 undetermined: use more control points, spread over the shape",
-                handle_points.len()
+                "the {} control points lie on one line (or there are fewer than 4), so the lattice \
+                 weights are undetermined: use more control points, spread over the shape",
+                snapping.choice.len()
             )));
         }
         bridges += 1;
