@@ -22,6 +22,14 @@ pub enum Error {
 
     #[error("biharmonic solve failed: {0}")]
     Solve(String),
+
+    /// A model file that is not one, is damaged, or does not fit the network.
+    #[error("{path}: not a usable metahandles model: {message}")]
+    Model { path: String, message: String },
+
+    /// A failure inside the networks' tensor code (candle).
+    #[error("network computation failed: {0}")]
+    Network(String),
 }
 
 pub type Result<T, E = Error> = std::result::Result<T, E>;

@@ -6,6 +6,7 @@ pub mod embed;
 pub mod error;
 pub mod geometry;
 pub mod mesh;
+pub mod nets;
 pub mod sampling;
 pub mod weights;
 

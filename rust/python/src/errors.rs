@@ -9,12 +9,14 @@ use pyo3::prelude::*;
 create_exception!(metahandles, MetahandlesError, PyException, "Base class of metahandles' errors.");
 create_exception!(metahandles, MeshError, MetahandlesError, "A mesh file or mesh that cannot be used.");
 create_exception!(metahandles, SolveError, MetahandlesError, "Weights that cannot be determined.");
+create_exception!(metahandles, ModelError, MetahandlesError, "A model file that cannot be used.");
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
     m.add("MetahandlesError", py.get_type::<MetahandlesError>())?;
     m.add("MeshError", py.get_type::<MeshError>())?;
     m.add("SolveError", py.get_type::<SolveError>())?;
+    m.add("ModelError", py.get_type::<ModelError>())?;
     Ok(())
 }
 
@@ -25,5 +27,7 @@ pub fn to_py(e: Error) -> PyErr {
         Error::Parse { .. } | Error::UnknownFormat { .. } | Error::InvalidMesh(_) => MeshError::new_err(message),
         Error::InvalidArgument(_) => PyValueError::new_err(message),
         Error::Solve(_) => SolveError::new_err(message),
+        Error::Model { .. } => ModelError::new_err(message),
+        Error::Network(_) => MetahandlesError::new_err(message),
     }
 }

@@ -1,0 +1,70 @@
+//! DeformNet: from the source's per control point features, both shapes' global features and
+//! the meta-handles, a ratio r_j in [0, 1] per handle and the coefficient a_j = r_j L_j + (1 - r_j) R_j.
+
+use super::layers::{Mlp, Mode};
+use super::metahandle_net::{over_handles, MetaHandles};
+use super::pair::PAIR_FEATURES;
+use super::params::ParamStore;
+use super::pointnet::GLOBAL_FEATURES;
+use crate::Result;
+use candle_core::Tensor;
+
+pub struct DeformNet {
+    pub key_mlp: Mlp,
+    pub handle_mlp: Mlp,
+    pub coef_mlp: Mlp,
+}
+
+impl DeformNet {
+    pub fn new(store: &mut ParamStore) -> Result<DeformNet> {
+        let f = PAIR_FEATURES;
+        Ok(DeformNet {
+            key_mlp: Mlp::new(
+                store,
+                &[
+                    ("conv41", "bn41", f + 2 * GLOBAL_FEATURES + 3, 256, true, true),
+                    ("conv42", "bn42", 256, 128, true, true),
+                    ("conv43", "bn43", 128, 128, true, true),
+                ],
+            )?,
+            handle_mlp: Mlp::new(
+                store,
+                &[
+                    ("conv51", "bn51", 128 + 6, 256, true, true),
+                    ("conv52", "bn52", 256, 128, true, true),
+                    ("conv53", "bn53", 128, 128, true, false),
+                ],
+            )?,
+            coef_mlp: Mlp::new(
+                store,
+                &[
+                    ("conv61", "bn61", 128 + 2, 64, true, true),
+                    ("conv62", "bn62", 64, 32, true, true),
+                    ("conv63", "", 32, 1, false, false),
+                ],
+            )?,
+        })
+    }
+
+    pub fn set_momentum(&self, m: f64) {
+        self.key_mlp.set_momentum(m);
+        self.handle_mlp.set_momentum(m);
+        self.coef_mlp.set_momentum(m);
+    }
+
+    /// Coefficients (B, m). global_src, global_tar (B, 1024), key (B, K, 3).
+    pub fn forward(&self, mh: &MetaHandles, global_src: &Tensor, global_tar: &Tensor, key: &Tensor, mode: Mode) -> Result<Tensor> {
+        let (b, m, k, _) = mh.handles.dims4()?;
+        let f = mh.features.dim(2)?;
+        let st = Tensor::cat(&[global_src, global_tar], 1)?.unsqueeze(1)?.broadcast_as((b, k, 2 * GLOBAL_FEATURES))?;
+        let x = Tensor::cat(&[&mh.features, &st, key], 2)?.reshape((b * k, f + 2 * GLOBAL_FEATURES + 3))?;
+        let h = self.key_mlp.forward(&x, mode)?.reshape((b, k, 128))?;
+        let y = Tensor::cat(&[&over_handles(&h, m)?, &mh.handles, &over_handles(key, m)?], 3)?.reshape((b * m * k, 134))?;
+        let g = self.handle_mlp.forward(&y, mode)?.reshape((b, m, k, 128))?.max(2)?;
+        let z = Tensor::cat(&[&g, &mh.ranges], 2)?.reshape((b * m, 130))?;
+        let r = candle_nn::ops::sigmoid(&self.coef_mlp.forward(&z, mode)?)?.reshape((b, m))?;
+        let lo = mh.ranges.narrow(2, 0, 1)?.squeeze(2)?;
+        let hi = mh.ranges.narrow(2, 1, 1)?.squeeze(2)?;
+        Ok(((&r * &lo)? + ((1.0 - &r)? * &hi)?)?)
+    }
+}

@@ -1,0 +1,65 @@
+//! The discriminator of the adversarial loss: rendered silhouettes (B, 128, 128, 4), NHWC as
+//! the renderer writes them, through three blocks of Conv2d(4x4, stride 2, pad 1, no bias) ->
+//! BatchNorm2d -> LeakyReLU(0.2), then Linear(8192 -> 1). Initialised as the authors':
+//! convs N(0, 0.02), BN scales N(1, 0.02), shifts 0, the Linear PyTorch's default.
+
+use super::layers::{BatchNorm, Linear, Mode};
+use super::params::ParamStore;
+use crate::{Error, Result};
+use candle_core::{Device, Tensor, Var};
+
+pub const IMAGE_SIZE: usize = 128;
+pub const IMAGE_CHANNELS: usize = 4;
+const WIDTH: usize = 32;
+
+pub struct Discriminator {
+    pub store: ParamStore,
+    pub convs: Vec<Var>,
+    pub bns: Vec<BatchNorm>,
+    pub fc: Linear,
+}
+
+impl Discriminator {
+    pub fn new(seed: u64, device: &Device) -> Result<Discriminator> {
+        let mut store = ParamStore::new(seed, device);
+        let mut convs = Vec::new();
+        let mut bns = Vec::new();
+        for (i, cin) in [IMAGE_CHANNELS, WIDTH, WIDTH].into_iter().enumerate() {
+            convs.push(store.normal(&format!("conv{}.weight", i + 1), &[WIDTH, cin, 4, 4], 0.0, 0.02)?);
+            let bn = BatchNorm::new(&mut store, &format!("bn{}", i + 1), WIDTH)?;
+            bn.weight.set(&store.normal_tensor(&[WIDTH], 1.0, 0.02)?)?;
+            bns.push(bn);
+        }
+        let fc = Linear::new(&mut store, "fc", WIDTH * 16 * 16, 1, true)?;
+        Ok(Discriminator { store, convs, bns, fc })
+    }
+
+    pub fn set_momentum(&self, m: f64) {
+        self.bns.iter().for_each(|b| b.set_momentum(m));
+    }
+
+    /// Logits (B, 1); sigmoid of them is the authors' output (kept apart for a stable BCE).
+    pub fn logits(&self, images: &Tensor, mode: Mode) -> Result<Tensor> {
+        let (b, h, w, ch) = images.dims4()?;
+        if (h, w, ch) != (IMAGE_SIZE, IMAGE_SIZE, IMAGE_CHANNELS) {
+            return Err(Error::InvalidArgument(format!(
+                "the discriminator takes (B, {IMAGE_SIZE}, {IMAGE_SIZE}, {IMAGE_CHANNELS}) images, got {:?}",
+                images.dims()
+            )));
+        }
+        let mut x = images.permute((0, 3, 1, 2))?.contiguous()?;
+        for (conv, bn) in self.convs.iter().zip(&self.bns) {
+            let y = x.conv2d(conv.as_tensor(), 1, 2, 1, 1)?;
+            let (_, c, hh, ww) = y.dims4()?;
+            let rows = y.permute((0, 2, 3, 1))?.reshape((b * hh * ww, c))?;
+            let z = bn.forward(&rows, mode)?.reshape((b, hh, ww, c))?.permute((0, 3, 1, 2))?;
+            x = candle_nn::ops::leaky_relu(&z, 0.2)?;
+        }
+        // PyTorch flattens NCHW: feature c * 256 + h * 16 + w.
+        self.fc.forward(&x.contiguous()?.flatten_from(1)?)
+    }
+
+    pub fn forward(&self, images: &Tensor, mode: Mode) -> Result<Tensor> {
+        Ok(candle_nn::ops::sigmoid(&self.logits(images, mode)?)?)
+    }
+}

@@ -1,0 +1,153 @@
+//! Inference for prepared shapes: geometry in f64 at the boundary, networks in f32, eval mode
+//! (running statistics), so results are deterministic. One shape at a time, on the CPU.
+
+use super::generator::{Generator, GeneratorConfig};
+use super::layers::Mode;
+use super::model_file::{self, ModelMetadata};
+use crate::geometry::Vec3;
+use crate::{Error, Result};
+use candle_core::{Device, Tensor};
+use ndarray::{Array1, Array2, Array3, ArrayView2};
+use std::path::Path;
+
+/// A shape as the networks see it: surface samples P (p x 3), their weights W_pc (p x c) and
+/// the control positions C0 (c x 3), in the normalized frame.
+#[derive(Clone, Copy)]
+pub struct ShapeInput<'a> {
+    pub points: &'a [Vec3],
+    pub point_weights: ArrayView2<'a, f64>,
+    pub control_positions: &'a [Vec3],
+}
+
+pub struct HandlesResult {
+    /// (m, c, 3), each handle of unit norm.
+    pub handles: Array3<f64>,
+    /// (m, 2): columns L and R.
+    pub ranges: Array2<f64>,
+}
+
+pub struct FitResult {
+    pub coefficients: Array1<f64>,
+    pub handles: Array3<f64>,
+    pub ranges: Array2<f64>,
+    /// C0 + sum_j a_j M_j (c x 3).
+    pub deformed_controls: Vec<Vec3>,
+    /// P + W_pc (C - C0) (p x 3): the deformed surface samples.
+    pub deformed_points: Vec<Vec3>,
+}
+
+pub struct Model {
+    pub generator: Generator,
+    pub metadata: ModelMetadata,
+}
+
+impl Model {
+    /// Fresh (untrained) weights, seeded: for tests and as the start of training.
+    pub fn init(config: GeneratorConfig, seed: u64, metadata: ModelMetadata) -> Result<Model> {
+        let metadata = ModelMetadata { handles: config.handles, control_points: config.control_points, ..metadata };
+        Ok(Model { generator: Generator::new(config, seed, &Device::Cpu)?, metadata })
+    }
+
+    pub fn load(path: &Path) -> Result<Model> {
+        let (generator, metadata) = model_file::load(path, &Device::Cpu)?;
+        Ok(Model { generator, metadata })
+    }
+
+    pub fn save(&self, path: &Path) -> Result<()> {
+        model_file::save(path, &self.generator, &self.metadata)
+    }
+
+    fn tensors(&self, s: &ShapeInput<'_>) -> Result<(Tensor, Tensor, Tensor)> {
+        let (p, c) = s.point_weights.dim();
+        let expected = self.metadata.control_points;
+        if s.control_positions.len() != expected || c != expected {
+            return Err(Error::InvalidArgument(format!(
+                "this model works with {expected} control points; the shape has {} control positions and \
+                 point weights with {c} columns (compute the weights with {expected} control points)",
+                s.control_positions.len()
+            )));
+        }
+        if s.points.len() != p || p == 0 {
+            return Err(Error::InvalidArgument(format!("{} points but {p} rows of point weights", s.points.len())));
+        }
+        let finite = s.points.iter().chain(s.control_positions).flatten().chain(s.point_weights.iter()).all(|x| x.is_finite());
+        if !finite {
+            return Err(Error::InvalidArgument("points, point weights or control positions hold NaN or infinite values".into()));
+        }
+        let dev = &Device::Cpu;
+        let points = Tensor::from_vec(flat(s.points), (1, p, 3), dev)?;
+        let w = Tensor::from_vec(s.point_weights.iter().map(|&x| x as f32).collect::<Vec<f32>>(), (1, p, c), dev)?;
+        let key = Tensor::from_vec(flat(s.control_positions), (1, c, 3), dev)?;
+        Ok((points, w, key))
+    }
+
+    /// Meta-handles and ranges of one shape.
+    pub fn predict_handles(&self, shape: ShapeInput<'_>) -> Result<HandlesResult> {
+        let (points, w, key) = self.tensors(&shape)?;
+        let (mh, _) = self.generator.meta_handles(&points, &w, &key, Mode::Eval)?;
+        Ok(HandlesResult { handles: handles_array(&mh.handles)?, ranges: ranges_array(&mh.ranges)? })
+    }
+
+    /// The coefficients that deform `source` towards `target_points` (p' x 3, any p').
+    pub fn fit(&self, source: ShapeInput<'_>, target_points: &[Vec3]) -> Result<FitResult> {
+        let (points, w, key) = self.tensors(&source)?;
+        if target_points.is_empty() || !target_points.iter().flatten().all(|x| x.is_finite()) {
+            return Err(Error::InvalidArgument("the target needs at least one point, all finite".into()));
+        }
+        let target = Tensor::from_vec(flat(target_points), (1, target_points.len(), 3), &Device::Cpu)?;
+        let out = self.generator.forward(&points, &target, &key, &w, Mode::Eval)?;
+        let handles = handles_array(&out.meta.handles)?;
+        let coefficients = Array1::from(out.coefficients.flatten_all()?.to_vec1::<f32>()?.iter().map(|&x| x as f64).collect::<Vec<_>>());
+        let offsets = control_offsets(&handles, &coefficients)?;
+        let deformed_controls = source.control_positions.iter().zip(&offsets).map(|(c, o)| add(*c, *o)).collect();
+        let deformed_points = deform(source.points, source.point_weights, &offsets)?;
+        Ok(FitResult { coefficients, ranges: ranges_array(&out.meta.ranges)?, handles, deformed_controls, deformed_points })
+    }
+}
+
+/// sum_j a_j M_j (c x 3), in f64.
+pub fn control_offsets(handles: &Array3<f64>, coefficients: &Array1<f64>) -> Result<Vec<Vec3>> {
+    let (m, c, _) = handles.dim();
+    if coefficients.len() != m {
+        return Err(Error::InvalidArgument(format!("{} coefficients for {m} handles", coefficients.len())));
+    }
+    Ok((0..c).map(|k| std::array::from_fn(|d| (0..m).map(|j| coefficients[j] * handles[[j, k, d]]).sum())).collect())
+}
+
+/// V + W (C - C0): vertices (n x 3) moved by control offsets (c x 3) through their weights (n x c).
+pub fn deform(vertices: &[Vec3], weights: ArrayView2<'_, f64>, offsets: &[Vec3]) -> Result<Vec<Vec3>> {
+    let (n, c) = weights.dim();
+    if n != vertices.len() || c != offsets.len() {
+        return Err(Error::InvalidArgument(format!(
+            "weights are {n} x {c} for {} vertices and {} control points",
+            vertices.len(),
+            offsets.len()
+        )));
+    }
+    Ok(vertices
+        .iter()
+        .zip(weights.rows())
+        .map(|(v, w)| std::array::from_fn(|d| v[d] + w.iter().zip(offsets).map(|(w, o)| w * o[d]).sum::<f64>()))
+        .collect())
+}
+
+fn add(a: Vec3, b: Vec3) -> Vec3 {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+
+fn flat(p: &[Vec3]) -> Vec<f32> {
+    p.iter().flatten().map(|&x| x as f32).collect()
+}
+
+/// (1, m, K, 3) -> (m, K, 3) f64.
+fn handles_array(t: &Tensor) -> Result<Array3<f64>> {
+    let (_, m, k, _) = t.dims4()?;
+    let v: Vec<f64> = t.flatten_all()?.to_vec1::<f32>()?.iter().map(|&x| x as f64).collect();
+    Array3::from_shape_vec((m, k, 3), v).map_err(|e| Error::Network(e.to_string()))
+}
+
+fn ranges_array(t: &Tensor) -> Result<Array2<f64>> {
+    let (_, m, _) = t.dims3()?;
+    let v: Vec<f64> = t.flatten_all()?.to_vec1::<f32>()?.iter().map(|&x| x as f64).collect();
+    Array2::from_shape_vec((m, 2), v).map_err(|e| Error::Network(e.to_string()))
+}

@@ -1,0 +1,188 @@
+//! The building blocks: a kernel-1 convolution as a matmul, BatchNorm with train and eval modes
+//! and a settable momentum, and the authors' conv -> BN -> ReLU unit.
+
+use super::params::{Kind, ParamStore};
+use crate::Result;
+use candle_core::{Tensor, Var, D};
+use std::cell::Cell;
+
+/// Training mode normalizes by batch statistics and updates the running ones; eval mode uses
+/// the running statistics (an affine map, deterministic).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mode {
+    Train,
+    Eval,
+}
+
+pub const BN_EPS: f64 = 1e-5;
+pub const BN_MOMENTUM: f64 = 0.1;
+
+/// A kernel-1 Conv1d (or a Linear): weight (out, in), bias (out).
+pub struct Linear {
+    pub weight: Var,
+    pub bias: Option<Var>,
+}
+
+impl Linear {
+    pub fn new(store: &mut ParamStore, name: &str, cin: usize, cout: usize, bias: bool) -> Result<Linear> {
+        let weight = store.uniform(&format!("{name}.weight"), &[cout, cin], cin)?;
+        let bias = if bias { Some(store.uniform(&format!("{name}.bias"), &[cout], cin)?) } else { None };
+        Ok(Linear { weight, bias })
+    }
+
+    pub fn out_dim(&self) -> usize {
+        self.weight.dims()[0]
+    }
+
+    /// x (rows, in) -> (rows, out).
+    pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
+        let y = x.matmul(&self.weight.t()?)?;
+        Ok(match &self.bias {
+            Some(b) => y.broadcast_add(b)?,
+            None => y,
+        })
+    }
+
+    /// Columns [start, start + len) of the weight: the part of the layer that sees those input
+    /// channels (for factoring a layer over a concatenation).
+    pub fn columns(&self, start: usize, len: usize) -> Result<Tensor> {
+        Ok(self.weight.narrow(1, start, len)?)
+    }
+}
+
+/// BatchNorm over the rows of (rows, channels), PyTorch semantics: biased variance to normalize,
+/// unbiased variance into the running average.
+pub struct BatchNorm {
+    pub weight: Var,
+    pub bias: Var,
+    pub running_mean: Var,
+    pub running_var: Var,
+    momentum: Cell<f64>,
+}
+
+impl BatchNorm {
+    pub fn new(store: &mut ParamStore, name: &str, channels: usize) -> Result<BatchNorm> {
+        Ok(BatchNorm {
+            weight: store.constant(&format!("{name}.weight"), channels, 1.0, Kind::Parameter)?,
+            bias: store.constant(&format!("{name}.bias"), channels, 0.0, Kind::Parameter)?,
+            running_mean: store.constant(&format!("{name}.running_mean"), channels, 0.0, Kind::Buffer)?,
+            running_var: store.constant(&format!("{name}.running_var"), channels, 1.0, Kind::Buffer)?,
+            momentum: Cell::new(BN_MOMENTUM),
+        })
+    }
+
+    /// The authors halve the momentum every 5 epochs (floor 0.01).
+    pub fn set_momentum(&self, m: f64) {
+        self.momentum.set(m);
+    }
+
+    pub fn forward(&self, x: &Tensor, mode: Mode) -> Result<Tensor> {
+        let (mean, var) = match mode {
+            Mode::Eval => (self.running_mean.as_tensor().clone(), self.running_var.as_tensor().clone()),
+            Mode::Train => {
+                let mean = x.mean(0)?;
+                let var = x.broadcast_sub(&mean)?.sqr()?.mean(0)?;
+                self.update_running(&mean.detach(), &var.detach(), x.dim(0)?)?;
+                (mean, var)
+            }
+        };
+        let scale = (var + BN_EPS)?.sqrt()?.recip()?.mul(self.weight.as_tensor())?;
+        Ok(x.broadcast_sub(&mean)?.broadcast_mul(&scale)?.broadcast_add(&self.bias)?)
+    }
+
+    /// Running update from batch statistics over `count` elements (biased variance given).
+    pub fn update_running(&self, mean: &Tensor, var: &Tensor, count: usize) -> Result<()> {
+        let m = self.momentum.get();
+        let unbiased = (var * (count as f64 / (count.max(2) - 1) as f64))?;
+        self.running_mean.set(&((self.running_mean.as_tensor() * (1.0 - m))? + (mean * m)?)?)?;
+        self.running_var.set(&((self.running_var.as_tensor() * (1.0 - m))? + (unbiased * m)?)?)?;
+        Ok(())
+    }
+
+    /// Eval mode as y = x * scale + shift, per channel.
+    pub fn eval_affine(&self) -> Result<(Vec<f32>, Vec<f32>)> {
+        let g = self.weight.as_tensor().to_vec1::<f32>()?;
+        let b = self.bias.as_tensor().to_vec1::<f32>()?;
+        let rm = self.running_mean.as_tensor().to_vec1::<f32>()?;
+        let rv = self.running_var.as_tensor().to_vec1::<f32>()?;
+        let scale: Vec<f32> = g.iter().zip(&rv).map(|(g, v)| g / (v + BN_EPS as f32).sqrt()).collect();
+        let shift = b.iter().zip(&rm).zip(&scale).map(|((b, m), s)| b - m * s).collect();
+        Ok((scale, shift))
+    }
+}
+
+/// The authors' unit: kernel-1 conv, then optionally BatchNorm, then optionally ReLU.
+pub struct Unit {
+    pub conv: Linear,
+    pub bn: Option<BatchNorm>,
+    pub relu: bool,
+}
+
+impl Unit {
+    /// conv `name`, BatchNorm `bn_name` when given.
+    pub fn new(store: &mut ParamStore, name: &str, bn_name: Option<&str>, cin: usize, cout: usize, relu: bool) -> Result<Unit> {
+        let conv = Linear::new(store, name, cin, cout, true)?;
+        let bn = bn_name.map(|b| BatchNorm::new(store, b, cout)).transpose()?;
+        Ok(Unit { conv, bn, relu })
+    }
+
+    pub fn forward(&self, x: &Tensor, mode: Mode) -> Result<Tensor> {
+        self.after_conv(&self.conv.forward(x)?, mode)
+    }
+
+    /// BN and ReLU on an already computed conv output (for factored first layers).
+    pub fn after_conv(&self, y: &Tensor, mode: Mode) -> Result<Tensor> {
+        let y = match &self.bn {
+            Some(bn) => bn.forward(y, mode)?,
+            None => y.clone(),
+        };
+        Ok(if self.relu { y.relu()? } else { y })
+    }
+
+    pub fn set_momentum(&self, m: f64) {
+        if let Some(bn) = &self.bn {
+            bn.set_momentum(m);
+        }
+    }
+}
+
+/// A chain of units.
+pub struct Mlp(pub Vec<Unit>);
+
+impl Mlp {
+    /// `spec`: (layer number, in, out, bn, relu) with names `{prefix}{number}` for the conv and
+    /// `bn{number}` for the BatchNorm: the authors' conv11/bn11... scheme.
+    pub fn new(store: &mut ParamStore, spec: &[(&str, &str, usize, usize, bool, bool)]) -> Result<Mlp> {
+        let units = spec
+            .iter()
+            .map(|&(conv, bn, cin, cout, has_bn, relu)| Unit::new(store, conv, has_bn.then_some(bn), cin, cout, relu))
+            .collect::<Result<_>>()?;
+        Ok(Mlp(units))
+    }
+
+    pub fn forward(&self, x: &Tensor, mode: Mode) -> Result<Tensor> {
+        self.0.iter().try_fold(x.clone(), |h, u| u.forward(&h, mode))
+    }
+
+    /// All units but the first, after the first's conv output `y` was computed by the caller.
+    pub fn forward_from_first_conv(&self, y: &Tensor, mode: Mode) -> Result<Tensor> {
+        let (first, rest) = self.0.split_first().ok_or_else(|| crate::Error::Network("empty MLP".into()))?;
+        let h = first.after_conv(y, mode)?;
+        rest.iter().try_fold(h, |h, u| u.forward(&h, mode))
+    }
+
+    pub fn set_momentum(&self, m: f64) {
+        self.0.iter().for_each(|u| u.set_momentum(m));
+    }
+}
+
+/// Max over dimension `dim` (PyTorch's `max(dim)[0]`; candle gives tied elements the full gradient).
+pub fn max_over(x: &Tensor, dim: usize) -> Result<Tensor> {
+    Ok(x.max(dim)?)
+}
+
+/// Row-wise L2 normalisation of the last dimension, no epsilon (as the authors).
+pub fn l2_normalize_last(x: &Tensor) -> Result<Tensor> {
+    let norm = x.sqr()?.sum_keepdim(D::Minus1)?.sqrt()?;
+    Ok(x.broadcast_div(&norm)?)
+}

@@ -1,0 +1,126 @@
+//! MetaHandleNet: per-point features -> per control point features (the pair block) -> the
+//! meta-handle basis (m x c x 3, each handle of unit norm) and each handle's coefficient range.
+
+use super::layers::{l2_normalize_last, Mlp, Mode};
+use super::pair::{PairBlock, PAIR_FEATURES};
+use super::pointnet::{PointFeatures, GLOBAL_FEATURES, POINT_FEATURES};
+use super::params::ParamStore;
+use crate::Result;
+use candle_core::Tensor;
+
+/// The authors scale the range head's output by 0.01.
+pub const RANGE_SCALE: f64 = 0.01;
+
+pub struct MetaHandleNet {
+    pub handles: usize,
+    pub point_mlp: Mlp,
+    pub pair: PairBlock,
+    pub basis_mlp: Mlp,
+    pub range_mlp: Mlp,
+}
+
+pub struct MetaHandles {
+    /// Per control point features f_k (B, K, 64).
+    pub features: Tensor,
+    /// (B, m, K, 3), each handle of unit norm over its K x 3 entries.
+    pub handles: Tensor,
+    /// (B, m, 2): [L_j, R_j], L_j = -0.01 max o0, R_j = 0.01 max o1 (nothing enforces L <= R).
+    pub ranges: Tensor,
+}
+
+impl MetaHandleNet {
+    pub fn new(store: &mut ParamStore, handles: usize) -> Result<MetaHandleNet> {
+        let f = PAIR_FEATURES;
+        Ok(MetaHandleNet {
+            handles,
+            point_mlp: Mlp::new(
+                store,
+                &[
+                    ("conv11", "bn11", POINT_FEATURES, 128, true, true),
+                    ("conv12", "bn12", 128, 64, true, true),
+                    ("conv13", "bn13", 64, f, true, true),
+                ],
+            )?,
+            pair: PairBlock::new(store)?,
+            basis_mlp: Mlp::new(
+                store,
+                &[
+                    ("conv31", "bn31", f + 3, 256, true, true),
+                    ("conv32", "bn32", 256, 512, true, true),
+                    ("conv33", "", 512, 3 * handles, false, false),
+                ],
+            )?,
+            range_mlp: Mlp::new(
+                store,
+                &[
+                    ("conv71", "bn71", f + 6, 32, true, true),
+                    ("conv72", "bn72", 32, 16, true, true),
+                    ("conv73", "", 16, 2, false, false),
+                ],
+            )?,
+        })
+    }
+
+    pub fn set_momentum(&self, m: f64) {
+        self.point_mlp.set_momentum(m);
+        self.pair.set_momentum(m);
+        self.basis_mlp.set_momentum(m);
+        self.range_mlp.set_momentum(m);
+    }
+
+    /// Per-point features D (B, N, 64). conv11 sees [xyz, global tiled, out1..out5]: computed as
+    /// a sum of one matmul per piece, the global piece once per shape and broadcast.
+    pub fn point_features(&self, feats: &PointFeatures, mode: Mode) -> Result<Tensor> {
+        let conv11 = &self.point_mlp.0[0].conv;
+        let (b, _) = feats.global.dims2()?;
+        let rows = feats.layers[0].dim(0)?;
+        let n = rows / b.max(1);
+        let mut y = feats.layers[0].matmul(&conv11.columns(0, 3)?.t()?)?;
+        let mut start = 3 + GLOBAL_FEATURES;
+        for layer in &feats.layers[1..] {
+            let width = layer.dim(1)?;
+            y = (y + layer.matmul(&conv11.columns(start, width)?.t()?)?)?;
+            start += width;
+        }
+        let mut g = feats.global.matmul(&conv11.columns(3, GLOBAL_FEATURES)?.t()?)?;
+        if let Some(bias) = &conv11.bias {
+            g = g.broadcast_add(bias)?;
+        }
+        let y = y.reshape((b, n, 128))?.broadcast_add(&g.unsqueeze(1)?)?.reshape((b * n, 128))?;
+        Ok(self.point_mlp.forward_from_first_conv(&y, mode)?.reshape((b, n, PAIR_FEATURES))?)
+    }
+
+    /// w (B, N, K), control points (B, K, 3).
+    pub fn forward(&self, feats: &PointFeatures, w: &Tensor, key: &Tensor, mode: Mode) -> Result<MetaHandles> {
+        let d = self.point_features(feats, mode)?;
+        let features = self.pair.forward(&d, w, key, mode)?;
+        self.heads(&features, key, mode)
+    }
+
+    /// The basis and range heads on the per control point features (B, K, 64).
+    pub fn heads(&self, features: &Tensor, key: &Tensor, mode: Mode) -> Result<MetaHandles> {
+        let (b, k, f) = features.dims3()?;
+        let m = self.handles;
+        let x = Tensor::cat(&[features, key], 2)?.reshape((b * k, f + 3))?;
+        // conv33's channel d * m + j of point k is coordinate d of handle j (the authors'
+        // view(B, 3K, m)).
+        let raw = self.basis_mlp.forward(&x, mode)?.reshape((b, k, 3, m))?.permute((0, 3, 1, 2))?;
+        let handles = l2_normalize_last(&raw.reshape((b, m, k * 3))?)?.reshape((b, m, k, 3))?;
+        let r_in = Tensor::cat(&[&over_handles(features, m)?, &over_handles(key, m)?, &handles], 3)?.reshape((b * m * k, f + 6))?;
+        let r = (self.range_mlp.forward(&r_in, mode)?.reshape((b, m, k, 2))?.max(2)? * RANGE_SCALE)?;
+        let ranges = Tensor::cat(&[&r.narrow(2, 0, 1)?.neg()?, &r.narrow(2, 1, 1)?], 2)?;
+        Ok(MetaHandles { features: features.clone(), handles, ranges })
+    }
+}
+
+/// Broadcast per control point channels (B, K, w) over the m handles: (B, m, K, w).
+pub fn over_handles(t: &Tensor, m: usize) -> Result<Tensor> {
+    let (b, k, w) = t.dims3()?;
+    Ok(t.unsqueeze(1)?.broadcast_as((b, m, k, w))?)
+}
+
+/// Sum of a over the handles: (B, m) x (B, m, K, 3) -> (B, K, 3).
+pub fn combine(a: &Tensor, handles: &Tensor) -> Result<Tensor> {
+    let (b, m, k, _) = handles.dims4()?;
+    Ok(a.reshape((b, 1, m))?.matmul(&handles.reshape((b, m, k * 3))?.contiguous()?)?.reshape((b, k, 3))?)
+}

@@ -1,0 +1,39 @@
+//! The three networks of DeepMetaHandles (CVPR 2021) in candle, with the authors' architecture
+//! (reference-brief.md, section 3): the PointNet encoder, MetaHandleNet (meta-handles and their
+//! coefficient ranges), DeformNet (coefficients that fit a source to a target) and the
+//! discriminator; model files; and a fused inference path for one shape on the CPU.
+//!
+//! Layout: tensors are channel-last, (rows, channels), so the authors' kernel-1 Conv1d layers
+//! are matmuls against the weight (out, in) and BatchNorm reduces over rows. Networks are f32,
+//! geometry f64: callers convert at the boundary (inference.rs does).
+
+pub mod deform_net;
+pub mod discriminator;
+pub mod fast;
+pub mod generator;
+pub mod inference;
+pub mod layers;
+pub mod metahandle_net;
+pub mod model_file;
+pub mod pair;
+pub mod params;
+pub mod pointnet;
+pub mod torch_import;
+
+pub use generator::{Generator, GeneratorConfig, GeneratorOutput};
+pub use inference::{FitResult, HandlesResult, Model, ShapeInput};
+pub use layers::Mode;
+pub use model_file::{ModelMetadata, FORMAT_VERSION};
+
+use crate::Error;
+
+/// Tensor failures inside the networks are bugs or resource exhaustion, not user errors: they
+/// are reported with candle's message.
+impl From<candle_core::Error> for Error {
+    fn from(e: candle_core::Error) -> Self {
+        Error::Network(e.to_string())
+    }
+}
+
+#[cfg(test)]
+mod tests;

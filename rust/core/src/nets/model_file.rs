@@ -1,0 +1,195 @@
+//! Model files: safetensors holding the generator's tensors under the authors' names (conv
+//! weights as (out, in)), with metadata that says what the model is and how it was made.
+//! Loading validates everything before a network is built from it: a wrong, truncated or
+//! foreign file is an error that says which, never a panic.
+
+use super::generator::{Generator, GeneratorConfig};
+use crate::{Error, Result};
+use candle_core::safetensors::Load;
+use candle_core::{DType, Device, Tensor};
+use safetensors::SafeTensors;
+use std::collections::{BTreeMap, HashMap};
+use std::path::Path;
+
+/// Marks a metahandles model among safetensors files.
+pub const FORMAT: &str = "metahandles-model";
+/// Bumped when the layout of the tensors or the meaning of a field changes.
+pub const FORMAT_VERSION: u32 = 1;
+/// The frame the networks see (DESIGN.md, conventions).
+pub const FRAME: &str = "z-up, x-mirror-symmetric, unit-sphere";
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelMetadata {
+    /// What the model was trained on, e.g. "chair".
+    pub category: String,
+    pub control_points: usize,
+    pub handles: usize,
+    /// Surface samples per shape in training (p).
+    pub points: usize,
+    pub frame: String,
+    pub training_data: String,
+    pub training_command: String,
+    /// Evaluation results, JSON.
+    pub metrics: String,
+    pub created: String,
+    /// Any other key, kept as is.
+    pub extra: BTreeMap<String, String>,
+}
+
+impl Default for ModelMetadata {
+    fn default() -> Self {
+        ModelMetadata {
+            category: "untrained".into(),
+            control_points: crate::weights::DEFAULT_CONTROL_POINTS,
+            handles: 15,
+            points: crate::weights::DEFAULT_SAMPLE_POINTS,
+            frame: FRAME.into(),
+            training_data: String::new(),
+            training_command: String::new(),
+            metrics: "{}".into(),
+            created: String::new(),
+            extra: BTreeMap::new(),
+        }
+    }
+}
+
+const KNOWN: [&str; 11] = [
+    "format",
+    "format_version",
+    "category",
+    "control_points",
+    "handles",
+    "points",
+    "frame",
+    "training_data",
+    "training_command",
+    "metrics",
+    "created",
+];
+
+impl ModelMetadata {
+    pub fn config(&self) -> GeneratorConfig {
+        GeneratorConfig { control_points: self.control_points, handles: self.handles }
+    }
+
+    pub fn to_map(&self) -> HashMap<String, String> {
+        let mut m: HashMap<String, String> = self.extra.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
+        for (k, v) in [
+            ("format", FORMAT.to_string()),
+            ("format_version", FORMAT_VERSION.to_string()),
+            ("category", self.category.clone()),
+            ("control_points", self.control_points.to_string()),
+            ("handles", self.handles.to_string()),
+            ("points", self.points.to_string()),
+            ("frame", self.frame.clone()),
+            ("training_data", self.training_data.clone()),
+            ("training_command", self.training_command.clone()),
+            ("metrics", self.metrics.clone()),
+            ("created", self.created.clone()),
+        ] {
+            m.insert(k.into(), v);
+        }
+        m
+    }
+
+    /// From a file's metadata; `path` is for messages.
+    pub fn from_map(m: &HashMap<String, String>, path: &Path) -> Result<ModelMetadata> {
+        let bad = |message: String| Error::Model { path: path.display().to_string(), message };
+        match m.get("format").map(String::as_str) {
+            Some(FORMAT) => {}
+            Some(other) => return Err(bad(format!("its format is {other:?}, not {FORMAT:?}"))),
+            None => return Err(bad("a safetensors file without metahandles metadata (no \"format\" key)".into())),
+        }
+        let number = |key: &str| -> Result<usize> {
+            let v = m.get(key).ok_or_else(|| bad(format!("metadata has no {key:?}")))?;
+            v.parse::<usize>().map_err(|_| bad(format!("metadata {key:?} is {v:?}, not a count")))
+        };
+        let version = number("format_version")?;
+        if version as u64 > FORMAT_VERSION as u64 || version == 0 {
+            return Err(bad(format!(
+                "format version {version}; this metahandles reads version {FORMAT_VERSION} (a newer metahandles wrote it?)"
+            )));
+        }
+        let text = |key: &str| m.get(key).cloned().unwrap_or_default();
+        let meta = ModelMetadata {
+            category: text("category"),
+            control_points: number("control_points")?,
+            handles: number("handles")?,
+            points: number("points")?,
+            frame: text("frame"),
+            training_data: text("training_data"),
+            training_command: text("training_command"),
+            metrics: text("metrics"),
+            created: text("created"),
+            extra: m.iter().filter(|(k, _)| !KNOWN.contains(&k.as_str())).map(|(k, v)| (k.clone(), v.clone())).collect(),
+        };
+        if meta.handles == 0 || meta.control_points == 0 {
+            return Err(bad("metadata says 0 handles or 0 control points".into()));
+        }
+        if meta.frame != FRAME {
+            return Err(bad(format!("its frame is {:?}; this metahandles uses {FRAME:?}", meta.frame)));
+        }
+        Ok(meta)
+    }
+}
+
+/// Writes the generator's tensors and the metadata (whose handle count must match).
+pub fn save(path: &Path, generator: &Generator, meta: &ModelMetadata) -> Result<()> {
+    if meta.handles != generator.config.handles || meta.control_points != generator.config.control_points {
+        return Err(Error::InvalidArgument(format!(
+            "metadata says {} handles and {} control points, the network has {} and {}",
+            meta.handles, meta.control_points, generator.config.handles, generator.config.control_points
+        )));
+    }
+    let tensors: Vec<(String, Tensor)> =
+        generator.store.entries().iter().map(|e| (e.name.clone(), e.var.as_tensor().clone())).collect();
+    safetensors::serialize_to_file(tensors, Some(meta.to_map()), path).map_err(|e| match e {
+        safetensors::SafeTensorError::IoError(io) => Error::io(path, io),
+        other => Error::Network(format!("cannot write {}: {other}", path.display())),
+    })
+}
+
+/// Reads and validates a model file.
+pub fn load(path: &Path, device: &Device) -> Result<(Generator, ModelMetadata)> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    load_bytes(&bytes, path, device)
+}
+
+pub fn load_bytes(bytes: &[u8], path: &Path, device: &Device) -> Result<(Generator, ModelMetadata)> {
+    let bad = |message: String| Error::Model { path: path.display().to_string(), message };
+    let (_, header) = SafeTensors::read_metadata(bytes).map_err(|e| bad(format!("not a safetensors file ({e})")))?;
+    let map = header.metadata().clone().unwrap_or_default();
+    let meta = ModelMetadata::from_map(&map, path)?;
+    let st = SafeTensors::deserialize(bytes).map_err(|e| bad(format!("damaged or truncated ({e})")))?;
+    let generator = Generator::new(meta.config(), 0, device)?;
+    let mut expected = std::collections::HashSet::new();
+    for e in generator.store.entries() {
+        expected.insert(e.name.as_str());
+        let view = st.tensor(&e.name).map_err(|_| bad(format!("tensor {} is missing", e.name)))?;
+        let t = view.load(device).map_err(|err| bad(format!("tensor {}: {err}", e.name)))?;
+        check_tensor(&e.name, &t, e.var.dims()).map_err(bad)?;
+        if e.name.ends_with("running_var") && t.flatten_all()?.to_vec1::<f32>()?.iter().any(|&v| v < 0.0) {
+            return Err(bad(format!("tensor {} holds a negative variance", e.name)));
+        }
+        e.var.set(&t)?;
+    }
+    if let Some(extra) = st.names().into_iter().find(|n| !expected.contains(n)) {
+        return Err(bad(format!("unexpected tensor {extra} (a different network?)")));
+    }
+    Ok((generator, meta))
+}
+
+/// dtype f32, the network's shape, finite values.
+pub fn check_tensor(name: &str, t: &Tensor, dims: &[usize]) -> std::result::Result<(), String> {
+    if t.dtype() != DType::F32 {
+        return Err(format!("tensor {name} is {:?}, expected f32", t.dtype()));
+    }
+    if t.dims() != dims {
+        return Err(format!("tensor {name} has shape {:?}, the network needs {dims:?}", t.dims()));
+    }
+    let finite = t.flatten_all().and_then(|f| f.to_vec1::<f32>()).map_err(|e| e.to_string())?.iter().all(|x| x.is_finite());
+    if !finite {
+        return Err(format!("tensor {name} holds NaN or infinite values"));
+    }
+    Ok(())
+}

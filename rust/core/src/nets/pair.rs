@@ -1,0 +1,630 @@
+//! MetaHandleNet's pair block, the memory and time hot spot of the networks: for every control
+//! point k and surface point n, the authors concatenate [D_n (64), w_nk (1), c_k (3)] into a
+//! (B*K, 68, N) tensor, apply conv21 -> BN -> ReLU -> conv22 -> BN and max-pool over N.
+//!
+//! Here the first layer is factored exactly, W_D D_n + w_w w_nk + (W_c c_k + b): a per-point
+//! term U (B, N, 64), a per-control-point term V (B, K, 64) and the column v = w_w, broadcast.
+//! The rest runs as one custom op that streams over (b, k) and never holds B*K*N*64 values:
+//! - BN21's batch statistics have a closed form in U, V, v and w (no pass over the pairs).
+//! - BN22 is a per-channel affine map, monotone, so its max over N is the affine image of the
+//!   max (or, for a negative scale, the min) of conv22's output: the forward pass keeps max,
+//!   min, their rows, and streaming moments for BN22's batch statistics.
+//! - The backward pass recomputes each (b, k) block and accumulates every sum the gradient
+//!   needs (including those through the batch statistics) in the same single pass.
+//! Gradients reach U, V and the block's parameters; w (the weights W_pc, data) gets none.
+
+use super::layers::{BatchNorm, Linear, Mode, BN_EPS};
+use super::fast::{matmul, Mat};
+use super::params::ParamStore;
+use crate::{Error, Result};
+use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};
+use rayon::prelude::*;
+use std::sync::{Arc, Mutex};
+
+/// Channels of the point features D and of both pair layers.
+pub const PAIR_FEATURES: usize = 64;
+
+pub struct PairBlock {
+    pub conv21: Linear,
+    pub bn21: BatchNorm,
+    pub conv22: Linear,
+    pub bn22: BatchNorm,
+}
+
+impl PairBlock {
+    pub fn new(store: &mut ParamStore) -> Result<PairBlock> {
+        let f = PAIR_FEATURES;
+        Ok(PairBlock {
+            conv21: Linear::new(store, "conv21", f + 4, f, true)?,
+            bn21: BatchNorm::new(store, "bn21", f)?,
+            conv22: Linear::new(store, "conv22", f, f, true)?,
+            bn22: BatchNorm::new(store, "bn22", f)?,
+        })
+    }
+
+    pub fn set_momentum(&self, m: f64) {
+        self.bn21.set_momentum(m);
+        self.bn22.set_momentum(m);
+    }
+
+    /// The two factored terms of conv21: U = W_D D (B, N, 64), V = W_c c + b (B, K, 64).
+    fn factored(&self, d: &Tensor, key: &Tensor) -> Result<(Tensor, Tensor)> {
+        let f = PAIR_FEATURES;
+        let (b, n, _) = d.dims3()?;
+        let k = key.dim(1)?;
+        let u = d.reshape((b * n, f))?.matmul(&self.conv21.columns(0, f)?.t()?)?.reshape((b, n, f))?;
+        let mut v = key.reshape((b * k, 3))?.matmul(&self.conv21.columns(f + 1, 3)?.t()?)?;
+        if let Some(bias) = &self.conv21.bias {
+            v = v.broadcast_add(bias)?;
+        }
+        Ok((u, v.reshape((b, k, f))?))
+    }
+
+    /// D (B, N, 64), w (B, N, K), control points (B, K, 3) -> per control point features (B, K, 64).
+    pub fn forward(&self, d: &Tensor, w: &Tensor, key: &Tensor, mode: Mode) -> Result<Tensor> {
+        let (b, n, k) = w.dims3()?;
+        if d.dims3()? != (b, n, PAIR_FEATURES) || key.dims3()? != (b, k, 3) {
+            return Err(Error::Network(format!(
+                "pair block: D {:?}, w {:?}, control points {:?} do not agree",
+                d.dims(),
+                w.dims(),
+                key.dims()
+            )));
+        }
+        let (u, v) = self.factored(d, key)?;
+        let packed = Tensor::cat(
+            &[
+                &self.conv21.columns(PAIR_FEATURES, 1)?.flatten_all()?,
+                self.bn21.weight.as_tensor(),
+                self.bn21.bias.as_tensor(),
+                &self.conv22.weight.flatten_all()?,
+                self.conv22.bias.as_ref().ok_or_else(|| Error::Network("conv22 has no bias".into()))?.as_tensor(),
+                self.bn22.weight.as_tensor(),
+                self.bn22.bias.as_tensor(),
+            ],
+            0,
+        )?;
+        // The op walks w per (b, k): transpose it once so each walk is contiguous.
+        let wt = w.transpose(1, 2)?.contiguous()?.flatten_all()?.to_vec1::<f32>()?;
+        let running = match mode {
+            Mode::Train => None,
+            Mode::Eval => Some(Running {
+                mean1: self.bn21.running_mean.as_tensor().to_vec1()?,
+                var1: self.bn21.running_var.as_tensor().to_vec1()?,
+                mean2: self.bn22.running_mean.as_tensor().to_vec1()?,
+                var2: self.bn22.running_var.as_tensor().to_vec1()?,
+            }),
+        };
+        let saved = Arc::new(Mutex::new(None));
+        let op = PairOp { dims: Dims { b, n, k, c: PAIR_FEATURES }, wt, running, saved: saved.clone() };
+        let out = u.contiguous()?.apply_op3_arc(&v.contiguous()?, &packed.contiguous()?, Arc::new(Box::new(op)))?;
+        if mode == Mode::Train {
+            let guard = saved.lock().map_err(|_| Error::Network("pair block state poisoned".into()))?;
+            let s = guard.as_ref().ok_or_else(|| Error::Network("pair block ran no forward pass".into()))?;
+            let dev = out.device();
+            let count = b * k * n;
+            self.bn21.update_running(&Tensor::new(s.mean1.as_slice(), dev)?, &Tensor::new(s.var1.as_slice(), dev)?, count)?;
+            self.bn22.update_running(&Tensor::new(s.mean2.as_slice(), dev)?, &Tensor::new(s.var2.as_slice(), dev)?, count)?;
+        }
+        Ok(out)
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Dims {
+    b: usize,
+    n: usize,
+    k: usize,
+    c: usize,
+}
+
+impl Dims {
+    fn count(&self) -> f64 {
+        (self.b * self.k * self.n) as f64
+    }
+}
+
+/// Eval mode: BN21 and BN22 running statistics.
+struct Running {
+    mean1: Vec<f32>,
+    var1: Vec<f32>,
+    mean2: Vec<f32>,
+    var2: Vec<f32>,
+}
+
+/// What the forward pass leaves for the backward pass and the running-statistics update.
+struct Saved {
+    train: bool,
+    /// Batch (train) or running (eval) statistics; variances biased.
+    mean1: Vec<f32>,
+    var1: Vec<f32>,
+    mean2: Vec<f32>,
+    var2: Vec<f32>,
+    /// Per (b, k, channel): the row of conv22's output that the max picked, and its normalized value.
+    rows: Vec<u32>,
+    xhat2: Vec<f32>,
+}
+
+struct PairOp {
+    dims: Dims,
+    /// w transposed, (B, K, N).
+    wt: Vec<f32>,
+    running: Option<Running>,
+    saved: Arc<Mutex<Option<Saved>>>,
+}
+
+/// The packed parameters: [v, gamma1, beta1, W2 (c x c, out x in), b2, gamma2, beta2].
+struct Packed<'a> {
+    v: &'a [f32],
+    g1: &'a [f32],
+    beta1: &'a [f32],
+    w2: &'a [f32],
+    b2: &'a [f32],
+    g2: &'a [f32],
+    beta2: &'a [f32],
+}
+
+fn packed_len(c: usize) -> usize {
+    6 * c + c * c
+}
+
+impl<'a> Packed<'a> {
+    fn new(p: &'a [f32], c: usize) -> Result<Packed<'a>> {
+        if p.len() != packed_len(c) {
+            return Err(Error::Network(format!("pair block: {} packed parameters, expected {}", p.len(), packed_len(c))));
+        }
+        let (v, r) = p.split_at(c);
+        let (g1, r) = r.split_at(c);
+        let (beta1, r) = r.split_at(c);
+        let (w2, r) = r.split_at(c * c);
+        let (b2, r) = r.split_at(c);
+        let (g2, beta2) = r.split_at(c);
+        Ok(Packed { v, g1, beta1, w2, b2, g2, beta2 })
+    }
+}
+
+fn slice<'a>(s: &'a CpuStorage, l: &Layout, len: usize, what: &str) -> candle_core::Result<&'a [f32]> {
+    let data = match s {
+        CpuStorage::F32(v) => v.as_slice(),
+        _ => candle_core::bail!("pair block: {what} must be f32"),
+    };
+    match l.contiguous_offsets() {
+        Some((a, b)) if b - a == len => Ok(&data[a..b]),
+        _ => candle_core::bail!("pair block: {what} must be contiguous with {len} values, has shape {:?}", l.dims()),
+    }
+}
+
+fn err(e: Error) -> candle_core::Error {
+    candle_core::Error::Msg(e.to_string())
+}
+
+/// Sums over one shape of the factored first layer, for closed-form statistics.
+struct ShapeSums {
+    /// Row sums of w over k (N) and over n (K).
+    w_n: Vec<f64>,
+    w_k: Vec<f64>,
+    /// Per channel: sum over n of U, U^2, U * w_n; over k of V, V^2, V * w_k.
+    su: Vec<f64>,
+    su2: Vec<f64>,
+    suw: Vec<f64>,
+    sv: Vec<f64>,
+    sv2: Vec<f64>,
+    svw: Vec<f64>,
+    sw: f64,
+    sw2: f64,
+}
+
+fn shape_sums(u: &[f32], v: &[f32], wt: &[f32], d: Dims) -> ShapeSums {
+    let (n, k, c) = (d.n, d.k, d.c);
+    let mut w_n = vec![0.0; n];
+    let mut w_k = vec![0.0; k];
+    let (mut sw, mut sw2) = (0.0, 0.0);
+    for kk in 0..k {
+        for (nn, &x) in wt[kk * n..(kk + 1) * n].iter().enumerate() {
+            let x = x as f64;
+            w_n[nn] += x;
+            w_k[kk] += x;
+            sw += x;
+            sw2 += x * x;
+        }
+    }
+    let (mut su, mut su2, mut suw) = (vec![0.0; c], vec![0.0; c], vec![0.0; c]);
+    for (row, &wn) in u.chunks_exact(c).zip(&w_n) {
+        for j in 0..c {
+            let x = row[j] as f64;
+            su[j] += x;
+            su2[j] += x * x;
+            suw[j] += x * wn;
+        }
+    }
+    let (mut sv, mut sv2, mut svw) = (vec![0.0; c], vec![0.0; c], vec![0.0; c]);
+    for (row, &wk) in v.chunks_exact(c).zip(&w_k) {
+        for j in 0..c {
+            let x = row[j] as f64;
+            sv[j] += x;
+            sv2[j] += x * x;
+            svw[j] += x * wk;
+        }
+    }
+    ShapeSums { w_n, w_k, su, su2, suw, sv, sv2, svw, sw, sw2 }
+}
+
+/// Mean and biased variance of h = U_n + w_nk v + V_k over all (b, k, n), in closed form.
+fn first_layer_stats(sums: &[ShapeSums], v: &[f32], d: Dims) -> (Vec<f64>, Vec<f64>) {
+    let (n, k) = (d.n as f64, d.k as f64);
+    let mut mean = vec![0.0; d.c];
+    let mut var = vec![0.0; d.c];
+    for j in 0..d.c {
+        let vj = v[j] as f64;
+        let (mut s, mut s2) = (0.0, 0.0);
+        for t in sums {
+            s += k * t.su[j] + n * t.sv[j] + vj * t.sw;
+            s2 += k * t.su2[j]
+                + n * t.sv2[j]
+                + vj * vj * t.sw2
+                + 2.0 * t.su[j] * t.sv[j]
+                + 2.0 * vj * (t.suw[j] + t.svw[j]);
+        }
+        mean[j] = s / d.count();
+        var[j] = (s2 / d.count() - mean[j] * mean[j]).max(0.0);
+    }
+    (mean, var)
+}
+
+/// The per-block buffers of one worker.
+struct Scratch {
+    /// Pre-activation of BN21's output (N x c) and ReLU of it.
+    z: Vec<f32>,
+    a: Vec<f32>,
+    /// conv22's output (N x c).
+    h: Vec<f32>,
+}
+
+impl Scratch {
+    fn new(d: Dims) -> Scratch {
+        Scratch { z: vec![0.0; d.n * d.c], a: vec![0.0; d.n * d.c], h: vec![0.0; d.n * d.c] }
+    }
+}
+
+/// BN21 folded into the first layer: z = s1 (U + w v + V) + t1.
+struct Folded {
+    s1: Vec<f32>,
+    t1: Vec<f32>,
+}
+
+/// One (b, k) block: z, a = ReLU(z), h = a W2^T + b2 into the scratch.
+#[allow(clippy::too_many_arguments)]
+fn block(u: &[f32], v_row: &[f32], w_col: &[f32], p: &Packed<'_>, f: &Folded, d: Dims, s: &mut Scratch) -> Result<()> {
+    let c = d.c;
+    let base: Vec<f32> = (0..c).map(|j| f.s1[j] * v_row[j] + f.t1[j]).collect();
+    let sv: Vec<f32> = (0..c).map(|j| f.s1[j] * p.v[j]).collect();
+    for ((zr, ar), (ur, &w)) in s.z.chunks_exact_mut(c).zip(s.a.chunks_exact_mut(c)).zip(u.chunks_exact(c).zip(w_col)) {
+        for j in 0..c {
+            let z = f.s1[j] * ur[j] + w * sv[j] + base[j];
+            zr[j] = z;
+            ar[j] = z.max(0.0);
+        }
+    }
+    for hr in s.h.chunks_exact_mut(c) {
+        hr.copy_from_slice(p.b2);
+    }
+    matmul(&mut s.h, d.n, c, c, Mat::rows(&s.a, c), Mat::transposed(p.w2, c), true, 1)
+}
+
+/// Forward statistics of one block: per channel max, argmax, min, argmin, mean, sum of squared
+/// deviations.
+struct BlockStats {
+    max: Vec<f32>,
+    arg_max: Vec<u32>,
+    min: Vec<f32>,
+    arg_min: Vec<u32>,
+    mean: Vec<f64>,
+    m2: Vec<f64>,
+}
+
+fn block_stats(h: &[f32], d: Dims) -> BlockStats {
+    let c = d.c;
+    let mut st = BlockStats {
+        max: vec![f32::NEG_INFINITY; c],
+        arg_max: vec![0; c],
+        min: vec![f32::INFINITY; c],
+        arg_min: vec![0; c],
+        mean: vec![0.0; c],
+        m2: vec![0.0; c],
+    };
+    for (i, row) in h.chunks_exact(c).enumerate() {
+        for j in 0..c {
+            let x = row[j];
+            // first index on ties, as PyTorch's max
+            if x > st.max[j] {
+                st.max[j] = x;
+                st.arg_max[j] = i as u32;
+            }
+            if x < st.min[j] {
+                st.min[j] = x;
+                st.arg_min[j] = i as u32;
+            }
+            st.mean[j] += x as f64;
+        }
+    }
+    let n = d.n as f64;
+    st.mean.iter_mut().for_each(|m| *m /= n);
+    for row in h.chunks_exact(c) {
+        for j in 0..c {
+            let e = row[j] as f64 - st.mean[j];
+            st.m2[j] += e * e;
+        }
+    }
+    st
+}
+
+fn inv_std(var: &[f32]) -> Vec<f32> {
+    var.iter().map(|&v| 1.0 / (v as f64 + BN_EPS).sqrt() as f32).collect()
+}
+
+impl PairOp {
+    fn inputs<'a>(&self, u: &'a [f32], v: &'a [f32], b: usize) -> (&'a [f32], &'a [f32], &[f32]) {
+        let d = self.dims;
+        (
+            &u[b * d.n * d.c..(b + 1) * d.n * d.c],
+            &v[b * d.k * d.c..(b + 1) * d.k * d.c],
+            &self.wt[b * d.k * d.n..(b + 1) * d.k * d.n],
+        )
+    }
+
+    fn forward(&self, u: &[f32], v: &[f32], p: &Packed<'_>) -> Result<Vec<f32>> {
+        let d = self.dims;
+        let (b, k, c) = (d.b, d.k, d.c);
+        let (mean1, var1) = match &self.running {
+            Some(r) => (r.mean1.clone(), r.var1.clone()),
+            None => {
+                let sums: Vec<ShapeSums> = (0..b)
+                    .into_par_iter()
+                    .map(|bb| {
+                        let (u, v, w) = self.inputs(u, v, bb);
+                        shape_sums(u, v, w, d)
+                    })
+                    .collect();
+                let (m, s) = first_layer_stats(&sums, p.v, d);
+                (m.iter().map(|&x| x as f32).collect(), s.iter().map(|&x| x as f32).collect::<Vec<f32>>())
+            }
+        };
+        let folded = fold(&mean1, &var1, p);
+        let stats: Vec<BlockStats> = (0..b * k)
+            .into_par_iter()
+            .map_init(
+                || Scratch::new(d),
+                |s, bk| {
+                    let (u, v, w) = self.inputs(u, v, bk / k);
+                    let kk = bk % k;
+                    block(u, &v[kk * c..(kk + 1) * c], &w[kk * d.n..(kk + 1) * d.n], p, &folded, d, s)?;
+                    Ok(block_stats(&s.h, d))
+                },
+            )
+            .collect::<Result<_>>()?;
+        let (mean2, var2) = match &self.running {
+            Some(r) => (r.mean2.clone(), r.var2.clone()),
+            None => {
+                // Chan et al.: combine per-block means and squared deviations (equal counts).
+                let nb = stats.len() as f64;
+                let mut mean = vec![0.0f64; c];
+                let mut m2 = vec![0.0f64; c];
+                for s in &stats {
+                    for j in 0..c {
+                        mean[j] += s.mean[j] / nb;
+                    }
+                }
+                for s in &stats {
+                    for j in 0..c {
+                        let e = s.mean[j] - mean[j];
+                        m2[j] += s.m2[j] + d.n as f64 * e * e;
+                    }
+                }
+                (mean.iter().map(|&x| x as f32).collect(), m2.iter().map(|&x| (x / d.count()) as f32).collect())
+            }
+        };
+        let inv2 = inv_std(&var2);
+        let mut out = vec![0.0f32; b * k * c];
+        let mut rows = vec![0u32; b * k * c];
+        let mut xhat2 = vec![0.0f32; b * k * c];
+        for (bk, s) in stats.iter().enumerate() {
+            for j in 0..c {
+                let scale = p.g2[j] * inv2[j];
+                let (x, row) = if scale >= 0.0 { (s.max[j], s.arg_max[j]) } else { (s.min[j], s.arg_min[j]) };
+                let xh = (x - mean2[j]) * inv2[j];
+                out[bk * c + j] = p.g2[j] * xh + p.beta2[j];
+                rows[bk * c + j] = row;
+                xhat2[bk * c + j] = xh;
+            }
+        }
+        let saved = Saved { train: self.running.is_none(), mean1, var1, mean2, var2, rows, xhat2 };
+        *self.saved.lock().map_err(|_| Error::Network("pair block state poisoned".into()))? = Some(saved);
+        Ok(out)
+    }
+
+    fn backward(&self, u: &[f32], v: &[f32], p: &Packed<'_>, grad: &[f32]) -> Result<(Vec<f32>, Vec<f32>, Vec<f32>)> {
+        let d = self.dims;
+        let (b, n, k, c) = (d.b, d.n, d.k, d.c);
+        let guard = self.saved.lock().map_err(|_| Error::Network("pair block state poisoned".into()))?;
+        let s = guard.as_ref().ok_or_else(|| Error::Network("pair block: backward before forward".into()))?;
+        let m = d.count() as f32;
+        let folded = fold(&s.mean1, &s.var1, p);
+        let inv1 = inv_std(&s.var1);
+        let inv2 = inv_std(&s.var2);
+        // BN22: the output's gradient lands on one row per (b, k, channel).
+        let mut dg2 = vec![0.0f32; c];
+        let mut db2n = vec![0.0f32; c];
+        for (i, &g) in grad.iter().enumerate() {
+            dg2[i % c] += g * s.xhat2[i];
+            db2n[i % c] += g;
+        }
+        // Through the batch statistics (train): every row gets -scale (mean g + xhat mean g xhat).
+        let (a2, c2): (Vec<f32>, Vec<f32>) = if s.train {
+            (db2n.iter().map(|x| x / m).collect(), dg2.iter().map(|x| x / m).collect())
+        } else {
+            (vec![0.0; c], vec![0.0; c])
+        };
+        let scale2: Vec<f32> = (0..c).map(|j| p.g2[j] * inv2[j]).collect();
+
+        struct Part {
+            gu: Vec<f32>,
+            gv: Vec<f32>,
+            gw: Vec<f64>,
+            dw2: Vec<f32>,
+            db2: Vec<f64>,
+            dg1: Vec<f64>,
+            db1: Vec<f64>,
+        }
+        let parts: Vec<Part> = (0..b)
+            .into_par_iter()
+            .map(|bb| -> Result<Part> {
+                let (ub, vb, wb) = self.inputs(u, v, bb);
+                let mut sc = Scratch::new(d);
+                let mut dh = vec![0.0f32; n * c];
+                let mut da = vec![0.0f32; n * c];
+                let mut part = Part {
+                    gu: vec![0.0; n * c],
+                    gv: vec![0.0; k * c],
+                    gw: vec![0.0; c],
+                    dw2: vec![0.0; c * c],
+                    db2: vec![0.0; c],
+                    dg1: vec![0.0; c],
+                    db1: vec![0.0; c],
+                };
+                for kk in 0..k {
+                    let (v_row, w_col) = (&vb[kk * c..(kk + 1) * c], &wb[kk * n..(kk + 1) * n]);
+                    block(ub, v_row, w_col, p, &folded, d, &mut sc)?;
+                    for (dr, hr) in dh.chunks_exact_mut(c).zip(sc.h.chunks_exact(c)) {
+                        for j in 0..c {
+                            dr[j] = -scale2[j] * (a2[j] + (hr[j] - s.mean2[j]) * inv2[j] * c2[j]);
+                        }
+                    }
+                    let o = (bb * k + kk) * c;
+                    for j in 0..c {
+                        dh[s.rows[o + j] as usize * c + j] += scale2[j] * grad[o + j];
+                    }
+                    for dr in dh.chunks_exact(c) {
+                        for j in 0..c {
+                            part.db2[j] += dr[j] as f64;
+                        }
+                    }
+                    // dW2 (out x in) += dh^T a ; da = dh W2
+                    matmul(&mut part.dw2, c, c, n, Mat::transposed(&dh, c), Mat::rows(&sc.a, c), true, 1)?;
+                    matmul(&mut da, n, c, c, Mat::rows(&dh, c), Mat::rows(p.w2, c), false, 1)?;
+                    let gv = &mut part.gv[kk * c..(kk + 1) * c];
+                    for nn in 0..n {
+                        let (w, ur) = (w_col[nn], &ub[nn * c..(nn + 1) * c]);
+                        let (zr, dar) = (&sc.z[nn * c..(nn + 1) * c], &da[nn * c..(nn + 1) * c]);
+                        let gur = &mut part.gu[nn * c..(nn + 1) * c];
+                        for j in 0..c {
+                            let g1 = if zr[j] > 0.0 { dar[j] } else { 0.0 };
+                            let xh = (ur[j] + w * p.v[j] + v_row[j] - s.mean1[j]) * inv1[j];
+                            gur[j] += g1;
+                            gv[j] += g1;
+                            part.gw[j] += (w * g1) as f64;
+                            part.db1[j] += g1 as f64;
+                            part.dg1[j] += (g1 * xh) as f64;
+                        }
+                    }
+                }
+                Ok(part)
+            })
+            .collect::<Result<_>>()?;
+
+        let mut dg1 = vec![0.0f64; c];
+        let mut db1 = vec![0.0f64; c];
+        let mut gw = vec![0.0f64; c];
+        let mut dw2 = vec![0.0f32; c * c];
+        let mut db2 = vec![0.0f64; c];
+        for part in &parts {
+            for j in 0..c {
+                dg1[j] += part.dg1[j];
+                db1[j] += part.db1[j];
+                gw[j] += part.gw[j];
+                db2[j] += part.db2[j];
+            }
+            dw2.iter_mut().zip(&part.dw2).for_each(|(a, b)| *a += b);
+        }
+        // BN21's backward: dh1 = s1 (g1 - a1 - xhat1 c1), summed over the broadcast axes with
+        // the sums of xhat1 in closed form.
+        let s1: Vec<f64> = (0..c).map(|j| (p.g1[j] * inv1[j]) as f64).collect();
+        let (a1, c1): (Vec<f64>, Vec<f64>) = if s.train {
+            (db1.iter().map(|x| x / d.count()).collect(), dg1.iter().map(|x| x / d.count()).collect())
+        } else {
+            (vec![0.0; c], vec![0.0; c])
+        };
+        let mut du = vec![0.0f32; b * n * c];
+        let mut dv_out = vec![0.0f32; b * k * c];
+        let mut dv_col = vec![0.0f64; c];
+        for (bb, part) in parts.iter().enumerate() {
+            let (ub, vb, wb) = self.inputs(u, v, bb);
+            let sums = shape_sums(ub, vb, wb, d);
+            for nn in 0..n {
+                for j in 0..c {
+                    let i = nn * c + j;
+                    let (m1, iv) = (s.mean1[j] as f64, inv1[j] as f64);
+                    let sum_xh = iv * (k as f64 * ub[i] as f64 + p.v[j] as f64 * sums.w_n[nn] + sums.sv[j] - k as f64 * m1);
+                    du[bb * n * c + i] = (s1[j] * (part.gu[i] as f64 - k as f64 * a1[j] - c1[j] * sum_xh)) as f32;
+                }
+            }
+            for kk in 0..k {
+                for j in 0..c {
+                    let i = kk * c + j;
+                    let (m1, iv) = (s.mean1[j] as f64, inv1[j] as f64);
+                    let sum_xh = iv * (sums.su[j] + p.v[j] as f64 * sums.w_k[kk] + n as f64 * vb[i] as f64 - n as f64 * m1);
+                    dv_out[bb * k * c + i] = (s1[j] * (part.gv[i] as f64 - n as f64 * a1[j] - c1[j] * sum_xh)) as f32;
+                }
+            }
+            for j in 0..c {
+                let (m1, iv) = (s.mean1[j] as f64, inv1[j] as f64);
+                let sum_wxh = iv * (sums.suw[j] + p.v[j] as f64 * sums.sw2 + sums.svw[j] - m1 * sums.sw);
+                dv_col[j] += s1[j] * (part.gw[j] - a1[j] * sums.sw - c1[j] * sum_wxh);
+            }
+        }
+        let mut dp = Vec::with_capacity(packed_len(c));
+        dp.extend(dv_col.iter().map(|&x| x as f32));
+        dp.extend(dg1.iter().map(|&x| x as f32));
+        dp.extend(db1.iter().map(|&x| x as f32));
+        dp.extend_from_slice(&dw2);
+        dp.extend(db2.iter().map(|&x| x as f32));
+        dp.extend_from_slice(&dg2);
+        dp.extend_from_slice(&db2n);
+        Ok((du, dv_out, dp))
+    }
+}
+
+fn fold(mean1: &[f32], var1: &[f32], p: &Packed<'_>) -> Folded {
+    let inv = inv_std(var1);
+    let s1: Vec<f32> = (0..mean1.len()).map(|j| p.g1[j] * inv[j]).collect();
+    let t1 = (0..mean1.len()).map(|j| p.beta1[j] - mean1[j] * s1[j]).collect();
+    Folded { s1, t1 }
+}
+
+impl CustomOp3 for PairOp {
+    fn name(&self) -> &'static str {
+        "metahandles-pair-block"
+    }
+
+    fn cpu_fwd(&self, s1: &CpuStorage, l1: &Layout, s2: &CpuStorage, l2: &Layout, s3: &CpuStorage, l3: &Layout) -> candle_core::Result<(CpuStorage, Shape)> {
+        let d = self.dims;
+        let u = slice(s1, l1, d.b * d.n * d.c, "U")?;
+        let v = slice(s2, l2, d.b * d.k * d.c, "V")?;
+        let p = Packed::new(slice(s3, l3, packed_len(d.c), "parameters")?, d.c).map_err(err)?;
+        let out = self.forward(u, v, &p).map_err(err)?;
+        Ok((CpuStorage::F32(out), Shape::from((d.b, d.k, d.c))))
+    }
+
+    fn bwd(&self, u: &Tensor, v: &Tensor, p: &Tensor, _res: &Tensor, grad: &Tensor) -> candle_core::Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
+        let d = self.dims;
+        let (uv, vv, pv) = (u.flatten_all()?.to_vec1::<f32>()?, v.flatten_all()?.to_vec1::<f32>()?, p.flatten_all()?.to_vec1::<f32>()?);
+        let g = grad.flatten_all()?.to_vec1::<f32>()?;
+        let packed = Packed::new(&pv, d.c).map_err(err)?;
+        let (du, dv, dp) = self.backward(&uv, &vv, &packed, &g).map_err(err)?;
+        let dev = u.device();
+        Ok((
+            Some(Tensor::from_vec(du, u.shape(), dev)?),
+            Some(Tensor::from_vec(dv, v.shape(), dev)?),
+            Some(Tensor::from_vec(dp, p.shape(), dev)?),
+        ))
+    }
+}
