@@ -9,7 +9,7 @@ OUT     := out
 
 # Pinned test and build tools (bpy 4.5 pins numpy < 2).
 PY_DEPS := maturin==1.16.0 ziglang==0.17.1 numpy==1.26.4 libigl==2.6.3 pytest==9.2.0
-BENCH_DEPS := pytetwild==0.4.2 pyvista trimesh scipy
+BENCH_DEPS := tetgen==0.8.4
 
 .PHONY: demo test test-rust test-python native cli wheel extension bench clean
 
@@ -49,7 +49,6 @@ extension: wheel
 bench: cli $(VENV)/.installed
 	$(VENV)/bin/pip install -q $(BENCH_DEPS)
 	$(CLI) bench
-	$(PY) tests/bench/make_bench_tets.py target/bench-data
 	$(PY) tests/bench/bench_tet_vs_libigl.py target/bench-data
 
 clean:

@@ -16,6 +16,8 @@ use ndarray::Array2;
 use rayon::prelude::*;
 
 const NOT_UNKNOWN: usize = usize::MAX;
+/// Partition-of-unity error above which the solution is refined.
+const REFINE_ABOVE: f64 = 1e-11;
 
 pub fn solve(op: &CrOperator, vertices: &[Vec3], handles: &[usize]) -> Result<Array2<f64>> {
     let n = vertices.len();
@@ -115,14 +117,18 @@ fn factor_and_solve(n: usize, col_ptr: &[usize], row_idx: &[usize], values: &[f6
     let llt = factor
         .factorize_numeric_llt(&mut l_values, a, Side::Lower, LltRegularization::default(), par, MemStack::new(&mut mem), Default::default())
         .map_err(|e| not_positive(format!("{e:?}")))?;
-    // One step of iterative refinement: with few or far-apart handles A_uu is ill-conditioned,
-    // and correcting by the residual brings partition of unity back to rounding level.
     let b = rhs.clone();
     llt.solve_in_place_with_conj(Conj::No, rhs.as_mut(), par, MemStack::new(&mut mem));
-    let mut residual = b;
-    subtract_symmetric_product(&mut residual, col_ptr, row_idx, values, rhs);
-    llt.solve_in_place_with_conj(Conj::No, residual.as_mut(), par, MemStack::new(&mut mem));
-    *rhs += &residual;
+    // With few or far-apart handles A_uu is ill-conditioned. Rows of the exact solution sum to
+    // 1 (A's rows sum to 0), so that sum is a free accuracy check: when it is off, one step of
+    // iterative refinement brings it back to rounding level.
+    let worst_row = (0..rhs.nrows()).map(|i| (rhs.row(i).sum() - 1.0).abs()).fold(0.0, f64::max);
+    if worst_row > REFINE_ABOVE {
+        let mut residual = b;
+        subtract_symmetric_product(&mut residual, col_ptr, row_idx, values, rhs);
+        llt.solve_in_place_with_conj(Conj::No, residual.as_mut(), par, MemStack::new(&mut mem));
+        *rhs += &residual;
+    }
     Ok(())
 }
 

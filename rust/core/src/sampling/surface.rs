@@ -67,12 +67,12 @@ mod tests {
 
     #[test]
     fn samples_follow_area_and_are_seeded() {
-        // two triangles, the second 3x the area of the first
+        // two triangles, the second 9x the area of the first
         let v = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [3.0, 0.0, 0.0], [0.0, 3.0, 0.0]];
         let f = [[0, 1, 2], [0, 3, 4]];
         let s = sample_surface(&v, &f, 20000, 7).unwrap();
         let on_first = s.faces.iter().filter(|&&x| x == 0).count() as f64 / 20000.0;
-        assert!((on_first - 1.0 / 9.0).abs() < 0.01, "{on_first}");
+        assert!((on_first - 0.1).abs() < 0.01, "{on_first}");
         let again = sample_surface(&v, &f, 20000, 7).unwrap();
         assert_eq!(s.points, again.points);
         assert_ne!(s.points, sample_surface(&v, &f, 20000, 8).unwrap().points);

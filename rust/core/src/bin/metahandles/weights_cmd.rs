@@ -45,6 +45,9 @@ pub struct Args {
     /// Seed of the surface sample.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Print how long each stage took.
+    #[arg(long)]
+    timings: bool,
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -72,11 +75,23 @@ pub fn run(args: Args) -> Result<()> {
         points: args.points,
         seed: args.seed,
     };
+    let loaded = start.elapsed().as_secs_f64();
     let spinner = StageSpinner::new(&args.mesh.display().to_string());
-    let result = compute_weights_with_progress(&prepared.mesh, &options, &mut |s| spinner.stage(s));
+    let mut marks = vec![("reading", 0.0), ("", loaded)];
+    let result = compute_weights_with_progress(&prepared.mesh, &options, &mut |s| {
+        spinner.stage(s);
+        marks.push((s.describe(), start.elapsed().as_secs_f64()));
+    });
     spinner.finish();
     let weights = result?;
+    marks.push(("writing", start.elapsed().as_secs_f64()));
     write(&args.output, &prepared, &weights)?;
+    if args.timings {
+        marks.push(("", start.elapsed().as_secs_f64()));
+        for pair in marks.windows(2).filter(|p| !p[0].0.is_empty()) {
+            eprintln!("{:>40}: {:.3} s", pair[0].0, pair[1].1 - pair[0].1);
+        }
+    }
     let lattice = weights
         .lattice
         .as_ref()
