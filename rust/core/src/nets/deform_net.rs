@@ -56,9 +56,18 @@ impl DeformNet {
     pub fn forward(&self, mh: &MetaHandles, global_src: &Tensor, global_tar: &Tensor, key: &Tensor, mode: Mode) -> Result<Tensor> {
         let (b, m, k, _) = mh.handles.dims4()?;
         let f = mh.features.dim(2)?;
-        let st = Tensor::cat(&[global_src, global_tar], 1)?.unsqueeze(1)?.broadcast_as((b, k, 2 * GLOBAL_FEATURES))?;
-        let x = Tensor::cat(&[&mh.features, &st, key], 2)?.reshape((b * k, f + 2 * GLOBAL_FEATURES + 3))?;
-        let h = self.key_mlp.forward(&x, mode)?.reshape((b, k, 128))?;
+        // conv41 sees [f_k, g_src, g_tar, c_k]: the global piece is one matmul per shape, broadcast
+        // over the control points, instead of tiling 2048 channels K times.
+        let conv41 = &self.key_mlp.0[0].conv;
+        let local = (mh.features.reshape((b * k, f))?.matmul(&conv41.columns(0, f)?.t()?)?
+            + key.reshape((b * k, 3))?.matmul(&conv41.columns(f + 2 * GLOBAL_FEATURES, 3)?.t()?)?)?;
+        let mut global = Tensor::cat(&[global_src, global_tar], 1)?.matmul(&conv41.columns(f, 2 * GLOBAL_FEATURES)?.t()?)?;
+        if let Some(bias) = &conv41.bias {
+            global = global.broadcast_add(bias)?;
+        }
+        let width = conv41.out_dim();
+        let y = local.reshape((b, k, width))?.broadcast_add(&global.unsqueeze(1)?)?.reshape((b * k, width))?;
+        let h = self.key_mlp.forward_from_first_conv(&y, mode)?.reshape((b, k, 128))?;
         let y = Tensor::cat(&[&over_handles(&h, m)?, &mh.handles, &over_handles(key, m)?], 3)?.reshape((b * m * k, 134))?;
         let g = self.handle_mlp.forward(&y, mode)?.reshape((b, m, k, 128))?.max(2)?;
         let z = Tensor::cat(&[&g, &mh.ranges], 2)?.reshape((b * m, 130))?;

@@ -1,8 +1,12 @@
 //! Inference for prepared shapes: geometry in f64 at the boundary, networks in f32, eval mode
 //! (running statistics), so results are deterministic. One shape at a time, on the CPU.
 
+use super::fast_encoder::FastEncoder;
 use super::generator::{Generator, GeneratorConfig};
 use super::layers::Mode;
+use super::metahandle_net::MetaHandles;
+use super::pair::PAIR_FEATURES;
+use super::pointnet::GLOBAL_FEATURES;
 use super::model_file::{self, ModelMetadata};
 use crate::geometry::Vec3;
 use crate::{Error, Result};
@@ -81,10 +85,25 @@ impl Model {
         Ok((points, w, key))
     }
 
+    /// Eval-mode meta-handles through the fast per-point path (fast_encoder.rs); the same
+    /// values as `Generator::meta_handles` in eval mode up to float rounding.
+    fn meta_handles(&self, encoder: &FastEncoder, points: &Tensor, w: &Tensor, key: &Tensor) -> Result<(MetaHandles, Tensor)> {
+        let n = points.dim(1)?;
+        let (d, global) = encoder.point_features(&points.flatten_all()?.to_vec1::<f32>()?)?;
+        let d = Tensor::from_vec(d, (1, n, PAIR_FEATURES), &Device::Cpu)?;
+        let features = self.generator.meta.pair.forward_detached(&d, w, key)?;
+        let mh = self.generator.meta.heads(&features, key, Mode::Eval)?;
+        Ok((mh, Tensor::from_vec(global, (1, GLOBAL_FEATURES), &Device::Cpu)?))
+    }
+
+    fn encoder(&self) -> Result<FastEncoder> {
+        FastEncoder::new(&self.generator.encoder, &self.generator.meta)
+    }
+
     /// Meta-handles and ranges of one shape.
     pub fn predict_handles(&self, shape: ShapeInput<'_>) -> Result<HandlesResult> {
         let (points, w, key) = self.tensors(&shape)?;
-        let (mh, _) = self.generator.meta_handles(&points, &w, &key, Mode::Eval)?;
+        let (mh, _) = self.meta_handles(&self.encoder()?, &points, &w, &key)?;
         Ok(HandlesResult { handles: handles_array(&mh.handles)?, ranges: ranges_array(&mh.ranges)? })
     }
 
@@ -94,14 +113,16 @@ impl Model {
         if target_points.is_empty() || !target_points.iter().flatten().all(|x| x.is_finite()) {
             return Err(Error::InvalidArgument("the target needs at least one point, all finite".into()));
         }
-        let target = Tensor::from_vec(flat(target_points), (1, target_points.len(), 3), &Device::Cpu)?;
-        let out = self.generator.forward(&points, &target, &key, &w, Mode::Eval)?;
-        let handles = handles_array(&out.meta.handles)?;
-        let coefficients = Array1::from(out.coefficients.flatten_all()?.to_vec1::<f32>()?.iter().map(|&x| x as f64).collect::<Vec<_>>());
+        let encoder = self.encoder()?;
+        let (meta, global_src) = self.meta_handles(&encoder, &points, &w, &key)?;
+        let global_tar = Tensor::from_vec(encoder.global(&flat(target_points))?, (1, GLOBAL_FEATURES), &Device::Cpu)?;
+        let a = self.generator.deform.forward(&meta, &global_src, &global_tar, &key, Mode::Eval)?;
+        let handles = handles_array(&meta.handles)?;
+        let coefficients = Array1::from(a.flatten_all()?.to_vec1::<f32>()?.iter().map(|&x| x as f64).collect::<Vec<_>>());
         let offsets = control_offsets(&handles, &coefficients)?;
         let deformed_controls = source.control_positions.iter().zip(&offsets).map(|(c, o)| add(*c, *o)).collect();
         let deformed_points = deform(source.points, source.point_weights, &offsets)?;
-        Ok(FitResult { coefficients, ranges: ranges_array(&out.meta.ranges)?, handles, deformed_controls, deformed_points })
+        Ok(FitResult { coefficients, ranges: ranges_array(&meta.ranges)?, handles, deformed_controls, deformed_points })
     }
 }
 

@@ -7,9 +7,11 @@
 //! are matmuls against the weight (out, in) and BatchNorm reduces over rows. Networks are f32,
 //! geometry f64: callers convert at the boundary (inference.rs does).
 
+pub mod chamfer;
 pub mod deform_net;
 pub mod discriminator;
 pub mod fast;
+pub mod fast_encoder;
 pub mod generator;
 pub mod inference;
 pub mod layers;

@@ -62,6 +62,16 @@ impl PairBlock {
 
     /// D (B, N, 64), w (B, N, K), control points (B, K, 3) -> per control point features (B, K, 64).
     pub fn forward(&self, d: &Tensor, w: &Tensor, key: &Tensor, mode: Mode) -> Result<Tensor> {
+        self.run(d, w, key, mode, true)
+    }
+
+    /// Eval mode outside the graph (inference): no gradient, so the forward pass need not
+    /// record which rows the maxima came from.
+    pub fn forward_detached(&self, d: &Tensor, w: &Tensor, key: &Tensor) -> Result<Tensor> {
+        self.run(d, w, key, Mode::Eval, false)
+    }
+
+    fn run(&self, d: &Tensor, w: &Tensor, key: &Tensor, mode: Mode, graph: bool) -> Result<Tensor> {
         let (b, n, k) = w.dims3()?;
         if d.dims3()? != (b, n, PAIR_FEATURES) || key.dims3()? != (b, k, 3) {
             return Err(Error::Network(format!(
@@ -72,7 +82,7 @@ impl PairBlock {
             )));
         }
         let (u, v) = self.factored(d, key)?;
-        let packed = Tensor::cat(
+        let mut packed = Tensor::cat(
             &[
                 &self.conv21.columns(PAIR_FEATURES, 1)?.flatten_all()?,
                 self.bn21.weight.as_tensor(),
@@ -84,6 +94,10 @@ impl PairBlock {
             ],
             0,
         )?;
+        let (u, v) = if graph { (u, v) } else { (u.detach(), v.detach()) };
+        if !graph {
+            packed = packed.detach();
+        }
         // The op walks w per (b, k): transpose it once so each walk is contiguous.
         let wt = w.transpose(1, 2)?.contiguous()?.flatten_all()?.to_vec1::<f32>()?;
         let running = match mode {
@@ -96,7 +110,7 @@ impl PairBlock {
             }),
         };
         let saved = Arc::new(Mutex::new(None));
-        let op = PairOp { dims: Dims { b, n, k, c: PAIR_FEATURES }, wt, running, saved: saved.clone() };
+        let op = PairOp { dims: Dims { b, n, k, c: PAIR_FEATURES }, wt, running, rows: graph, saved: saved.clone() };
         let out = u.contiguous()?.apply_op3_arc(&v.contiguous()?, &packed.contiguous()?, Arc::new(Box::new(op)))?;
         if mode == Mode::Train {
             let guard = saved.lock().map_err(|_| Error::Network("pair block state poisoned".into()))?;
@@ -150,6 +164,8 @@ struct PairOp {
     /// w transposed, (B, K, N).
     wt: Vec<f32>,
     running: Option<Running>,
+    /// Record the rows of the maxima (needed by the backward pass).
+    rows: bool,
     saved: Arc<Mutex<Option<Saved>>>,
 }
 
@@ -273,8 +289,7 @@ fn first_layer_stats(sums: &[ShapeSums], v: &[f32], d: Dims) -> (Vec<f64>, Vec<f
 
 /// The per-block buffers of one worker.
 struct Scratch {
-    /// Pre-activation of BN21's output (N x c) and ReLU of it.
-    z: Vec<f32>,
+    /// ReLU of BN21's output (N x c); where it is 0 the ReLU's gradient is 0.
     a: Vec<f32>,
     /// conv22's output (N x c).
     h: Vec<f32>,
@@ -282,7 +297,7 @@ struct Scratch {
 
 impl Scratch {
     fn new(d: Dims) -> Scratch {
-        Scratch { z: vec![0.0; d.n * d.c], a: vec![0.0; d.n * d.c], h: vec![0.0; d.n * d.c] }
+        Scratch { a: vec![0.0; d.n * d.c], h: vec![0.0; d.n * d.c] }
     }
 }
 
@@ -292,17 +307,15 @@ struct Folded {
     t1: Vec<f32>,
 }
 
-/// One (b, k) block: z, a = ReLU(z), h = a W2^T + b2 into the scratch.
+/// One (b, k) block: a = ReLU(s1 (U + w v + V) + t1), h = a W2^T + b2 into the scratch.
 #[allow(clippy::too_many_arguments)]
 fn block(u: &[f32], v_row: &[f32], w_col: &[f32], p: &Packed<'_>, f: &Folded, d: Dims, s: &mut Scratch) -> Result<()> {
     let c = d.c;
     let base: Vec<f32> = (0..c).map(|j| f.s1[j] * v_row[j] + f.t1[j]).collect();
     let sv: Vec<f32> = (0..c).map(|j| f.s1[j] * p.v[j]).collect();
-    for ((zr, ar), (ur, &w)) in s.z.chunks_exact_mut(c).zip(s.a.chunks_exact_mut(c)).zip(u.chunks_exact(c).zip(w_col)) {
+    for (ar, (ur, &w)) in s.a.chunks_exact_mut(c).zip(u.chunks_exact(c).zip(w_col)) {
         for j in 0..c {
-            let z = f.s1[j] * ur[j] + w * sv[j] + base[j];
-            zr[j] = z;
-            ar[j] = z.max(0.0);
+            ar[j] = (f.s1[j] * ur[j] + w * sv[j] + base[j]).max(0.0);
         }
     }
     for hr in s.h.chunks_exact_mut(c) {
@@ -311,8 +324,8 @@ fn block(u: &[f32], v_row: &[f32], w_col: &[f32], p: &Packed<'_>, f: &Folded, d:
     matmul(&mut s.h, d.n, c, c, Mat::rows(&s.a, c), Mat::transposed(p.w2, c), true, 1)
 }
 
-/// Forward statistics of one block: per channel max, argmax, min, argmin, mean, sum of squared
-/// deviations.
+/// Forward statistics of one block, per channel: max and min over the rows, optionally their
+/// rows (first on ties, as PyTorch), and in training the mean and sum of squared deviations.
 struct BlockStats {
     max: Vec<f32>,
     arg_max: Vec<u32>,
@@ -322,29 +335,39 @@ struct BlockStats {
     m2: Vec<f64>,
 }
 
-fn block_stats(h: &[f32], d: Dims) -> BlockStats {
+fn block_stats(h: &[f32], d: Dims, rows: bool, train: bool) -> BlockStats {
     let c = d.c;
-    let mut st = BlockStats {
-        max: vec![f32::NEG_INFINITY; c],
-        arg_max: vec![0; c],
-        min: vec![f32::INFINITY; c],
-        arg_min: vec![0; c],
-        mean: vec![0.0; c],
-        m2: vec![0.0; c],
-    };
-    for (i, row) in h.chunks_exact(c).enumerate() {
+    let mut max = vec![f32::NEG_INFINITY; c];
+    let mut min = vec![f32::INFINITY; c];
+    // branch-free, so it vectorizes
+    for row in h.chunks_exact(c) {
         for j in 0..c {
-            let x = row[j];
-            // first index on ties, as PyTorch's max
-            if x > st.max[j] {
-                st.max[j] = x;
-                st.arg_max[j] = i as u32;
+            max[j] = max[j].max(row[j]);
+            min[j] = min[j].min(row[j]);
+        }
+    }
+    let mut st = BlockStats { max, arg_max: vec![0; c], min, arg_min: vec![0; c], mean: vec![0.0; c], m2: vec![0.0; c] };
+    if rows {
+        let (mut found_max, mut found_min) = (vec![false; c], vec![false; c]);
+        for (i, row) in h.chunks_exact(c).enumerate() {
+            for j in 0..c {
+                if !found_max[j] && row[j] == st.max[j] {
+                    found_max[j] = true;
+                    st.arg_max[j] = i as u32;
+                }
+                if !found_min[j] && row[j] == st.min[j] {
+                    found_min[j] = true;
+                    st.arg_min[j] = i as u32;
+                }
             }
-            if x < st.min[j] {
-                st.min[j] = x;
-                st.arg_min[j] = i as u32;
-            }
-            st.mean[j] += x as f64;
+        }
+    }
+    if !train {
+        return st;
+    }
+    for row in h.chunks_exact(c) {
+        for j in 0..c {
+            st.mean[j] += row[j] as f64;
         }
     }
     let n = d.n as f64;
@@ -398,7 +421,7 @@ impl PairOp {
                     let (u, v, w) = self.inputs(u, v, bk / k);
                     let kk = bk % k;
                     block(u, &v[kk * c..(kk + 1) * c], &w[kk * d.n..(kk + 1) * d.n], p, &folded, d, s)?;
-                    Ok(block_stats(&s.h, d))
+                    Ok(block_stats(&s.h, d, self.rows, self.running.is_none()))
                 },
             )
             .collect::<Result<_>>()?;
@@ -447,6 +470,9 @@ impl PairOp {
         let (b, n, k, c) = (d.b, d.n, d.k, d.c);
         let guard = self.saved.lock().map_err(|_| Error::Network("pair block state poisoned".into()))?;
         let s = guard.as_ref().ok_or_else(|| Error::Network("pair block: backward before forward".into()))?;
+        if !self.rows {
+            return Err(Error::Network("pair block: backward through a detached forward pass".into()));
+        }
         let m = d.count() as f32;
         let folded = fold(&s.mean1, &s.var1, p);
         let inv1 = inv_std(&s.var1);
@@ -514,10 +540,10 @@ impl PairOp {
                     let gv = &mut part.gv[kk * c..(kk + 1) * c];
                     for nn in 0..n {
                         let (w, ur) = (w_col[nn], &ub[nn * c..(nn + 1) * c]);
-                        let (zr, dar) = (&sc.z[nn * c..(nn + 1) * c], &da[nn * c..(nn + 1) * c]);
+                        let (ar, dar) = (&sc.a[nn * c..(nn + 1) * c], &da[nn * c..(nn + 1) * c]);
                         let gur = &mut part.gu[nn * c..(nn + 1) * c];
                         for j in 0..c {
-                            let g1 = if zr[j] > 0.0 { dar[j] } else { 0.0 };
+                            let g1 = if ar[j] > 0.0 { dar[j] } else { 0.0 };
                             let xh = (ur[j] + w * p.v[j] + v_row[j] - s.mean1[j]) * inv1[j];
                             gur[j] += g1;
                             gv[j] += g1;

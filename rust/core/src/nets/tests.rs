@@ -402,3 +402,27 @@ fn bad_model_files_are_errors() {
     // a missing file is an I/O error
     assert!(matches!(Model::load(&temp("absent.safetensors")), Err(Error::Io { .. })));
 }
+
+/// The fast eval path (folded BN, chunked per-point layers) gives the eval graph's results.
+#[test]
+fn fast_inference_equals_the_eval_graph() {
+    let model = Model::init(small(), 6, ModelMetadata::default()).unwrap();
+    // non-trivial running statistics
+    let (p0, w0, k0) = inputs(3, 300, 5, 7);
+    model.generator.forward(&p0, &p0, &k0, &w0, Mode::Train).unwrap();
+    let (p, w, c) = shape_input(300, 5, 1);
+    let (t, _, _) = shape_input(260, 5, 2);
+    let s = ShapeInput { points: &p, point_weights: w.view(), control_positions: &c };
+    let fast = model.fit(s, &t).unwrap();
+    let to_t = |v: &[[f64; 3]]| Tensor::from_vec(v.iter().flatten().map(|&x| x as f32).collect::<Vec<_>>(), (1, v.len(), 3), &CPU).unwrap();
+    let wt = Tensor::from_vec(w.iter().map(|&x| x as f32).collect::<Vec<_>>(), (1, 300, 5), &CPU).unwrap();
+    let graph = model.generator.forward(&to_t(&p), &to_t(&t), &to_t(&c), &wt, Mode::Eval).unwrap();
+    let h = graph.meta.handles.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+    for (a, b) in fast.handles.iter().zip(&h) {
+        assert!((a - *b as f64).abs() < 1e-4, "{a} {b}");
+    }
+    let a = graph.coefficients.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+    for (x, y) in fast.coefficients.iter().zip(&a) {
+        assert!((x - *y as f64).abs() < 1e-5 * (1.0 + y.abs() as f64), "{x} {y}");
+    }
+}

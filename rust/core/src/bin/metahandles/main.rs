@@ -2,6 +2,7 @@
 //! only parses arguments and reports errors.
 
 mod bench;
+mod bench_nets;
 mod npz;
 mod progress;
 mod weights_cmd;
@@ -22,6 +23,8 @@ enum Command {
     Weights(weights_cmd::Args),
     /// Time and memory of the weights pipeline over meshes, resolutions and sizes.
     Bench(bench::Args),
+    /// Time and memory of the networks: inference for one shape and one training step.
+    BenchNets(bench_nets::Args),
 }
 
 fn main() -> ExitCode {
@@ -29,6 +32,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Weights(args) => weights_cmd::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::BenchNets(args) => bench_nets::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
