@@ -3,6 +3,8 @@
 
 mod bench;
 mod bench_nets;
+mod fit_cmd;
+mod handles_cmd;
 mod npz;
 mod progress;
 mod weights_cmd;
@@ -23,6 +25,10 @@ enum Command {
     Weights(weights_cmd::Args),
     /// Time and memory of the weights pipeline over meshes, resolutions and sizes.
     Bench(bench::Args),
+    /// Meta-handles and their ranges for a mesh (with its weights), to an .npz file.
+    Handles(handles_cmd::Args),
+    /// Fit a source mesh to a target with the source's meta-handles: coefficients and deformed vertices.
+    Fit(fit_cmd::Args),
     /// Time and memory of the networks: inference for one shape and one training step.
     BenchNets(bench_nets::Args),
 }
@@ -32,6 +38,8 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Weights(args) => weights_cmd::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::Handles(args) => handles_cmd::run(args),
+        Command::Fit(args) => fit_cmd::run(args),
         Command::BenchNets(args) => bench_nets::run(args),
     };
     match result {

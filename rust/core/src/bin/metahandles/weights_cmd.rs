@@ -118,6 +118,12 @@ fn normalized_tets(path: &std::path::Path, prepared: &PreparedMesh) -> Result<Te
 
 fn write(path: &std::path::Path, prepared: &PreparedMesh, w: &Weights) -> Result<()> {
     let mut npz = Npz::create(path)?;
+    add_weights(&mut npz, prepared, w)?;
+    npz.finish()
+}
+
+/// The arrays of the weights file; `handles` and `fit` write them too.
+pub fn add_weights(npz: &mut Npz, prepared: &PreparedMesh, w: &Weights) -> Result<()> {
     npz.add_points("vertices", &prepared.mesh.vertices)?;
     npz.add_triangles("faces", &prepared.mesh.faces)?;
     npz.add_indices("control_points", &w.control_points)?;
@@ -128,6 +134,5 @@ fn write(path: &std::path::Path, prepared: &PreparedMesh, w: &Weights) -> Result
     // how to get back to the file: file vertex i is vertices[file_vertex_map[i]] * scale + center
     npz.add_indices("file_vertex_map", &prepared.vertex_map)?;
     npz.add("normalization_center", &ndarray::Array1::from(prepared.normalization.center.to_vec()))?;
-    npz.add("normalization_scale", &ndarray::arr0(prepared.normalization.scale))?;
-    npz.finish()
+    npz.add("normalization_scale", &ndarray::arr0(prepared.normalization.scale))
 }
