@@ -110,6 +110,7 @@ pub fn compute_weights_with_progress(
             mesh.vertices.len()
         )));
     }
+    check_mesh(mesh)?;
     on_stage(Stage::ControlPoints);
     let control_points = match &options.control_points {
         ControlPoints::Count(c) => farthest_point_sampling(&mesh.vertices, &mesh.faces, *c)?,
@@ -148,6 +149,18 @@ pub fn compute_weights_with_progress(
     let samples = sample_surface(&mesh.vertices, &mesh.faces, options.points, options.seed)?;
     let point_weights = samples.interpolate(&mesh.faces, &weights);
     Ok(Weights { control_points, control_positions, weights, points: samples.points, point_weights, lattice })
+}
+
+/// Meshes from `mesh::prepare` pass; arrays handed in directly (Python, Blender) are checked.
+fn check_mesh(mesh: &Mesh) -> Result<()> {
+    let n = mesh.vertices.len();
+    if let Some(i) = mesh.vertices.iter().position(|v| !v.iter().all(|x| x.is_finite())) {
+        return Err(Error::InvalidMesh(format!("vertex {i} has a non-finite coordinate")));
+    }
+    if let Some((f, v)) = mesh.faces.iter().enumerate().find_map(|(f, t)| t.iter().find(|&&v| v >= n).map(|&v| (f, v))) {
+        return Err(Error::InvalidMesh(format!("face {f} uses vertex {v}, out of range ({n} vertices)")));
+    }
+    Ok(())
 }
 
 fn checked_control_vertices(v: &[usize], n: usize) -> Result<Vec<usize>> {

@@ -232,6 +232,10 @@ fn arguments_are_checked() {
     assert!(compute_weights(&m, &twice).is_err());
     let out_of_range = WeightOptions { control_points: ControlPoints::Vertices(vec![1, 2, 3, 1 << 40]), ..WeightOptions::default() };
     assert!(matches!(compute_weights(&m, &out_of_range), Err(Error::InvalidArgument(_))));
+    let nan = Mesh { vertices: vec![[f64::NAN, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], faces: vec![[0, 1, 2]] };
+    assert!(matches!(compute_weights(&nan, &WeightOptions::default()), Err(Error::InvalidMesh(_))));
+    let bad_face = Mesh { vertices: vec![[0.0; 3]; 3], faces: vec![[0, 1, 7]] };
+    assert!(matches!(compute_weights(&bad_face, &WeightOptions::default()), Err(Error::InvalidMesh(_))));
     let empty = Mesh { vertices: vec![[0.0; 3]; 3], faces: vec![] };
     assert!(matches!(compute_weights(&empty, &WeightOptions::default()), Err(Error::InvalidMesh(_))));
 }

@@ -67,15 +67,7 @@ impl CrOperator {
                         row.push((v, scale * g.measure * g.gram[i][j]));
                     }
                 }
-                row.sort_unstable_by_key(|e| e.0);
-                row.dedup_by(|next, kept| {
-                    if next.0 == kept.0 {
-                        kept.1 += next.1;
-                        true
-                    } else {
-                        false
-                    }
-                });
+                sum_duplicates(&mut row);
                 row
             })
             .collect();
@@ -112,6 +104,18 @@ impl CrOperator {
     pub fn facet_elements(&self, e: usize) -> &[usize] {
         &self.elements[self.element_ptr[e]..self.element_ptr[e + 1]]
     }
+}
+
+/// Sorts sparse entries by index and merges equal indices by summing their values.
+pub fn sum_duplicates(entries: &mut Vec<(usize, f64)>) {
+    entries.sort_unstable_by_key(|e| e.0);
+    entries.dedup_by(|next, kept| {
+        let same = next.0 == kept.0;
+        if same {
+            kept.1 += next.1;
+        }
+        same
+    });
 }
 
 /// Sorted vertex indices of the facet opposite local vertex `i` (triangles: an edge, padded).

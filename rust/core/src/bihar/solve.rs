@@ -2,7 +2,7 @@
 //! sides through one sparse Cholesky factorization (faer, supernodal where it pays), in a nested
 //! dissection order (see `ordering`).
 
-use super::operator::CrOperator;
+use super::operator::{sum_duplicates, CrOperator};
 use super::ordering::{nested_dissection, Adjacency};
 use crate::geometry::Vec3;
 use crate::{Error, Result};
@@ -218,15 +218,7 @@ impl Incidence {
                 }
             }
         }
-        out.sort_unstable_by_key(|e| e.0);
-        out.dedup_by(|next, kept| {
-            if next.0 == kept.0 {
-                kept.1 += next.1;
-                true
-            } else {
-                false
-            }
-        });
+        sum_duplicates(&mut out);
         out
     }
 }

@@ -3,7 +3,8 @@
 The native core (Rust) computes control points and biharmonic coordinates on a volumetric
 embedding of any mesh. Arrays in, arrays out (numpy, float64 / int64); the GIL is released while
 the core works. Errors are ``MeshError`` (a mesh or mesh file that cannot be used),
-``SolveError`` (weights that cannot be determined), ``ValueError`` (bad arguments) and
+``SolveError`` (weights that cannot be determined), ``ModelError`` (a model file
+that cannot be used), ``ValueError`` (bad arguments) and
 ``OSError`` (files), each with a message that says what to do.
 """
 
@@ -11,6 +12,7 @@ from ._native import (
     DEFAULT_RESOLUTION,
     MeshError,
     MetahandlesError,
+    ModelError,
     SolveError,
     __version__,
     biharmonic_coordinates,
@@ -27,6 +29,7 @@ __all__ = [
     "DEFAULT_RESOLUTION",
     "MeshError",
     "MetahandlesError",
+    "ModelError",
     "SolveError",
     "__version__",
     "biharmonic_coordinates",

@@ -53,21 +53,18 @@ pub struct Args {
 pub fn run(args: Args) -> Result<()> {
     let start = Instant::now();
     let prepared = mesh::load(&args.mesh)?;
-    let tet = match (args.method, &args.tet) {
-        (MethodName::Tet, Some(path)) => Some(normalized_tets(path, &prepared)?),
-        (MethodName::Tet, None) => {
-            return Err(Error::InvalidArgument("--method tet needs --tet TET.mesh".into()));
-        }
-        (_, Some(_)) => {
-            return Err(Error::InvalidArgument("--tet is only used with --method tet".into()));
-        }
-        _ => None,
+    let tet = match &args.tet {
+        Some(path) if matches!(args.method, MethodName::Tet) => Some(normalized_tets(path, &prepared)?),
+        Some(_) => return Err(Error::InvalidArgument("--tet is only used with --method tet".into())),
+        None => None,
     };
-    let method = match (args.method, &tet) {
-        (MethodName::Lattice, _) => Method::Lattice { resolution: args.resolution },
-        (MethodName::Surface, _) => Method::Surface,
-        (MethodName::Tet, Some(t)) => Method::Tet { vertices: &t.vertices, tets: &t.tets },
-        (MethodName::Tet, None) => unreachable!("checked above"),
+    let method = match args.method {
+        MethodName::Lattice => Method::Lattice { resolution: args.resolution },
+        MethodName::Surface => Method::Surface,
+        MethodName::Tet => {
+            let t = tet.as_ref().ok_or_else(|| Error::InvalidArgument("--method tet needs --tet TET.mesh".into()))?;
+            Method::Tet { vertices: &t.vertices, tets: &t.tets }
+        }
     };
     let options = WeightOptions {
         method,
