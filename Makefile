@@ -13,7 +13,7 @@ BENCH_DEPS := tetgen==0.8.4
 
 .PHONY: demo test test-rust test-python native cli wheel extension bench clean
 
-demo: cli
+demo: cli $(VENV)/.installed
 	mkdir -p $(OUT)
 	$(CLI) weights $(SAMPLE) -o $(OUT)/spot_weights.npz
 	$(PY) tests/tools/summarize_weights.py $(OUT)/spot_weights.npz
