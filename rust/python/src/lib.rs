@@ -5,6 +5,7 @@
 mod convert;
 mod errors;
 mod mesh;
+mod nets;
 mod weights;
 
 use pyo3::prelude::*;
@@ -14,6 +15,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     errors::register(m)?;
     mesh::register(m)?;
+    nets::register(m)?;
     weights::register(m)?;
     Ok(())
 }

@@ -4,7 +4,7 @@
 use super::params::{Kind, ParamStore};
 use crate::Result;
 use candle_core::{Tensor, Var, D};
-use std::cell::Cell;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Training mode normalizes by batch statistics and updates the running ones; eval mode uses
 /// the running statistics (an affine map, deterministic).
@@ -57,7 +57,8 @@ pub struct BatchNorm {
     pub bias: Var,
     pub running_mean: Var,
     pub running_var: Var,
-    momentum: Cell<f64>,
+    /// f64 bits; atomic so that a network can be shared across threads (Python releases the GIL).
+    momentum: AtomicU64,
 }
 
 impl BatchNorm {
@@ -67,13 +68,13 @@ impl BatchNorm {
             bias: store.constant(&format!("{name}.bias"), channels, 0.0, Kind::Parameter)?,
             running_mean: store.constant(&format!("{name}.running_mean"), channels, 0.0, Kind::Buffer)?,
             running_var: store.constant(&format!("{name}.running_var"), channels, 1.0, Kind::Buffer)?,
-            momentum: Cell::new(BN_MOMENTUM),
+            momentum: AtomicU64::new(BN_MOMENTUM.to_bits()),
         })
     }
 
     /// The authors halve the momentum every 5 epochs (floor 0.01).
     pub fn set_momentum(&self, m: f64) {
-        self.momentum.set(m);
+        self.momentum.store(m.to_bits(), Ordering::Relaxed);
     }
 
     pub fn forward(&self, x: &Tensor, mode: Mode) -> Result<Tensor> {
@@ -92,7 +93,7 @@ impl BatchNorm {
 
     /// Running update from batch statistics over `count` elements (biased variance given).
     pub fn update_running(&self, mean: &Tensor, var: &Tensor, count: usize) -> Result<()> {
-        let m = self.momentum.get();
+        let m = f64::from_bits(self.momentum.load(Ordering::Relaxed));
         let unbiased = (var * (count as f64 / (count.max(2) - 1) as f64))?;
         self.running_mean.set(&((self.running_mean.as_tensor() * (1.0 - m))? + (mean * m)?)?)?;
         self.running_var.set(&((self.running_var.as_tensor() * (1.0 - m))? + (unbiased * m)?)?)?;
@@ -174,11 +175,6 @@ impl Mlp {
     pub fn set_momentum(&self, m: f64) {
         self.0.iter().for_each(|u| u.set_momentum(m));
     }
-}
-
-/// Max over dimension `dim` (PyTorch's `max(dim)[0]`; candle gives tied elements the full gradient).
-pub fn max_over(x: &Tensor, dim: usize) -> Result<Tensor> {
-    Ok(x.max(dim)?)
 }
 
 /// Row-wise L2 normalisation of the last dimension, no epsilon (as the authors).

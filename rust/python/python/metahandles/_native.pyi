@@ -74,3 +74,28 @@ def compute_weights(
     tet_vertices: npt.ArrayLike | None = None,
     tets: npt.ArrayLike | None = None,
 ) -> Weights: ...
+
+class Model:
+    """MetaHandleNet + DeformNet, eval mode. ``handles`` are (m, c, 3), each of unit norm;
+    ``ranges`` (m, 2) hold L and R per handle; coefficients a move control points by
+    sum_j a_j handles[j]."""
+
+    @property
+    def metadata(self) -> dict[str, str | int]: ...
+    def predict_handles(
+        self, points: npt.ArrayLike, point_weights: npt.ArrayLike, control_positions: npt.ArrayLike
+    ) -> dict[str, FloatArray]: ...  # handles, ranges
+    def fit(
+        self,
+        points: npt.ArrayLike,
+        point_weights: npt.ArrayLike,
+        control_positions: npt.ArrayLike,
+        target_points: npt.ArrayLike,
+    ) -> dict[str, FloatArray]: ...  # coefficients, handles, ranges, deformed_controls, deformed_points
+    def save(self, path: str | PathLike[str], metadata: dict[str, str] | None = None) -> None: ...
+
+def load_model(path: str | PathLike[str]) -> Model: ...
+def init_model(
+    seed: int = 0, control_points: int = 50, handles: int = 15, points: int = 4096, category: str = "untrained"
+) -> Model: ...
+def import_checkpoint(path: str | PathLike[str], control_points: int = 50, category: str = "chair") -> Model: ...

@@ -1,0 +1,146 @@
+//! The networks from Python: model files, meta-handles of a prepared shape, fitting a source to
+//! a target. Arrays are converted once, the work runs with the GIL released.
+
+use crate::convert::{points, points_array, Points};
+use crate::errors::to_py;
+use metahandles::nets::inference::{FitResult, HandlesResult};
+use metahandles::nets::model_file;
+use metahandles::nets::torch_import::import_checkpoint as import;
+use metahandles::nets::{GeneratorConfig, Model as CoreModel, ModelMetadata, ShapeInput};
+use ndarray::Array2;
+use numpy::{AllowTypeChange, IntoPyArray, PyArrayLike2};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::collections::HashMap;
+use std::path::PathBuf;
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Model>()?;
+    m.add_function(wrap_pyfunction!(load_model, m)?)?;
+    m.add_function(wrap_pyfunction!(init_model, m)?)?;
+    m.add_function(wrap_pyfunction!(import_checkpoint, m)?)?;
+    Ok(())
+}
+
+type Weights<'py> = PyArrayLike2<'py, f64, AllowTypeChange>;
+
+/// A loaded model: MetaHandleNet + DeformNet in eval mode.
+#[pyclass(frozen, module = "metahandles")]
+struct Model {
+    inner: CoreModel,
+}
+
+/// A shape's arrays, owned, so the GIL can be released while the networks run.
+struct Shape {
+    points: Vec<[f64; 3]>,
+    weights: Array2<f64>,
+    controls: Vec<[f64; 3]>,
+}
+
+impl Shape {
+    fn new(p: &Points<'_>, w: &Weights<'_>, c: &Points<'_>) -> PyResult<Shape> {
+        Ok(Shape { points: points("points", p)?, weights: w.as_array().to_owned(), controls: points("control_positions", c)? })
+    }
+
+    fn input(&self) -> ShapeInput<'_> {
+        ShapeInput { points: &self.points, point_weights: self.weights.view(), control_positions: &self.controls }
+    }
+}
+
+fn handles_dict<'py>(py: Python<'py>, h: HandlesResult) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("handles", h.handles.into_pyarray(py))?;
+    d.set_item("ranges", h.ranges.into_pyarray(py))?;
+    Ok(d)
+}
+
+#[pymethods]
+impl Model {
+    /// The model file's metadata: strings, with the counts as ints.
+    #[getter]
+    fn metadata<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let m = &self.inner.metadata;
+        let d = PyDict::new(py);
+        for (k, v) in m.to_map() {
+            d.set_item(k, v)?;
+        }
+        d.set_item("control_points", m.control_points)?;
+        d.set_item("handles", m.handles)?;
+        d.set_item("points", m.points)?;
+        d.set_item("format_version", metahandles::nets::FORMAT_VERSION)?;
+        Ok(d)
+    }
+
+    /// Meta-handles (m, c, 3) and ranges (m, 2: L, R) of a shape: surface points (p, 3), their
+    /// weights (p, c), control positions (c, 3), in the normalized frame.
+    fn predict_handles<'py>(&self, py: Python<'py>, points: Points<'py>, point_weights: Weights<'py>, control_positions: Points<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let s = Shape::new(&points, &point_weights, &control_positions)?;
+        let h = py.detach(|| self.inner.predict_handles(s.input())).map_err(to_py)?;
+        handles_dict(py, h)
+    }
+
+    /// Coefficients fitting the source shape to the target's surface points (q, 3), with the
+    /// source's handles, ranges, deformed control points and deformed surface points.
+    fn fit<'py>(&self, py: Python<'py>, points: Points<'py>, point_weights: Weights<'py>, control_positions: Points<'py>, target_points: Points<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let s = Shape::new(&points, &point_weights, &control_positions)?;
+        let t = crate::convert::points("target_points", &target_points)?;
+        let f: FitResult = py.detach(|| self.inner.fit(s.input(), &t)).map_err(to_py)?;
+        let d = handles_dict(py, HandlesResult { handles: f.handles, ranges: f.ranges })?;
+        d.set_item("coefficients", f.coefficients.into_pyarray(py))?;
+        d.set_item("deformed_controls", points_array(py, &f.deformed_controls))?;
+        d.set_item("deformed_points", points_array(py, &f.deformed_points))?;
+        Ok(d)
+    }
+
+    /// Write the model (.safetensors); `metadata` updates the text fields (category,
+    /// training_data, training_command, metrics, created; other keys are kept as extra).
+    #[pyo3(signature = (path, metadata=None))]
+    fn save(&self, py: Python<'_>, path: PathBuf, metadata: Option<HashMap<String, String>>) -> PyResult<()> {
+        let mut meta = self.inner.metadata.clone();
+        for (k, v) in metadata.unwrap_or_default() {
+            match k.as_str() {
+                "category" => meta.category = v,
+                "training_data" => meta.training_data = v,
+                "training_command" => meta.training_command = v,
+                "metrics" => meta.metrics = v,
+                "created" => meta.created = v,
+                "format" | "format_version" | "control_points" | "handles" | "points" | "frame" => {
+                    return Err(PyValueError::new_err(format!("metadata {k:?} is set by the model, not by save()")))
+                }
+                _ => {
+                    meta.extra.insert(k, v);
+                }
+            }
+        }
+        py.detach(|| model_file::save(&path, &self.inner.generator, &meta)).map_err(to_py)
+    }
+
+    fn __repr__(&self) -> String {
+        let m = &self.inner.metadata;
+        format!("<metahandles.Model {:?}: {} handles, {} control points>", m.category, m.handles, m.control_points)
+    }
+}
+
+/// Read a model file (.safetensors), checking its metadata and every tensor.
+#[pyfunction]
+fn load_model(py: Python<'_>, path: PathBuf) -> PyResult<Model> {
+    Ok(Model { inner: py.detach(|| CoreModel::load(&path)).map_err(to_py)? })
+}
+
+/// Fresh, untrained weights (PyTorch's default initialisation), seeded.
+#[pyfunction]
+#[pyo3(signature = (seed=0, control_points=50, handles=15, points=4096, category="untrained"))]
+fn init_model(seed: u64, control_points: usize, handles: usize, points: usize, category: &str) -> PyResult<Model> {
+    let meta = ModelMetadata { points, category: category.into(), ..Default::default() };
+    let inner = CoreModel::init(GeneratorConfig { control_points, handles }, seed, meta).map_err(to_py)?;
+    Ok(Model { inner })
+}
+
+/// The authors' PyTorch checkpoint (e.g. chair_15.pth), parsed without executing pickled code.
+#[pyfunction]
+#[pyo3(signature = (path, control_points=50, category="chair"))]
+fn import_checkpoint(py: Python<'_>, path: PathBuf, control_points: usize, category: &str) -> PyResult<Model> {
+    let meta = ModelMetadata { control_points, category: category.into(), ..Default::default() };
+    Ok(Model { inner: py.detach(|| import(&path, meta)).map_err(to_py)? })
+}
