@@ -1,7 +1,7 @@
 //! Every real mesh under tests/data/meshes loads, or fails with a clear error, and what loads
 //! agrees with independent counts and with the other encodings of the same model.
 
-use metahandles::mesh::{load, prepare, read, read_bytes, Format, PreparedMesh, RawMesh};
+use metahandles::mesh::{load, prepare, read, read_bytes, read_medit, write_medit, Format, PreparedMesh, RawMesh};
 use std::path::{Path, PathBuf};
 
 fn data() -> PathBuf {
@@ -273,6 +273,36 @@ fn gltf_node_transforms_are_applied() {
     assert_eq!(read_bytes(&bytes, Format::Glb).unwrap(), glb);
     let text = std::fs::read(data().join("gltf/two_nodes.gltf")).unwrap();
     assert!(read_bytes(&text, Format::Gltf).unwrap_err().to_string().contains("two_nodes.bin"));
+}
+
+#[test]
+fn ftetwild_medit_files_read_and_round_trip() {
+    // The project's fTetWild tet meshes (tests/data/tets, see tests/data/make_tets.py).
+    let folder = data().join("../tets");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&folder)
+        .expect("tests/data/tets")
+        .map(|e| e.expect("directory entry").path())
+        .filter(|p| p.extension().is_some_and(|e| e == "mesh"))
+        .collect();
+    files.sort();
+    assert!(!files.is_empty());
+    for path in &files {
+        let text = std::fs::read_to_string(path).unwrap();
+        // The counts on the line after each section keyword.
+        let lines: Vec<&str> = text.lines().collect();
+        let count = |keyword: &str| {
+            let at = lines.iter().position(|l| l.trim() == keyword).expect(keyword);
+            lines[at + 1].trim().parse::<usize>().unwrap()
+        };
+        let mesh = read_medit(path).unwrap();
+        assert_eq!((mesh.vertices.len(), mesh.tets.len()), (count("Vertices"), count("Tetrahedra")), "{}", path.display());
+    }
+    let mesh = read_medit(&files[0]).unwrap();
+    let copy = std::env::temp_dir().join(format!("metahandles-round-trip-{}.mesh", std::process::id()));
+    write_medit(&copy, &mesh).unwrap();
+    let again = read_medit(&copy);
+    std::fs::remove_file(&copy).unwrap();
+    assert!(again.unwrap() == mesh, "write_medit then read_medit changed the mesh");
 }
 
 fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {

@@ -49,6 +49,17 @@ fn document(bytes: &[u8]) -> Result<(Document, Option<Vec<u8>>), String> {
         (Cow::Borrowed(bytes), None)
     };
     let root: json::Root = json::deserialize::from_slice(&json).map_err(|e| invalid(&e))?;
+    // gltf-json's validation indexes each POSITION accessor before checking it exists.
+    let positions = json::validation::Checked::Valid(json::mesh::Semantic::Positions);
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, primitive) in mesh.primitives.iter().enumerate() {
+            if primitive.attributes.get(&positions).is_some_and(|a| a.value() >= root.accessors.len()) {
+                return Err(invalid(&format_args!(
+                    "meshes[{m}].primitives[{p}].attributes[\"POSITION\"]: Index out of bounds"
+                )));
+            }
+        }
+    }
     let mut problems = Vec::new();
     root.validate(&root, json::Path::new, &mut |path, error| {
         let path = path();
@@ -517,6 +528,16 @@ mod tests {
         assert_eq!(error(short), "buffer 0 has 3 bytes, fewer than its declared 30 (truncated file?)");
         let web = br#"{"asset":{"version":"2.0"},"buffers":[{"byteLength":3,"uri":"https://example.com/a.bin"}]}"#;
         assert!(error(web).contains("neither a relative file nor a data URI"));
+    }
+
+    #[test]
+    fn position_accessor_out_of_range() {
+        // Regression (fuzz_gltf): gltf-json's validation panicked indexing the missing accessor.
+        let json = br#"{"asset":{"version":"2.0"},"meshes":[{"primitives":[{"attributes":{"POSITION":0}}]}]}"#;
+        assert_eq!(
+            parse(json, None).unwrap_err(),
+            r#"not a valid glTF file: meshes[0].primitives[0].attributes["POSITION"]: Index out of bounds"#
+        );
     }
 
     #[test]
