@@ -52,7 +52,8 @@ pub fn load(path: &Path) -> Result<PreparedMesh> {
 
 pub fn prepare(raw: &RawMesh) -> Result<PreparedMesh> {
     check(raw)?;
-    let box_ = bounding_box(&raw.positions).ok_or_else(|| Error::InvalidMesh("the mesh is empty (it has no vertices)".into()))?;
+    let box_ = bounding_box(&raw.positions)
+        .ok_or_else(|| Error::InvalidMesh("the mesh is empty (it has no vertices)".into()))?;
     let diag = diagonal(box_);
     if !diag.is_finite() {
         return Err(Error::InvalidMesh(
@@ -76,7 +77,11 @@ pub fn prepare(raw: &RawMesh) -> Result<PreparedMesh> {
     let mut triangles = Vec::new();
     for raw_polygon in &raw.polygons {
         polygon.clear();
-        polygon.extend(raw_polygon.iter().filter_map(|&i| vertex_map.get(i).copied()));
+        polygon.extend(
+            raw_polygon
+                .iter()
+                .filter_map(|&i| vertex_map.get(i).copied()),
+        );
         // Welding can make neighbours one vertex: drop the repeats (the polygon is a cycle).
         polygon.dedup();
         while polygon.len() > 1 && polygon.first() == polygon.last() {
@@ -104,13 +109,23 @@ pub fn prepare(raw: &RawMesh) -> Result<PreparedMesh> {
     }
     report.loose_vertices = used.iter().filter(|&&u| !u).count();
     report.triangles = faces.len();
-    Ok(PreparedMesh { mesh: Mesh { vertices, faces }, normalization, vertex_map, report })
+    Ok(PreparedMesh {
+        mesh: Mesh { vertices, faces },
+        normalization,
+        vertex_map,
+        report,
+    })
 }
 
 /// Finite coordinates and polygon indices in range (readers check indices; a `RawMesh` built
 /// by hand may not be).
 fn check(raw: &RawMesh) -> Result<()> {
-    if let Some((i, p)) = raw.positions.iter().enumerate().find(|(_, p)| p.iter().any(|x| !x.is_finite())) {
+    if let Some((i, p)) = raw
+        .positions
+        .iter()
+        .enumerate()
+        .find(|(_, p)| p.iter().any(|x| !x.is_finite()))
+    {
         return Err(Error::InvalidMesh(format!(
             "vertex {} (counting from 1, in file order) has a non-finite coordinate ({}, {}, {})",
             i + 1,
@@ -122,7 +137,9 @@ fn check(raw: &RawMesh) -> Result<()> {
     let n = raw.positions.len();
     for (j, polygon) in raw.polygons.iter().enumerate() {
         if let Some(&bad) = polygon.iter().find(|&&i| i >= n) {
-            return Err(Error::InvalidMesh(format!("polygon {j} refers to vertex {bad}, but there are {n} vertices")));
+            return Err(Error::InvalidMesh(format!(
+                "polygon {j} refers to vertex {bad}, but there are {n} vertices"
+            )));
         }
     }
     Ok(())
@@ -130,7 +147,10 @@ fn check(raw: &RawMesh) -> Result<()> {
 
 fn area(vertices: &[[f64; 3]], t: [usize; 3]) -> f64 {
     let [a, b, c] = t.map(|i| vertices.get(i).copied().unwrap_or_default());
-    length(cross(std::array::from_fn(|k| b[k] - a[k]), std::array::from_fn(|k| c[k] - a[k]))) / 2.0
+    length(cross(
+        std::array::from_fn(|k| b[k] - a[k]),
+        std::array::from_fn(|k| c[k] - a[k]),
+    )) / 2.0
 }
 
 #[cfg(test)]
@@ -138,7 +158,10 @@ mod tests {
     use super::*;
 
     fn raw(positions: &[[f64; 3]], polygons: &[&[usize]]) -> RawMesh {
-        RawMesh { positions: positions.to_vec(), polygons: polygons.iter().map(|p| p.to_vec()).collect() }
+        RawMesh {
+            positions: positions.to_vec(),
+            polygons: polygons.iter().map(|p| p.to_vec()).collect(),
+        }
     }
 
     fn invalid(raw: &RawMesh) -> String {
@@ -153,7 +176,15 @@ mod tests {
         // Two triangles of a square given STL-style, each corner repeated; the second copy of
         // (1, 0, 0) is off by far less than the tolerance.
         let input = raw(
-            &[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0], [1.0 + 1e-12, 0.0, 0.0]],
+            &[
+                [0.0, 0.0, 0.0],
+                [1.0, 0.0, 0.0],
+                [1.0, 1.0, 0.0],
+                [0.0, 0.0, 0.0],
+                [1.0, 1.0, 0.0],
+                [0.0, 1.0, 0.0],
+                [1.0 + 1e-12, 0.0, 0.0],
+            ],
             &[&[0, 1, 2], &[3, 4, 5]],
         );
         let prepared = prepare(&input).unwrap();
@@ -164,7 +195,14 @@ mod tests {
         assert_eq!(prepared.mesh.vertices[1], n.apply([1.0, 0.0, 0.0]));
         assert_eq!(
             prepared.report,
-            PrepareReport { file_vertices: 7, welded: 3, polygons: 2, triangles: 2, degenerate_dropped: 0, loose_vertices: 0 }
+            PrepareReport {
+                file_vertices: 7,
+                welded: 3,
+                polygons: 2,
+                triangles: 2,
+                degenerate_dropped: 0,
+                loose_vertices: 0
+            }
         );
         for (i, &p) in input.positions.iter().enumerate() {
             let q = n.invert(prepared.mesh.vertices[prepared.vertex_map[i]]);
@@ -174,7 +212,15 @@ mod tests {
 
     #[test]
     fn keeps_vertices_apart_beyond_the_tolerance() {
-        let input = raw(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1e-6, 0.0, 0.0]], &[&[0, 1, 2]]);
+        let input = raw(
+            &[
+                [0.0, 0.0, 0.0],
+                [1.0, 0.0, 0.0],
+                [0.0, 1.0, 0.0],
+                [1e-6, 0.0, 0.0],
+            ],
+            &[&[0, 1, 2]],
+        );
         let prepared = prepare(&input).unwrap();
         assert_eq!(prepared.mesh.vertices.len(), 4);
         assert_eq!(prepared.report.loose_vertices, 1);
@@ -182,11 +228,16 @@ mod tests {
 
     #[test]
     fn triangulates_and_cleans_polygons() {
-        let square = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]];
+        let square = [
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [0.0, 1.0, 0.0],
+        ];
         let mut positions = square.to_vec();
         positions.push([1.0, 1.0, 0.0]); // a duplicate of vertex 2
-        // A pentagon that is a quad once welded (2 and 4 are one vertex, consecutive), and a
-        // quad whose first and last corners weld (a triangle).
+                                         // A pentagon that is a quad once welded (2 and 4 are one vertex, consecutive), and a
+                                         // quad whose first and last corners weld (a triangle).
         let prepared = prepare(&raw(&positions, &[&[0, 1, 2, 4, 3], &[2, 3, 0, 4]])).unwrap();
         assert_eq!(prepared.mesh.faces.len(), 3);
         assert_eq!(prepared.report.degenerate_dropped, 0);
@@ -198,7 +249,14 @@ mod tests {
         // Vertices 4 and 5 lie 3e-9 from vertex 0 and each other: apart beyond the weld
         // tolerance (1e-9 x diagonal 2.24), but their triangle's area 4.5e-18 is below
         // 1e-14 x diagonal^2.
-        let positions = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0], [0.0, 1.0, 0.0], [3e-9, 0.0, 0.0], [1.5e-9, 3e-9, 0.0]];
+        let positions = [
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [2.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [3e-9, 0.0, 0.0],
+            [1.5e-9, 3e-9, 0.0],
+        ];
         let prepared = prepare(&raw(
             &positions,
             &[
@@ -218,13 +276,23 @@ mod tests {
 
     #[test]
     fn normalizes_into_the_unit_sphere() {
-        let positions = [[10.0, 20.0, 30.0], [14.0, 20.0, 30.0], [10.0, 26.0, 30.0], [10.0, 20.0, 31.0]];
+        let positions = [
+            [10.0, 20.0, 30.0],
+            [14.0, 20.0, 30.0],
+            [10.0, 26.0, 30.0],
+            [10.0, 20.0, 31.0],
+        ];
         let prepared = prepare(&raw(&positions, &[&[0, 1, 2]])).unwrap();
         let (lo, hi) = bounding_box(&prepared.mesh.vertices).unwrap();
         for k in 0..3 {
             assert!((lo[k] + hi[k]).abs() < 1e-15);
         }
-        let radius = prepared.mesh.vertices.iter().map(|&p| length(p)).fold(0.0, f64::max);
+        let radius = prepared
+            .mesh
+            .vertices
+            .iter()
+            .map(|&p| length(p))
+            .fold(0.0, f64::max);
         assert!((radius - 1.0).abs() < 1e-15);
         assert_eq!(prepared.normalization.center, [12.0, 23.0, 30.5]);
     }
@@ -233,7 +301,13 @@ mod tests {
     fn a_single_point_or_coincident_points() {
         let one = prepare(&raw(&[[3.0, 4.0, 5.0]], &[])).unwrap();
         assert_eq!(one.mesh.vertices, vec![[0.0; 3]]);
-        assert_eq!(one.normalization, Normalization { center: [3.0, 4.0, 5.0], scale: 1.0 });
+        assert_eq!(
+            one.normalization,
+            Normalization {
+                center: [3.0, 4.0, 5.0],
+                scale: 1.0
+            }
+        );
         assert_eq!(one.report.loose_vertices, 1);
         let same = prepare(&raw(&[[1.0, 1.0, 1.0]; 3], &[&[0, 1, 2]])).unwrap();
         assert_eq!(same.mesh.vertices.len(), 1);
@@ -244,20 +318,38 @@ mod tests {
 
     #[test]
     fn errors() {
-        assert_eq!(invalid(&RawMesh::default()), "the mesh is empty (it has no vertices)");
+        assert_eq!(
+            invalid(&RawMesh::default()),
+            "the mesh is empty (it has no vertices)"
+        );
         assert_eq!(
             invalid(&raw(&[[0.0; 3], [0.0, f64::NAN, 1.0]], &[])),
             "vertex 2 (counting from 1, in file order) has a non-finite coordinate (0, NaN, 1)"
         );
-        assert_eq!(invalid(&raw(&[[0.0; 3]], &[&[0, 1, 2]])), "polygon 0 refers to vertex 1, but there are 1 vertices");
-        assert!(invalid(&raw(&[[-f64::MAX, 0.0, 0.0], [f64::MAX, 0.0, 0.0]], &[])).contains("too large"));
+        assert_eq!(
+            invalid(&raw(&[[0.0; 3]], &[&[0, 1, 2]])),
+            "polygon 0 refers to vertex 1, but there are 1 vertices"
+        );
+        assert!(
+            invalid(&raw(&[[-f64::MAX, 0.0, 0.0], [f64::MAX, 0.0, 0.0]], &[]))
+                .contains("too large")
+        );
     }
 
     #[test]
     fn huge_but_finite_coordinates_work() {
         let big = 1e300;
-        let prepared = prepare(&raw(&[[0.0, 0.0, 0.0], [big, 0.0, 0.0], [0.0, big, 0.0]], &[&[0, 1, 2]])).unwrap();
+        let prepared = prepare(&raw(
+            &[[0.0, 0.0, 0.0], [big, 0.0, 0.0], [0.0, big, 0.0]],
+            &[&[0, 1, 2]],
+        ))
+        .unwrap();
         assert_eq!(prepared.mesh.faces.len(), 1);
-        assert!(prepared.mesh.vertices.iter().flatten().all(|x| x.is_finite() && x.abs() <= 1.0));
+        assert!(prepared
+            .mesh
+            .vertices
+            .iter()
+            .flatten()
+            .all(|x| x.is_finite() && x.abs() <= 1.0));
     }
 }
