@@ -1,7 +1,9 @@
 //! The building blocks: a kernel-1 convolution as a matmul, BatchNorm with train and eval modes
 //! and a settable momentum, and the authors' conv -> BN -> ReLU unit.
 
+use super::batchnorm_op::{BnTrainOp, Moments};
 use super::params::{Kind, ParamStore};
+use std::sync::Arc;
 use crate::Result;
 use candle_core::{Tensor, Var, D};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -78,17 +80,27 @@ impl BatchNorm {
     }
 
     pub fn forward(&self, x: &Tensor, mode: Mode) -> Result<Tensor> {
-        let (mean, var) = match mode {
-            Mode::Eval => (self.running_mean.as_tensor().clone(), self.running_var.as_tensor().clone()),
+        match mode {
+            Mode::Eval => self.forward_with(x, self.running_mean.as_tensor(), self.running_var.as_tensor()),
             Mode::Train => {
-                let mean = x.mean(0)?;
-                let var = x.broadcast_sub(&mean)?.sqr()?.mean(0)?;
-                self.update_running(&mean.detach(), &var.detach(), x.dim(0)?)?;
-                (mean, var)
+                let moments: Moments = Default::default();
+                let op = BnTrainOp { moments: moments.clone() };
+                let y = x.contiguous()?.apply_op3_arc(self.weight.as_tensor(), self.bias.as_tensor(), Arc::new(Box::new(op)))?;
+                let guard = moments.lock().map_err(|_| crate::Error::Network("batch norm state poisoned".into()))?;
+                if let Some((mean, var)) = guard.as_ref() {
+                    let dev = x.device();
+                    self.update_running(&Tensor::new(mean.as_slice(), dev)?, &Tensor::new(var.as_slice(), dev)?, x.dim(0)?)?;
+                }
+                Ok(y)
             }
-        };
+        }
+    }
+
+    /// Normalization by given statistics, written with candle's ops (eval mode; and the
+    /// reference the fused training op is tested against).
+    pub fn forward_with(&self, x: &Tensor, mean: &Tensor, var: &Tensor) -> Result<Tensor> {
         let scale = (var + BN_EPS)?.sqrt()?.recip()?.mul(self.weight.as_tensor())?;
-        Ok(x.broadcast_sub(&mean)?.broadcast_mul(&scale)?.broadcast_add(&self.bias)?)
+        Ok(x.broadcast_sub(mean)?.broadcast_mul(&scale)?.broadcast_add(&self.bias)?)
     }
 
     /// Running update from batch statistics over `count` elements (biased variance given).

@@ -7,6 +7,7 @@
 //! are matmuls against the weight (out, in) and BatchNorm reduces over rows. Networks are f32,
 //! geometry f64: callers convert at the boundary (inference.rs does).
 
+pub mod batchnorm_op;
 pub mod chamfer;
 pub mod deform_net;
 pub mod discriminator;

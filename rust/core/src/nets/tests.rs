@@ -426,3 +426,35 @@ fn fast_inference_equals_the_eval_graph() {
         assert!((x - *y as f64).abs() < 1e-5 * (1.0 + y.abs() as f64), "{x} {y}");
     }
 }
+
+/// The fused training BatchNorm equals the formula in candle ops (values, gradients, running update).
+#[test]
+fn fused_batch_norm_equals_the_formula() {
+    let mut rng = ChaCha8Rng::seed_from_u64(21);
+    let x0 = rand_tensor(&mut rng, &[700, 9], -1.0, 3.0);
+    let r = rand_tensor(&mut rng, &[700, 9], -1.0, 1.0);
+    let run = |fused: bool| {
+        let mut store = super::params::ParamStore::new(1, &CPU);
+        let bn = super::layers::BatchNorm::new(&mut store, "bn", 9).unwrap();
+        bn.weight.set(&rand_tensor(&mut ChaCha8Rng::seed_from_u64(2), &[9], -1.0, 2.0)).unwrap();
+        bn.bias.set(&rand_tensor(&mut ChaCha8Rng::seed_from_u64(3), &[9], -1.0, 1.0)).unwrap();
+        let x = Var::from_tensor(&x0).unwrap();
+        let y = if fused {
+            bn.forward(x.as_tensor(), Mode::Train).unwrap()
+        } else {
+            let mean = x.as_tensor().mean(0).unwrap();
+            let var = x.as_tensor().broadcast_sub(&mean).unwrap().sqr().unwrap().mean(0).unwrap();
+            bn.update_running(&mean.detach(), &var.detach(), 700).unwrap();
+            bn.forward_with(x.as_tensor(), &mean, &var).unwrap()
+        };
+        let g = (&y * &r).unwrap().sum_all().unwrap().backward().unwrap();
+        let grads: Vec<Tensor> = [x.as_tensor(), bn.weight.as_tensor(), bn.bias.as_tensor()].iter().map(|t| g.get(t).unwrap().clone()).collect();
+        (y, grads, bn.running_mean.as_tensor().clone(), bn.running_var.as_tensor().clone())
+    };
+    let (a, e) = (run(true), run(false));
+    assert!(max_abs_diff(&a.0, &e.0) < 1e-5);
+    for (x, y) in a.1.iter().zip(&e.1) {
+        assert!(max_abs_diff(x, y) < 1e-4 * (1.0 + max_abs(y)), "{}", max_abs_diff(x, y));
+    }
+    assert!(max_abs_diff(&a.2, &e.2) < 1e-6 && max_abs_diff(&a.3, &e.3) < 1e-5);
+}

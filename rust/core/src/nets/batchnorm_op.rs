@@ -1,0 +1,129 @@
+//! Training-mode BatchNorm over the rows of (rows, channels) as one custom op. Written with
+//! candle's ops it is a dozen passes, reductions over the row axis (strided, slow in candle)
+//! and as many temporaries, in both directions; here it is two parallel passes forward (moments,
+//! normalize) and two backward (sums, gradient), with PyTorch's semantics: biased variance to
+//! normalize, the gradient through the batch statistics.
+
+use super::layers::BN_EPS;
+use crate::{Error, Result};
+use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};
+use rayon::prelude::*;
+use std::sync::{Arc, Mutex};
+
+const ROWS: usize = 256;
+
+/// Batch mean and biased variance of the last forward pass (for the running update).
+pub type Moments = Arc<Mutex<Option<(Vec<f32>, Vec<f32>)>>>;
+
+pub struct BnTrainOp {
+    pub moments: Moments,
+}
+
+fn slice<'a>(s: &'a CpuStorage, l: &Layout, what: &str) -> candle_core::Result<&'a [f32]> {
+    let data = match s {
+        CpuStorage::F32(v) => v.as_slice(),
+        _ => candle_core::bail!("batch norm: {what} must be f32"),
+    };
+    match l.contiguous_offsets() {
+        Some((a, b)) => Ok(&data[a..b]),
+        None => candle_core::bail!("batch norm: {what} must be contiguous"),
+    }
+}
+
+/// Per channel sums of f(row values) over all rows, in f64, in parallel.
+fn column_sums(x: &[f32], c: usize, f: impl Fn(usize, &[f32], &mut [f64]) + Sync) -> Vec<f64> {
+    x.par_chunks(ROWS * c)
+        .enumerate()
+        .map(|(i, chunk)| {
+            let mut acc = vec![0.0f64; 2 * c];
+            for (r, row) in chunk.chunks_exact(c).enumerate() {
+                f(i * ROWS + r, row, &mut acc);
+            }
+            acc
+        })
+        .reduce(|| vec![0.0f64; 2 * c], |mut a, b| {
+            a.iter_mut().zip(&b).for_each(|(x, y)| *x += y);
+            a
+        })
+}
+
+impl BnTrainOp {
+    fn stats(&self) -> Result<(Vec<f32>, Vec<f32>)> {
+        let g = self.moments.lock().map_err(|_| Error::Network("batch norm state poisoned".into()))?;
+        g.clone().ok_or_else(|| Error::Network("batch norm: backward before forward".into()))
+    }
+}
+
+fn inv_std(var: &[f32]) -> Vec<f32> {
+    var.iter().map(|&v| (1.0 / (v as f64 + BN_EPS).sqrt()) as f32).collect()
+}
+
+impl CustomOp3 for BnTrainOp {
+    fn name(&self) -> &'static str {
+        "metahandles-batch-norm-train"
+    }
+
+    fn cpu_fwd(&self, s1: &CpuStorage, l1: &Layout, s2: &CpuStorage, l2: &Layout, s3: &CpuStorage, l3: &Layout) -> candle_core::Result<(CpuStorage, Shape)> {
+        let (rows, c) = l1.shape().dims2()?;
+        let (x, gamma, beta) = (slice(s1, l1, "input")?, slice(s2, l2, "weight")?, slice(s3, l3, "bias")?);
+        if gamma.len() != c || beta.len() != c || rows == 0 {
+            candle_core::bail!("batch norm: {rows} x {c} input with {} weights and {} biases", gamma.len(), beta.len());
+        }
+        let sums = column_sums(x, c, |_, row, acc| {
+            for j in 0..c {
+                let v = row[j] as f64;
+                acc[j] += v;
+                acc[c + j] += v * v;
+            }
+        });
+        let n = rows as f64;
+        let mean: Vec<f32> = (0..c).map(|j| (sums[j] / n) as f32).collect();
+        let var: Vec<f32> = (0..c).map(|j| (sums[c + j] / n - (sums[j] / n).powi(2)).max(0.0) as f32).collect();
+        let inv = inv_std(&var);
+        let scale: Vec<f32> = (0..c).map(|j| gamma[j] * inv[j]).collect();
+        let shift: Vec<f32> = (0..c).map(|j| beta[j] - mean[j] * scale[j]).collect();
+        let mut y = vec![0.0f32; rows * c];
+        y.par_chunks_mut(ROWS * c).zip(x.par_chunks(ROWS * c)).for_each(|(yc, xc)| {
+            for (yr, xr) in yc.chunks_exact_mut(c).zip(xc.chunks_exact(c)) {
+                for j in 0..c {
+                    yr[j] = xr[j] * scale[j] + shift[j];
+                }
+            }
+        });
+        *self.moments.lock().map_err(|_| candle_core::Error::Msg("batch norm state poisoned".into()))? = Some((mean, var));
+        Ok((CpuStorage::F32(y), l1.shape().clone()))
+    }
+
+    fn bwd(&self, x: &Tensor, gamma: &Tensor, _beta: &Tensor, _res: &Tensor, grad: &Tensor) -> candle_core::Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
+        let (rows, c) = x.dims2()?;
+        let (mean, var) = self.stats().map_err(|e| candle_core::Error::Msg(e.to_string()))?;
+        let inv = inv_std(&var);
+        let xs = x.contiguous()?.flatten_all()?.to_vec1::<f32>()?;
+        let gs = grad.contiguous()?.flatten_all()?.to_vec1::<f32>()?;
+        let gamma = gamma.to_vec1::<f32>()?;
+        // sum g and sum g * xhat per channel
+        let sums = column_sums(&gs, c, |r, g, acc| {
+            let xr = &xs[r * c..(r + 1) * c];
+            for j in 0..c {
+                let xh = (xr[j] - mean[j]) * inv[j];
+                acc[j] += g[j] as f64;
+                acc[c + j] += (g[j] * xh) as f64;
+            }
+        });
+        let n = rows as f64;
+        let (mg, mgx): (Vec<f32>, Vec<f32>) = ((0..c).map(|j| (sums[j] / n) as f32).collect(), (0..c).map(|j| (sums[c + j] / n) as f32).collect());
+        let mut dx = vec![0.0f32; rows * c];
+        dx.par_chunks_mut(ROWS * c).zip(gs.par_chunks(ROWS * c)).zip(xs.par_chunks(ROWS * c)).for_each(|((dc, gc), xc)| {
+            for ((dr, gr), xr) in dc.chunks_exact_mut(c).zip(gc.chunks_exact(c)).zip(xc.chunks_exact(c)) {
+                for j in 0..c {
+                    let xh = (xr[j] - mean[j]) * inv[j];
+                    dr[j] = gamma[j] * inv[j] * (gr[j] - mg[j] - xh * mgx[j]);
+                }
+            }
+        });
+        let dev = x.device();
+        let dgamma: Vec<f32> = (0..c).map(|j| sums[c + j] as f32).collect();
+        let dbeta: Vec<f32> = (0..c).map(|j| sums[j] as f32).collect();
+        Ok((Some(Tensor::from_vec(dx, (rows, c), dev)?), Some(Tensor::new(dgamma.as_slice(), dev)?), Some(Tensor::new(dbeta.as_slice(), dev)?)))
+    }
+}
