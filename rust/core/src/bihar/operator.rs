@@ -107,7 +107,7 @@ impl CrOperator {
 }
 
 /// Sorts sparse entries by index and merges equal indices by summing their values.
-pub fn sum_duplicates(entries: &mut Vec<(usize, f64)>) {
+fn sum_duplicates(entries: &mut Vec<(usize, f64)>) {
     entries.sort_unstable_by_key(|e| e.0);
     entries.dedup_by(|next, kept| {
         let same = next.0 == kept.0;

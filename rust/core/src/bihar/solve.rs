@@ -2,7 +2,7 @@
 //! sides through one sparse Cholesky factorization (faer, supernodal where it pays), in a nested
 //! dissection order (see `ordering`).
 
-use super::operator::{sum_duplicates, CrOperator};
+use super::operator::CrOperator;
 use super::ordering::{nested_dissection, Adjacency};
 use crate::geometry::Vec3;
 use crate::{Error, Result};
@@ -40,12 +40,15 @@ pub fn solve(op: &CrOperator, vertices: &[Vec3], handles: &[usize]) -> Result<Ar
     let columns: Vec<Vec<(usize, f64)>> = unknowns
         .par_iter()
         .enumerate()
-        .map(|(col, &v)| {
-            incidence.column(op, v, |u| {
-                let r = unknown_index[u];
-                (r != NOT_UNKNOWN && r >= col).then_some(r)
-            })
-        })
+        .map_init(
+            || Accumulator::new(nu),
+            |acc, (col, &v)| {
+                incidence.column(op, v, acc, |u| {
+                    let r = unknown_index[u];
+                    (r != NOT_UNKNOWN && r >= col).then_some(r)
+                })
+            },
+        )
         .collect();
     let mut col_ptr = Vec::with_capacity(nu + 1);
     col_ptr.push(0usize);
@@ -63,7 +66,10 @@ pub fn solve(op: &CrOperator, vertices: &[Vec3], handles: &[usize]) -> Result<Ar
     let mut rhs = Mat::<f64>::zeros(nu, c);
     let handle_columns: Vec<Vec<(usize, f64)>> = handles
         .par_iter()
-        .map(|&h| incidence.column(op, h, |u| (unknown_index[u] != NOT_UNKNOWN).then(|| unknown_index[u])))
+        .map_init(
+            || Accumulator::new(nu),
+            |acc, &h| incidence.column(op, h, acc, |u| (unknown_index[u] != NOT_UNKNOWN).then(|| unknown_index[u])),
+        )
         .collect();
     for (j, column) in handle_columns.iter().enumerate() {
         for &(r, a) in column {
@@ -80,9 +86,10 @@ pub fn solve(op: &CrOperator, vertices: &[Vec3], handles: &[usize]) -> Result<Ar
     for (j, &h) in handles.iter().enumerate() {
         w[(h, j)] = 1.0;
     }
-    for (r, &v) in unknowns.iter().enumerate() {
-        for j in 0..c {
-            w[(v, j)] = rhs[(r, j)];
+    for j in 0..c {
+        let column = rhs.col(j);
+        for (r, &v) in unknowns.iter().enumerate() {
+            w[(v, j)] = column[r];
         }
     }
     check_solution(&w)?;
@@ -206,19 +213,51 @@ impl Incidence {
     }
 
     /// Column v of A = Σ_e k_e (1/M_e) k_eᵀ, on the rows `keep` maps (to their new index).
-    fn column(&self, op: &CrOperator, v: usize, keep: impl Fn(usize) -> Option<usize>) -> Vec<(usize, f64)> {
-        let mut out = Vec::new();
+    fn column(&self, op: &CrOperator, v: usize, acc: &mut Accumulator, keep: impl Fn(usize) -> Option<usize>) -> Vec<(usize, f64)> {
         for r in self.ptr[v]..self.ptr[v + 1] {
             let e = self.facet[r];
             let scale = op.inv_mass[e] * self.value[r];
             let (verts, vals) = op.row(e);
             for (&u, &k) in verts.iter().zip(vals) {
                 if let Some(row) = keep(u) {
-                    out.push((row, scale * k));
+                    acc.add(row, scale * k);
                 }
             }
         }
-        sum_duplicates(&mut out);
+        acc.take()
+    }
+}
+
+/// A dense accumulator for one sparse column at a time (one per worker thread): adding is
+/// O(1), taking sorts only the distinct rows.
+struct Accumulator {
+    value: Vec<f64>,
+    touched: Vec<usize>,
+    seen: Vec<bool>,
+}
+
+impl Accumulator {
+    fn new(n: usize) -> Self {
+        Accumulator { value: vec![0.0; n], touched: Vec::new(), seen: vec![false; n] }
+    }
+
+    fn add(&mut self, row: usize, x: f64) {
+        if !self.seen[row] {
+            self.seen[row] = true;
+            self.touched.push(row);
+        }
+        self.value[row] += x;
+    }
+
+    /// The column so far, sorted by row; leaves the accumulator empty.
+    fn take(&mut self) -> Vec<(usize, f64)> {
+        self.touched.sort_unstable();
+        let out = self.touched.iter().map(|&r| (r, self.value[r])).collect();
+        for &r in &self.touched {
+            self.value[r] = 0.0;
+            self.seen[r] = false;
+        }
+        self.touched.clear();
         out
     }
 }
