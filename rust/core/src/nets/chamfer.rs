@@ -22,20 +22,25 @@ fn one_way(x: &Tensor, y: &Tensor) -> Result<Tensor> {
     }
     let xs = x.detach().flatten_all()?.to_vec1::<f32>()?;
     let ys = y.detach().flatten_all()?.to_vec1::<f32>()?;
+    // y by coordinate, so the distance loop below vectorizes
+    let soa: Vec<[Vec<f32>; 3]> =
+        (0..b).map(|bb| std::array::from_fn(|d| (0..m).map(|j| ys[(bb * m + j) * 3 + d]).collect())).collect();
     let nearest: Vec<u32> = (0..b * n)
         .into_par_iter()
-        .map(|i| {
-            let bb = i / n;
-            let p = &xs[i * 3..i * 3 + 3];
-            let mut best = (f32::INFINITY, 0u32);
-            for (j, q) in ys[bb * m * 3..(bb + 1) * m * 3].chunks_exact(3).enumerate() {
-                let d = (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2);
-                if d < best.0 {
-                    best = (d, (bb * m + j) as u32);
+        .map_init(
+            || vec![0.0f32; m],
+            |dist, i| {
+                let bb = i / n;
+                let (p, [qx, qy, qz]) = (&xs[i * 3..i * 3 + 3], &soa[bb]);
+                for (j, d) in dist.iter_mut().enumerate() {
+                    *d = (p[0] - qx[j]).powi(2) + (p[1] - qy[j]).powi(2) + (p[2] - qz[j]).powi(2);
                 }
-            }
-            best.1
-        })
+                let best = dist.iter().fold(f32::INFINITY, |a, &b| a.min(b));
+                // first index on ties; NaN distances (NaN input) fall back to the first point
+                let j = dist.iter().position(|&d| d == best).unwrap_or(0);
+                (bb * m + j) as u32
+            },
+        )
         .collect();
     let idx = Tensor::from_vec(nearest, b * n, x.device())?;
     let ny = y.reshape((b * m, 3))?.index_select(&idx, 0)?.reshape((b, n, 3))?;

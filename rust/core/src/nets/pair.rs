@@ -11,7 +11,12 @@
 //!   min, their rows, and streaming moments for BN22's batch statistics.
 //! - The backward pass recomputes each (b, k) block and accumulates every sum the gradient
 //!   needs (including those through the batch statistics) in the same single pass.
+//!
 //! Gradients reach U, V and the block's parameters; w (the weights W_pc, data) gets none.
+
+// The per-channel loops index several arrays (statistics, parameters, rows) in lockstep:
+// clearer with an index than with zipped iterators.
+#![allow(clippy::needless_range_loop)]
 
 use super::layers::{BatchNorm, Linear, Mode, BN_EPS};
 use super::fast::{matmul, Mat};
