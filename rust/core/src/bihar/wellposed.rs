@@ -50,59 +50,75 @@ pub fn face_connected_components(elements: Elements<'_>, op: &CrOperator) -> Com
 
 pub fn check(vertices: &[[f64; 3]], elements: Elements<'_>, op: &CrOperator, handles: &[usize]) -> Result<()> {
     let comps = face_connected_components(elements, op);
-    // (piece, vertex) pairs: a vertex shared by two pieces belongs to both
+    let mut is_handle = vec![false; vertices.len()];
+    for &v in handles {
+        is_handle[v] = true;
+    }
+    // a handle shared by two pieces counts for both
     let mut pairs: Vec<(usize, usize)> = (0..elements.len())
-        .flat_map(|t| elements.element(t).iter().map(move |&v| (t, v)))
+        .flat_map(|t| elements.element(t).iter().filter(|&&v| is_handle[v]).map(move |&v| (t, v)))
         .map(|(t, v)| (comps.element[t], v))
         .collect();
     pairs.sort_unstable();
     pairs.dedup();
-    let mut piece_vertices: Vec<Vec<usize>> = vec![Vec::new(); comps.count];
+    let mut piece_handles: Vec<Vec<[f64; 3]>> = vec![Vec::new(); comps.count];
     for (c, v) in pairs {
-        piece_vertices[c].push(v);
+        piece_handles[c].push(vertices[v]);
     }
-    let is_handle = {
-        let mut h = vec![false; vertices.len()];
-        for &v in handles {
-            h[v] = true;
-        }
-        h
-    };
-    for (c, verts) in piece_vertices.iter().enumerate() {
-        let pts: Vec<[f64; 3]> = verts.iter().filter(|&&v| is_handle[v]).map(|&v| vertices[v]).collect();
-        let needed = match elements {
-            Elements::Tets(_) => 3,
-            // constants always, and the plane's linear functions when the piece is flat
-            Elements::Triangles(_) => {
-                let all: Vec<[f64; 3]> = verts.iter().map(|&v| vertices[v]).collect();
-                if affine_rank(&all) <= 2 { affine_rank(&all) } else { 0 }
-            }
-        };
-        if pts.is_empty() || affine_rank(&pts) < needed {
-            let centre = centroid(verts.iter().map(|&v| vertices[v]));
-            return Err(Error::Solve(format!(
-                "piece {c} of the mesh ({} vertices around ({:.3}, {:.3}, {:.3})) holds {} control \
-                 point(s) {}; it needs {} so its weights are determined. Add control points on \
-                 that piece, or join it to the rest of the mesh",
-                verts.len(),
-                centre[0],
-                centre[1],
-                centre[2],
-                pts.len(),
-                match affine_rank(&pts) {
-                    _ if pts.len() <= 1 => "",
-                    0 => "at one spot",
-                    1 => "on one line",
-                    _ => "on one plane",
-                },
-                match needed {
-                    0 => "at least one".to_string(),
-                    d => format!("at least {} not on one {}", d + 1, if d == 3 { "plane" } else { "line" }),
-                }
-            )));
+    // triangles: constants always, and the plane's linear functions when the piece is flat
+    let flat_rank: Option<Vec<usize>> = matches!(elements, Elements::Triangles(_)).then(|| {
+        vertices_by_piece(elements, &comps)
+            .iter()
+            .map(|vs| affine_rank(&vs.iter().map(|&v| vertices[v]).collect::<Vec<_>>()))
+            .map(|r| if r <= 2 { r } else { 0 })
+            .collect()
+    });
+    for (c, pts) in piece_handles.iter().enumerate() {
+        let needed = flat_rank.as_ref().map_or(3, |r| r[c]);
+        if pts.is_empty() || affine_rank(pts) < needed {
+            return Err(underdetermined(vertices, elements, &comps, c, pts, needed));
         }
     }
     Ok(())
+}
+
+/// The vertices of each piece (a vertex shared by two pieces belongs to both).
+fn vertices_by_piece(elements: Elements<'_>, comps: &Components) -> Vec<Vec<usize>> {
+    let mut pairs: Vec<(usize, usize)> = (0..elements.len())
+        .flat_map(|t| elements.element(t).iter().map(move |&v| (comps.element[t], v)))
+        .collect();
+    pairs.sort_unstable();
+    pairs.dedup();
+    let mut out = vec![Vec::new(); comps.count];
+    for (c, v) in pairs {
+        out[c].push(v);
+    }
+    out
+}
+
+fn underdetermined(vertices: &[[f64; 3]], elements: Elements<'_>, comps: &Components, c: usize, pts: &[[f64; 3]], needed: usize) -> Error {
+    let verts = &vertices_by_piece(elements, comps)[c];
+    let centre = centroid(verts.iter().map(|&v| vertices[v]));
+    Error::Solve(format!(
+        "piece {c} of the mesh ({} vertices around ({:.3}, {:.3}, {:.3})) holds {} control \
+         point(s) {}; it needs {} so its weights are determined. Add control points on \
+         that piece, or join it to the rest of the mesh",
+        verts.len(),
+        centre[0],
+        centre[1],
+        centre[2],
+        pts.len(),
+        match affine_rank(pts) {
+            _ if pts.len() <= 1 => "",
+            0 => "at one spot",
+            1 => "on one line",
+            _ => "on one plane",
+        },
+        match needed {
+            0 => "at least one".to_string(),
+            d => format!("at least {} not on one {}", d + 1, if d == 3 { "plane" } else { "line" }),
+        }
+    ))
 }
 
 fn centroid(points: impl Iterator<Item = [f64; 3]>) -> [f64; 3] {
