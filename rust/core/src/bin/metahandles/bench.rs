@@ -6,6 +6,7 @@
 use metahandles::mesh::{self, Mesh};
 use metahandles::weights::{compute_weights_with_progress, ControlPoints, Method, Stage, WeightOptions};
 use metahandles::Result;
+use crate::memory::{peak_memory_mb, reset_peak_memory};
 use std::collections::HashMap;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -106,21 +107,4 @@ fn subdivide(m: &Mesh) -> Mesh {
         faces.extend([[a, ab, ca], [ab, b, bc], [ca, bc, c], [ab, bc, ca]]);
     }
     Mesh { vertices, faces }
-}
-
-/// Linux: writing 5 to clear_refs resets the peak resident set size (VmHWM) of this process.
-fn reset_peak_memory() {
-    let _ = std::fs::write("/proc/self/clear_refs", "5");
-}
-
-fn peak_memory_mb() -> f64 {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("VmHWM:"))
-                .and_then(|l| l.split_whitespace().nth(1).and_then(|kb| kb.parse::<f64>().ok()))
-        })
-        .map(|kb| kb / 1024.0)
-        .unwrap_or(f64::NAN)
 }

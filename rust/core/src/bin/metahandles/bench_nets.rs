@@ -12,6 +12,7 @@ use metahandles::nets::{Generator, GeneratorConfig, Mode, Model, ModelMetadata, 
 use metahandles::Result;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use crate::memory::{peak_memory_mb, reset_peak_memory};
 use std::time::Instant;
 
 #[derive(ClapArgs)]
@@ -129,21 +130,4 @@ fn report(name: &str, warmup: usize, runs: usize, mut step: impl FnMut() -> Resu
     let median = times[times.len() / 2];
     println!("{name}_ms={median:.1} {name}_min_ms={:.1} {name}_runs={runs} {name}_peak_rss_mb={:.0}", times[0], peak_memory_mb());
     Ok(())
-}
-
-/// Linux: writing 5 to clear_refs resets the peak resident set size (VmHWM) of this process.
-fn reset_peak_memory() {
-    let _ = std::fs::write("/proc/self/clear_refs", "5");
-}
-
-fn peak_memory_mb() -> f64 {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("VmHWM:"))
-                .and_then(|l| l.split_whitespace().nth(1).and_then(|kb| kb.parse::<f64>().ok()))
-        })
-        .map(|kb| kb / 1024.0)
-        .unwrap_or(f64::NAN)
 }

@@ -5,6 +5,7 @@ mod bench;
 mod bench_nets;
 mod fit_cmd;
 mod handles_cmd;
+mod memory;
 mod npz;
 mod progress;
 mod weights_cmd;
