@@ -122,26 +122,13 @@ def test_bad_model_files_raise_model_error(model, tmp_path):
         mh.import_checkpoint(good)
 
 
-def test_import_authors_checkpoint(tmp_path):
-    """A checkpoint in the authors' layout (DataParallel names, Conv1d kernels (out, in, 1))."""
-    torch = pytest.importorskip("torch")
-    m = mh.init_model(handles=M, control_points=C)
-    ref = tmp_path / "ref.safetensors"
-    m.save(ref)
-    from safetensors.numpy import load_file  # noqa: PLC0415 (optional dependency)
-
-    tensors = load_file(ref)
-    state = {}
-    for k, v in tensors.items():
-        t = torch.from_numpy(v.copy())
-        if k.endswith(".weight") and v.ndim == 2:
-            t = t.unsqueeze(2)
-        state["module." + k] = t
-    state["module.pointnet.stn.conv1.weight"] = torch.zeros(64, 3, 1)
-    state["module.pointnet.bn1.num_batches_tracked"] = torch.tensor(5)
-    pth = tmp_path / "chair_15.pth"
-    torch.save({"epoch": 15, "model_state_dict": state}, pth)
-    imported = mh.import_checkpoint(pth, control_points=C)
+def test_import_authors_checkpoint(data):
+    """A checkpoint in the authors' layout (DataParallel names, Conv1d kernels (out, in, 1), T-net
+    tensors, num_batches_tracked), written by torch.save (tests/data/models/make_checkpoint.py)
+    from init_model(seed=7, control_points=12, handles=4): importing it gives that model exactly.
+    If init_model's initialization changes, regenerate the file with that script."""
+    reference = mh.init_model(seed=7, control_points=C, handles=M)
+    imported = mh.import_checkpoint(data / "models" / "authors_layout.pth", control_points=C)
     pts, w, c0 = inputs()
-    a, b = m.predict_handles(pts, w, c0), imported.predict_handles(pts, w, c0)
+    a, b = reference.predict_handles(pts, w, c0), imported.predict_handles(pts, w, c0)
     assert np.array_equal(a["handles"], b["handles"])
