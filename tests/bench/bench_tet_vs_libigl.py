@@ -6,7 +6,7 @@ biharmonic_coordinates call alone, on the same tet meshes and handles, in one ru
 Tet meshes are TetGen's (pip `tetgen`, quality switches pq1.5a<volume>) of real meshes, sized to
 about 3k, 15k and 50k tet vertices, cached in CACHE_DIR (default target/bench-data). TetGen keeps
 the input surface's vertices first and in order, so the surface mesh itself is what
-`--method tet` gets. Prints a markdown table.
+`--method tet` gets. Both sides are timed best of 3. Prints a markdown table.
 """
 import pathlib
 import subprocess
@@ -20,6 +20,7 @@ import tetgen
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 CLI = ROOT / "target" / "release" / "metahandles"
 MESHES = ROOT / "tests" / "data" / "meshes" / "clean"
+REPEAT = 3  # both sides: best of 3
 CASES = [  # (source mesh, TetGen max tet volume in the unit sphere)
     ("decimated-knight.off", 5e-5),
     ("fertility.off", 3e-5),
@@ -77,6 +78,16 @@ def read_medit(path):
     return V, T
 
 
+def best_of(n, run):
+    """The fastest of n runs, in seconds: the least disturbed by other work on the machine."""
+    times = []
+    for _ in range(n):
+        start = time.perf_counter()
+        run()
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
 def main(cache):
     cache = pathlib.Path(cache)
     cache.mkdir(parents=True, exist_ok=True)
@@ -86,17 +97,15 @@ def main(cache):
         mesh, surface = tet_case(cache, source, volume)
         TV, TT = read_medit(mesh)
         out = cache / "out.npz"
-        start = time.perf_counter()
-        subprocess.run([CLI, "weights", surface, "--method", "tet", "--tet", mesh, "-o", out], check=True, capture_output=True)
-        ours = time.perf_counter() - start
+        ours = best_of(REPEAT, lambda: subprocess.run(
+            [CLI, "weights", surface, "--method", "tet", "--tet", mesh, "-o", out], check=True, capture_output=True))
         d = np.load(out)
         # the surface vertices are tet vertices 0..n-1, so the control points are libigl's handles
         handles = [[int(h)] for h in d["control_points"]]
         scale, center = float(d["normalization_scale"]), d["normalization_center"]
         assert np.abs(TV[d["control_points"]] - (d["control_positions"] * scale + center)).max() < 1e-9
-        start = time.perf_counter()
+        theirs = best_of(REPEAT, lambda: igl.biharmonic_coordinates(TV, TT, handles, 2))
         W = igl.biharmonic_coordinates(TV, TT, handles, 2)
-        theirs = time.perf_counter() - start
         diff = np.abs(W[: len(d["weights"])] - d["weights"]).max()
         print(f"| {source} | {len(TV)} | {len(TT)} | {theirs:.3f} | {ours:.3f} | {theirs / ours:.1f}x | {diff:.1e} |", flush=True)
 
