@@ -1,6 +1,6 @@
 //! The reduced system: W_b = I on handle rows, A_uu W_u = -A_ub on the others, all c right-hand
-//! sides through one sparse Cholesky factorization (faer, supernodal where it pays), in a nested
-//! dissection order (see `ordering`).
+//! sides through one sparse Cholesky factorization (faer, supernodal where it pays), in nested
+//! dissection (see `ordering`) or minimum degree order, whichever fills less.
 
 use super::operator::CrOperator;
 use super::ordering::{nested_dissection, Adjacency};
@@ -112,8 +112,15 @@ fn factor_and_solve(n: usize, col_ptr: &[usize], row_idx: &[usize], values: &[f6
         inverse[v] = k;
     }
     let perm = Perm::new_checked(order.into_boxed_slice(), inverse.into_boxed_slice(), n);
-    let factor = factorize_symbolic_cholesky(symbolic, Side::Lower, SymmetricOrdering::Custom(perm.as_ref()), Default::default())
-        .map_err(|e| not_positive(format!("{e:?}")))?;
+    // Nested dissection wins on lattices, minimum degree on unstructured tet meshes (half the
+    // fill on fTetWild/TetGen output): the symbolic step is cheap, so try both and keep the
+    // sparser factor.
+    let symbolic_with = |ordering| {
+        factorize_symbolic_cholesky(symbolic, Side::Lower, ordering, Default::default()).map_err(|e| not_positive(format!("{e:?}")))
+    };
+    let nested = symbolic_with(SymmetricOrdering::Custom(perm.as_ref()))?;
+    let minimum_degree = symbolic_with(SymmetricOrdering::Amd)?;
+    let factor = if minimum_degree.len_val() < nested.len_val() { minimum_degree } else { nested };
     let par = faer::get_global_parallelism();
     let mut l_values = vec![0.0; factor.len_val()];
     let mut mem = MemBuffer::new(
