@@ -7,6 +7,7 @@ pub mod error;
 pub mod geometry;
 pub mod mesh;
 pub mod nets;
+pub mod render;
 pub mod sampling;
 pub mod weights;
 

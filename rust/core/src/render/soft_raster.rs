@@ -1,0 +1,245 @@
+//! The rasterization behind the soft silhouette, as pytorch3d 0.4.0 does it for the authors
+//! (rasterize_meshes with blur, perspective_correct off, then sigmoid_alpha_blend), fast on the
+//! CPU: faces are binned into square tiles by their screen bounding box grown by the blur
+//! radius, and each tile's pixels only look at the faces of their tile (rayon over tiles).
+//! The bins only skip faces that cannot reach a pixel, so the result is the brute-force one.
+//!
+//! Per pixel p and face f: d = squared NDC distance from p to f's projected triangle, negative
+//! inside; f is kept when inside or d < blur; the `faces_per_pixel` nearest in depth (depth at p
+//! from clipped barycentric weights) are kept; alpha = 1 - prod_k sigmoid(d_k / sigma).
+
+use super::camera::{Camera, Projected};
+use rayon::prelude::*;
+
+/// pytorch3d's threshold below which a face's (doubled) NDC area counts as zero.
+const ZERO_AREA: f64 = 1e-8;
+/// Pixels per tile side: small enough that a tile's face list is mostly faces its pixels need.
+const TILE: usize = 8;
+
+/// Settings of one rasterization (validated by the caller).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct RasterSettings {
+    pub size: usize,
+    pub sigma: f64,
+    pub blur_radius: f64,
+    pub faces_per_pixel: usize,
+}
+
+/// What the backward pass needs: the projected vertices and, for every (pixel, face) pair
+/// that was kept, d alpha / d dist (zero-gradient pairs are left out).
+pub(crate) struct Fragments {
+    pub alpha: Vec<f64>,
+    pub projected: Vec<Projected>,
+    pub pairs: Vec<PixelFace>,
+}
+
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct PixelFace {
+    pub pixel: u32,
+    pub face: u32,
+    pub dalpha_ddist: f64,
+}
+
+/// NDC coordinate of pixel centre i (a column for x, a row for y): row 0 is the top (+y), column
+/// 0 the left (+x), so this is pytorch3d's -1 + (2 i' + 1) / S with i' = S - 1 - i.
+pub(crate) fn pixel_ndc(i: usize, size: usize) -> f64 {
+    1.0 - (2 * i + 1) as f64 / size as f64
+}
+
+/// A face that can be seen, in NDC, with the pixels its blurred bounding box covers.
+struct ScreenFace {
+    v: [[f64; 2]; 3],
+    z: [f64; 3],
+    cols: (usize, usize),
+    rows: (usize, usize),
+}
+
+pub(crate) fn rasterize(
+    settings: &RasterSettings,
+    camera: &Camera,
+    vertices: &[[f64; 3]],
+    faces: &[[u32; 3]],
+) -> Fragments {
+    let projected: Vec<Projected> = vertices.par_iter().map(|&p| camera.project(p)).collect();
+    let s = settings.size;
+    let reach = settings.blur_radius.sqrt();
+    let screen: Vec<Option<ScreenFace>> =
+        faces.par_iter().map(|f| screen_face(f.map(|i| projected[i as usize]), s, reach)).collect();
+
+    let tiles_per_side = s.div_ceil(TILE);
+    let mut bins: Vec<Vec<u32>> = vec![Vec::new(); tiles_per_side * tiles_per_side];
+    for (fi, sf) in screen.iter().enumerate() {
+        if let Some(sf) = sf {
+            for ty in sf.rows.0 / TILE..=sf.rows.1 / TILE {
+                for tx in sf.cols.0 / TILE..=sf.cols.1 / TILE {
+                    bins[ty * tiles_per_side + tx].push(fi as u32);
+                }
+            }
+        }
+    }
+
+    let tiles: Vec<(Vec<(u32, f64)>, Vec<PixelFace>)> = (0..bins.len())
+        .into_par_iter()
+        .map(|t| {
+            let (ty, tx) = (t / tiles_per_side, t % tiles_per_side);
+            let mut alphas = Vec::with_capacity(TILE * TILE);
+            let mut pairs = Vec::new();
+            let mut kept: Vec<Kept> = Vec::with_capacity(settings.faces_per_pixel);
+            for row in ty * TILE..((ty + 1) * TILE).min(s) {
+                for col in tx * TILE..((tx + 1) * TILE).min(s) {
+                    let p = [pixel_ndc(col, s), pixel_ndc(row, s)];
+                    kept.clear();
+                    for &fi in &bins[t] {
+                        let sf = screen[fi as usize].as_ref().expect("binned faces are visible");
+                        if row < sf.rows.0 || row > sf.rows.1 || col < sf.cols.0 || col > sf.cols.1 {
+                            continue;
+                        }
+                        if let Some((dist, z)) = fragment(sf, p, settings.blur_radius) {
+                            keep_nearest(&mut kept, settings.faces_per_pixel, Kept { z, face: fi, dist });
+                        }
+                    }
+                    let pixel = (row * s + col) as u32;
+                    alphas.push((pixel, blend(&kept, settings.sigma, pixel, &mut pairs)));
+                }
+            }
+            (alphas, pairs)
+        })
+        .collect();
+
+    let mut alpha = vec![0.0; s * s];
+    let mut pairs = Vec::new();
+    for (a, p) in tiles {
+        for (pixel, value) in a {
+            alpha[pixel as usize] = value;
+        }
+        pairs.extend(p);
+    }
+    Fragments { alpha, projected, pairs }
+}
+
+fn screen_face(q: [Projected; 3], size: usize, reach: f64) -> Option<ScreenFace> {
+    // A face touching or behind the camera plane has no meaningful projection (pytorch3d drops
+    // faces wholly behind and pixels whose depth is negative; in front of the camera, as the
+    // authors' views always are, the two agree).
+    if q.iter().any(|v| !(v.z > 0.0)) {
+        return None;
+    }
+    let v = q.map(|v| [v.x, v.y]);
+    if edge(v[0], v[1], v[2]).abs() <= ZERO_AREA {
+        return None;
+    }
+    let (xmin, xmax) = (v.iter().map(|p| p[0]).fold(f64::INFINITY, f64::min), v.iter().map(|p| p[0]).fold(f64::NEG_INFINITY, f64::max));
+    let (ymin, ymax) = (v.iter().map(|p| p[1]).fold(f64::INFINITY, f64::min), v.iter().map(|p| p[1]).fold(f64::NEG_INFINITY, f64::max));
+    // ndc = 1 - (2 i + 1) / S, so i = ((1 - ndc) S - 1) / 2 runs opposite to ndc
+    let cols = pixel_range(xmin - reach, xmax + reach, size)?;
+    let rows = pixel_range(ymin - reach, ymax + reach, size)?;
+    Some(ScreenFace { v, z: q.map(|v| v.z), cols, rows })
+}
+
+/// Pixel indices whose centres lie in the NDC interval [lo, hi], or None when none do.
+fn pixel_range(lo: f64, hi: f64, size: usize) -> Option<(usize, usize)> {
+    let s = size as f64;
+    let first = (((1.0 - hi) * s - 1.0) / 2.0).ceil().max(0.0);
+    let last = (((1.0 - lo) * s - 1.0) / 2.0).floor().min(s - 1.0);
+    (first <= last).then(|| (first as usize, last as usize))
+}
+
+/// pytorch3d's edge function: twice the signed area of (a, b, p).
+fn edge(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
+    (p[0] - a[0]) * (b[1] - a[1]) - (p[1] - a[1]) * (b[0] - a[0])
+}
+
+/// Signed squared distance (negative inside) and depth of a face at pixel p, if it is kept.
+fn fragment(sf: &ScreenFace, p: [f64; 2], blur_radius: f64) -> Option<(f64, f64)> {
+    let [a, b, c] = sf.v;
+    let area = edge(c, a, b);
+    let w = [edge(p, b, c) / area, edge(p, c, a) / area, edge(p, a, b) / area];
+    let inside = w.iter().all(|&x| x > 0.0);
+    let (dist, _) = nearest_edge(sf.v, p);
+    if !inside && dist >= blur_radius {
+        return None;
+    }
+    // depth from barycentric weights clipped to the triangle (pytorch3d clips when blurring)
+    let clipped = w.map(|x| x.max(0.0));
+    let sum = (clipped[0] + clipped[1] + clipped[2]).max(1e-5);
+    let z = (clipped[0] * sf.z[0] + clipped[1] * sf.z[1] + clipped[2] * sf.z[2]) / sum;
+    Some((if inside { -dist } else { dist }, z))
+}
+
+/// Squared distance from p to the nearest edge of the triangle, and that edge (0: v0v1, 1: v1v2, 2: v2v0).
+fn nearest_edge(v: [[f64; 2]; 3], p: [f64; 2]) -> (f64, usize) {
+    (0..3)
+        .map(|e| (segment_distance(p, v[e], v[(e + 1) % 3]).0, e))
+        .fold((f64::INFINITY, 0), |best, x| if x.0 < best.0 { x } else { best })
+}
+
+/// Squared distance from p to segment ab, and the parameter t of the nearest point a + t (b - a).
+fn segment_distance(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> (f64, f64) {
+    let ab = [b[0] - a[0], b[1] - a[1]];
+    let l2 = ab[0] * ab[0] + ab[1] * ab[1];
+    let t = if l2 > 0.0 { (((p[0] - a[0]) * ab[0] + (p[1] - a[1]) * ab[1]) / l2).clamp(0.0, 1.0) } else { 0.0 };
+    let q = [a[0] + t * ab[0] - p[0], a[1] + t * ab[1] - p[1]];
+    (q[0] * q[0] + q[1] * q[1], t)
+}
+
+#[derive(Clone, Copy)]
+struct Kept {
+    z: f64,
+    face: u32,
+    dist: f64,
+}
+
+/// Keeps the k nearest faces in depth (ties: the lower face index), in any order.
+fn keep_nearest(kept: &mut Vec<Kept>, k: usize, new: Kept) {
+    if kept.len() < k {
+        kept.push(new);
+        return;
+    }
+    let farther = |a: &Kept, b: &Kept| (a.z, a.face).partial_cmp(&(b.z, b.face)).expect("finite depths");
+    let (worst, w) = kept.iter().enumerate().max_by(|a, b| farther(a.1, b.1)).expect("k >= 1");
+    if farther(&new, w).is_lt() {
+        kept[worst] = new;
+    }
+}
+
+/// alpha = 1 - prod_k sigmoid(d_k / sigma); records d alpha / d d_k = -T p_k / sigma for each
+/// kept face (T = 1 - alpha, p_k = sigmoid(-d_k / sigma)).
+fn blend(kept: &[Kept], sigma: f64, pixel: u32, pairs: &mut Vec<PixelFace>) -> f64 {
+    let transmittance: f64 = kept.iter().map(|k| sigmoid(k.dist / sigma)).product();
+    for k in kept {
+        let dalpha_ddist = -transmittance * sigmoid(-k.dist / sigma) / sigma;
+        if dalpha_ddist != 0.0 {
+            pairs.push(PixelFace { pixel, face: k.face, dalpha_ddist });
+        }
+    }
+    1.0 - transmittance
+}
+
+fn sigmoid(x: f64) -> f64 {
+    if x >= 0.0 {
+        1.0 / (1.0 + (-x).exp())
+    } else {
+        let e = x.exp();
+        e / (1.0 + e)
+    }
+}
+
+/// Gradient of the signed squared distance of face `v` at pixel p with respect to its three
+/// projected vertices (NDC x, y each). The nearest point moves with the nearest edge only.
+pub(crate) fn signed_distance_gradient(v: [[f64; 2]; 3], p: [f64; 2]) -> [[f64; 2]; 3] {
+    let area = edge(v[2], v[0], v[1]);
+    let inside = [edge(p, v[1], v[2]), edge(p, v[2], v[0]), edge(p, v[0], v[1])].iter().all(|&e| e / area > 0.0);
+    let sign = if inside { -1.0 } else { 1.0 };
+    let (_, e) = nearest_edge(v, p);
+    let (a, b) = (v[e], v[(e + 1) % 3]);
+    let (_, t) = segment_distance(p, a, b);
+    // dist = |a + t (b - a) - p|^2; t's own variation is orthogonal to the residual (or t is
+    // clamped), so d dist / d a = 2 r (1 - t), d dist / d b = 2 r t with r = q - p
+    let r = [a[0] + t * (b[0] - a[0]) - p[0], a[1] + t * (b[1] - a[1]) - p[1]];
+    let mut g = [[0.0; 2]; 3];
+    for k in 0..2 {
+        g[e][k] = sign * 2.0 * r[k] * (1.0 - t);
+        g[(e + 1) % 3][k] = sign * 2.0 * r[k] * t;
+    }
+    g
+}
