@@ -11,20 +11,49 @@ OUT     := out
 PY_DEPS := maturin==1.16.0 ziglang==0.17.1 numpy==1.26.4 libigl==2.6.3 pytest==9.2.0
 BENCH_DEPS := tetgen==0.8.4
 
-.PHONY: demo test test-rust test-python native cli wheel extension bench clean
+.PHONY: demo test test-rust test-python test-blender bpy-libs native cli wheel extension bench clean
+
+# Blender: the extension zip and the bpy venvs its tests run in (PyPI bpy, CPython 3.11).
+BPY_VERSIONS := 45 50
+BPY_45  := 4.5.15
+BPY_50  := 5.0.1
+BPY_PY  := .venv-bpy45/bin/python
+BPY_LIBS := libx11-6 libxrender1 libxfixes3 libxi6 libxkbcommon0 libsm6 libice6 libxext6 libxcb1 libgl1
+BLENDER_EXT := .venv-bpy45/lib/python3.11/site-packages/bpy/4.5/scripts/addons_core/bl_pkg/cli/blender_ext.py
+EXT_VERSION := $(shell sed -n 's/^version = "\(.*\)"/\1/p' addon/blender_manifest.toml)
+EXT_WHEEL := $(shell sed -n 's|.*"./wheels/\(.*\.whl\)".*|\1|p' addon/blender_manifest.toml)
+EXT_ZIP := dist/metahandles-$(EXT_VERSION)-linux-x64.zip
 
 demo: cli $(VENV)/.installed
 	mkdir -p $(OUT)
 	$(CLI) weights $(SAMPLE) -o $(OUT)/spot_weights.npz
 	$(PY) tests/tools/summarize_weights.py $(OUT)/spot_weights.npz
+	$(MAKE) extension bpy-libs
+	$(BPY_PY) addon/examples/demo.py --zip $(EXT_ZIP) --out $(OUT)/demo
 
-test: test-rust test-python
+test: test-rust test-python test-blender
 
 test-rust:
 	cargo test --release --workspace --exclude metahandles-py
 
 test-python: native cli
-	$(PY) -m pytest -q tests
+	$(PY) -m pytest -q tests --ignore=tests/blender
+
+# The Blender tests, once per bpy version: they install $(EXT_ZIP) into a temporary repository.
+test-blender: extension bpy-libs .venv-bpy50/.installed
+	for v in $(BPY_VERSIONS); do .venv-bpy$$v/bin/python -m pytest -q tests/blender || exit 1; done
+
+.venv-bpy%/.installed: Makefile
+	python3 -m venv .venv-bpy$*
+	.venv-bpy$*/bin/pip install -q --upgrade pip
+	.venv-bpy$*/bin/pip install -q bpy==$(BPY_$*) numpy==1.26.4 pytest==9.2.0
+	touch $@
+
+# System libraries PyPI bpy needs (DESIGN.md), installed only when missing.
+bpy-libs:
+	@missing=$$(for p in $(BPY_LIBS); do dpkg -s $$p >/dev/null 2>&1 || echo $$p; done); \
+	if [ -n "$$missing" ]; then sudo=$$([ "$$(id -u)" = 0 ] || echo sudo); \
+		$$sudo apt-get update -q && DEBIAN_FRONTEND=noninteractive $$sudo apt-get install -y -q $$missing; fi
 
 $(VENV)/.installed: Makefile
 	python3 -m venv $(VENV)
@@ -44,7 +73,12 @@ wheel: $(VENV)/.installed
 	PATH=$(abspath $(VENV))/bin:$$PATH $(VENV)/bin/maturin build --release --zig \
 		--compatibility manylinux_2_28 --out dist -q
 
-extension: wheel
+# The installable extension, built by bpy's own extension tool with the wheel bundled.
+extension: wheel .venv-bpy45/.installed
+	rm -rf addon/wheels && mkdir -p addon/wheels dist
+	cp dist/$(EXT_WHEEL) addon/wheels/
+	$(BPY_PY) $(BLENDER_EXT) build --source-dir addon --output-filepath $(EXT_ZIP)
+	$(BPY_PY) $(BLENDER_EXT) validate $(EXT_ZIP)
 
 bench: cli $(VENV)/.installed
 	$(VENV)/bin/pip install -q $(BENCH_DEPS)

@@ -1,0 +1,101 @@
+"""The Meta-Handles tab of the 3D View sidebar."""
+import bpy
+
+from . import properties, rigging, store
+
+
+class METAHANDLES_PT_main(bpy.types.Panel):
+    bl_label = "Meta-Handles"
+    bl_idname = "METAHANDLES_PT_main"
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "Meta-Handles"
+
+    def draw(self, context):
+        layout = self.layout
+        s = context.scene.metahandles
+        obj = context.active_object
+        col = layout.column()
+        col.prop(s, "model")
+        if s.model == properties.FILE:
+            col.prop(s, "model_file", text="")
+        col.prop(s, "up_axis")
+        row = col.row()
+        row.prop(s, "control_points")
+        row.prop(s, "use_selected", text="Selected")
+        col.prop(s, "resolution")
+        op = col.operator("metahandles.generate", icon="MOD_SIMPLEDEFORM")
+        op.model, op.control_points, op.use_selected = properties.model_choice(s), s.control_points, s.use_selected
+        op.resolution, op.up_axis = s.resolution, s.up_axis
+        if obj is None or obj.type != "MESH" or not store.has(obj):
+            col.label(text="Select a mesh and Generate", icon="INFO")
+            return
+        rec = store.read(obj)
+        why = rigging.problem(obj, rec)
+        if why:
+            box = layout.box()
+            for j, line in enumerate(_wrap(why)):
+                box.label(text=line, icon="ERROR" if j == 0 else "BLANK1")
+            box.operator("metahandles.remove")
+            return
+        self._sliders(layout, obj, rec, s)
+        self._actions(layout, obj, rec, s)
+
+    def _sliders(self, layout, obj, rec, s):
+        box = layout.box()
+        box.label(text=f"{len(rec['handles'])} meta-handles ({rec['category'] or 'model'})")
+        for h in rec["handles"]:
+            row = box.row(align=True)
+            row.prop(obj, f'["{h["prop"]}"]', text=h["name"], slider=True)
+            k = row.operator("metahandles.keyframe", text="", icon="KEY_HLT")
+            k.handle = h["prop"]
+        box.prop(s, "active_handle", text="Overlay handle")
+
+    def _actions(self, layout, obj, rec, s):
+        col = layout.column(align=True)
+        row = col.row(align=True)
+        row.operator("metahandles.reset", icon="LOOP_BACK")
+        row.operator("metahandles.keyframe", text="Keyframe All", icon="KEYINGSET").handle = ""
+        row = col.row(align=True)
+        row.operator("metahandles.randomize", icon="SHADERFX").seed = -1
+        row.prop(s, "seed")
+        if rec.get("last_seed") is not None:
+            col.label(text=f"Last randomized with seed {rec['last_seed']}")
+        row = col.row(align=True)
+        row.operator("metahandles.copy_to_selected").mode = s.copy_mode
+        row.prop(s, "copy_mode", text="")
+        box = layout.box()
+        box.prop(s, "fit_target")
+        row = box.row()
+        row.prop(s, "fit_keyframe")
+        op = row.operator("metahandles.fit_target")
+        op.target, op.keyframe = (s.fit_target.name if s.fit_target else ""), s.fit_keyframe
+        box = layout.box()
+        row = box.row()
+        row.prop(s, "variants_count")
+        row.prop(s, "variants_seed")
+        box.prop(s, "variants_mode", expand=True)
+        if s.variants_mode == "FILES":
+            box.prop(s, "variants_format")
+            box.prop(s, "variants_dir")
+        op = box.operator("metahandles.variants")
+        op.count, op.seed, op.mode = s.variants_count, s.variants_seed, s.variants_mode
+        op.format, op.directory = s.variants_format, s.variants_dir
+        row = layout.row(align=True)
+        row.operator("metahandles.apply").copy = s.apply_copy
+        row.prop(s, "apply_copy", text="Copy")
+        row.operator("metahandles.remove", icon="X")
+
+
+def _wrap(text, width=38):
+    words, lines, line = text.split(), [], ""
+    for w in words:
+        if line and len(line) + len(w) + 1 > width:
+            lines.append(line)
+            line = w
+        else:
+            line = f"{line} {w}".strip()
+    return lines + [line] if line else lines
+
+
+classes = (METAHANDLES_PT_main,)

@@ -1,0 +1,64 @@
+"""Scene settings the sidebar panel edits and hands to the operators (``scene.metahandles``)."""
+import bpy
+from bpy.props import BoolProperty, EnumProperty, IntProperty, PointerProperty, StringProperty
+
+from ..core import export, frames, models
+
+FILE = "FILE"
+_items_cache = []  # Blender needs the enum item strings to outlive the callback
+
+
+def model_items(self, context):
+    _items_cache[:] = [(cat, cat.capitalize(), f"Bundled model {path.name}") for cat, path in models.bundled()]
+    _items_cache.append((FILE, "File...", "A model file (.safetensors) of your own"))
+    return _items_cache
+
+
+def model_choice(settings) -> str:
+    """What the operators' `model` property takes: a bundled category or a file path."""
+    return bpy.path.abspath(settings.model_file) if settings.model == FILE else settings.model
+
+
+UP_ITEMS = [(a, a, f"The mesh's {a} axis points up") for a in frames.UP_AXES]
+
+
+class MetaHandlesSettings(bpy.types.PropertyGroup):
+    model: EnumProperty(name="Model", description="Model of the object's category", items=model_items)
+    model_file: StringProperty(name="Model file", subtype="FILE_PATH", description="A .safetensors model file")
+    control_points: IntProperty(name="Control points", default=50, min=4, max=1000,
+                                description="Number of control points (the model's own count)")
+    use_selected: BoolProperty(name="Selected vertices", default=False,
+                               description="Use the vertices selected in Edit Mode as control points")
+    resolution: IntProperty(name="Resolution", default=0, min=0, max=256,
+                            description="Embedding lattice cells along the longest side (0: the default)")
+    up_axis: EnumProperty(name="Up", items=UP_ITEMS, default="Z",
+                          description="The mesh's up axis in its local frame (the models expect Z up)")
+    seed: IntProperty(name="Seed", default=0, min=0, description="Seed of the next Randomize (then advanced)")
+    active_handle: IntProperty(name="Active meta-handle", default=0, min=0,
+                               description="Meta-handle whose arrows the viewport overlay shows")
+    variants_count: IntProperty(name="Count", default=9, min=1, max=10000)
+    variants_seed: IntProperty(name="Seed", default=0, min=0)
+    variants_mode: EnumProperty(name="Output", items=[
+        ("OBJECTS", "Objects", "New objects in their own collection, in a grid"),
+        ("FILES", "Files", "Mesh files in a folder; the scene is not touched")])
+    variants_format: EnumProperty(name="Format", items=[(f, f, f"{f} files") for f in export.FORMATS])
+    variants_dir: StringProperty(name="Folder", subtype="DIR_PATH", default="//variants")
+    fit_target: PointerProperty(name="Target", type=bpy.types.Object,
+                                poll=lambda self, ob: ob.type == "MESH",
+                                description="Mesh the sliders should make the object look like")
+    fit_keyframe: BoolProperty(name="Keyframe", default=False, description="Keyframe the fitted values")
+    copy_mode: EnumProperty(name="Copy", items=[
+        ("VALUES", "Values", "Current slider values"), ("ANIMATION", "Animation", "Slider keyframes")])
+    apply_copy: BoolProperty(name="To a copy", default=False,
+                             description="Bake into a new object and leave this one as it is")
+
+
+classes = (MetaHandlesSettings,)
+
+
+def register():
+    bpy.types.Scene.metahandles = PointerProperty(type=MetaHandlesSettings)
+
+
+def unregister():
+    del bpy.types.Scene.metahandles

@@ -1,0 +1,42 @@
+"""Never a wrong deformation: when a mesh with meta-handles is edited (vertex count or Basis no
+longer what Generate saw), its handle keys are muted until the user generates again or removes
+them. Checked when a file loads and whenever a mesh's geometry changes."""
+import bpy
+from bpy.app.handlers import persistent
+
+from . import rigging, store
+
+
+def check(obj):
+    if obj.type != "MESH" or not store.has(obj) or obj.mode == "EDIT":
+        return
+    rec = store.read(obj)
+    if rigging.problem(obj, rec):
+        rigging.mute(obj, rec, True)
+
+
+@persistent
+def on_load(_):
+    for obj in bpy.data.objects:
+        check(obj)
+
+
+@persistent
+def on_depsgraph(scene, depsgraph):
+    meshes = {u.id.original for u in depsgraph.updates if isinstance(u.id, bpy.types.Mesh) and u.is_updated_geometry}
+    if not meshes:
+        return
+    for obj in scene.objects:
+        if obj.type == "MESH" and obj.data in meshes:
+            check(obj)
+
+
+def register():
+    bpy.app.handlers.load_post.append(on_load)
+    bpy.app.handlers.depsgraph_update_post.append(on_depsgraph)
+
+
+def unregister():
+    for lst, fn in ((bpy.app.handlers.load_post, on_load), (bpy.app.handlers.depsgraph_update_post, on_depsgraph)):
+        if fn in lst:
+            lst.remove(fn)

@@ -1,0 +1,130 @@
+"""Generate, as plain arrays: mesh in its local frame -> model frame (up axis) -> normalized,
+welded mesh -> control points and biharmonic coordinates W -> meta-handles M and ranges ->
+per-vertex offsets D_i = W M_i, brought back to the local frame and to the caller's vertex order.
+The deformation is then positions = V + sum_i a_i D_i, exactly the model's."""
+from dataclasses import dataclass
+from typing import Callable, Optional
+
+import numpy as np
+
+from . import frames
+from .models import HandleInfo, used_handles
+
+Progress = Callable[[float, str], None]
+
+
+def _quiet(fraction: float, what: str) -> None:
+    pass
+
+
+@dataclass
+class Analysis:
+    """A mesh made ready for the networks (all in the normalized model frame)."""
+
+    up: str
+    vertex_map: np.ndarray  # (n,) caller vertex -> welded row
+    center: np.ndarray  # (3,) model frame
+    scale: float
+    weights: dict  # compute_weights' result
+
+
+@dataclass
+class Result:
+    handles: list[HandleInfo]
+    ranges: np.ndarray  # (k, 2) soft range [L, R] of each used handle
+    offsets: np.ndarray  # (k, n, 3) D_i in the local frame, caller's vertex order
+    control_vertices: np.ndarray  # (c,) caller vertex indices of the control points
+    control_local: np.ndarray  # (c, 3) C0 in the local frame
+    handle_vectors: np.ndarray  # (k, c, 3) M_i in the local frame (per unit coefficient)
+
+
+def _check(positions, triangles):
+    positions = np.ascontiguousarray(positions, dtype=np.float64)
+    triangles = np.ascontiguousarray(triangles, dtype=np.int64)
+    if positions.ndim != 2 or positions.shape[1] != 3 or len(positions) == 0:
+        raise ValueError("the mesh has no vertices")
+    if triangles.ndim != 2 or triangles.shape[1] != 3 or len(triangles) == 0:
+        raise ValueError("the mesh has no faces")
+    return positions, triangles
+
+
+def analyze(positions, triangles, *, up="Z", count=50, control_vertices=None, resolution=None,
+            points=4096, seed=0, progress: Progress = _quiet) -> Analysis:
+    """Weld, normalize and compute W. `control_vertices` (caller indices) replaces automatic
+    placement of `count` points."""
+    import metahandles
+
+    positions, triangles = _check(positions, triangles)
+    progress(0.05, "preparing the mesh")
+    prep = metahandles.prepare_mesh(frames.to_model(positions, up), triangles)
+    vmap = np.asarray(prep["vertex_map"], dtype=np.int64)
+    n_welded = len(prep["vertices"])
+    if control_vertices is not None:
+        rows = vmap[np.asarray(control_vertices, dtype=np.int64)]
+        uniq = list(dict.fromkeys(rows.tolist()))  # welded duplicates count once, order kept
+        if len(uniq) != len(rows):
+            raise ValueError("two selected control vertices are at the same position")
+        control = np.array(uniq, dtype=np.int64)
+    else:
+        if count > n_welded:
+            raise ValueError(f"the mesh has {n_welded} distinct vertices, fewer than the {count} control points asked for")
+        control = None
+    progress(0.15, "computing biharmonic coordinates")
+    kwargs = dict(count=count, points=points, seed=seed)
+    if resolution:
+        kwargs["resolution"] = resolution
+    if control is not None:
+        kwargs["control_points"] = control
+    w = metahandles.compute_weights(prep["vertices"], prep["faces"], **kwargs)
+    return Analysis(up, vmap, np.asarray(prep["center"], dtype=np.float64), float(prep["scale"]), w)
+
+
+def meta_handles(model, analysis: Analysis, progress: Progress = _quiet) -> Result:
+    w = analysis.weights
+    progress(0.6, "predicting meta-handles")
+    pred = model.predict_handles(w["points"], w["point_weights"], w["control_positions"])
+    handles = used_handles(model.metadata, pred["ranges"], len(pred["ranges"]))
+    if not handles:
+        raise ValueError("the model gives no usable meta-handle for this mesh (all ranges empty)")
+    idx = [h.index for h in handles]
+    M = np.asarray(pred["handles"], dtype=np.float64)[idx]  # (k, c, 3), normalized frame
+    progress(0.85, "building the offsets")
+    W = np.asarray(w["weights"], dtype=np.float64)[analysis.vertex_map]  # (n, c)
+    # Normalized offsets times scale are model-frame offsets; rotate back to local.
+    M_local = frames.to_local(M * analysis.scale, analysis.up)
+    offsets = np.einsum("nc,kcd->knd", W, M_local)
+    c0 = np.asarray(w["control_positions"], dtype=np.float64) * analysis.scale + analysis.center
+    inverse = _first_caller_vertex(analysis.vertex_map)
+    return Result(
+        handles=handles,
+        ranges=np.asarray(pred["ranges"], dtype=np.float64)[idx],
+        offsets=offsets,
+        control_vertices=inverse[np.asarray(w["control_points"], dtype=np.int64)],
+        control_local=frames.to_local(c0, analysis.up),
+        handle_vectors=M_local,
+    )
+
+
+def _first_caller_vertex(vertex_map: np.ndarray) -> np.ndarray:
+    """welded row -> one caller vertex at that position"""
+    inv = np.full(vertex_map.max() + 1, -1, dtype=np.int64)
+    order = np.arange(len(vertex_map))[::-1]
+    inv[vertex_map[order]] = order
+    return inv
+
+
+def target_points(positions, triangles, *, up="Z", points=4096, seed=0) -> np.ndarray:
+    """A target mesh's surface sample in its own normalized model frame (what DeformNet expects)."""
+    import metahandles
+
+    positions, triangles = _check(positions, triangles)
+    prep = metahandles.prepare_mesh(frames.to_model(positions, up), triangles)
+    return metahandles.sample_surface(prep["vertices"], prep["faces"], points, seed=seed)["points"]
+
+
+def fit(model, analysis: Analysis, handles: list[HandleInfo], target: np.ndarray) -> np.ndarray:
+    """DeformNet's coefficients for the used handles, fitting the analyzed source to `target`."""
+    w = analysis.weights
+    out = model.fit(w["points"], w["point_weights"], w["control_positions"], target)
+    coeffs = np.asarray(out["coefficients"], dtype=np.float64)
+    return coeffs[[h.index for h in handles]]

@@ -1,0 +1,58 @@
+"""Headless Blender (PyPI bpy) with the built extension installed in a throwaway repository."""
+import os
+import pathlib
+import re
+import tempfile
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+_USER = tempfile.mkdtemp(prefix="mh_blender_user_")
+os.environ["BLENDER_USER_RESOURCES"] = _USER  # before bpy: keeps the real user folders untouched
+
+import bpy  # noqa: E402
+import pytest  # noqa: E402
+
+REPO = "mh_test_repo"
+
+
+def _zip_path() -> pathlib.Path:
+    manifest = (ROOT / "addon" / "blender_manifest.toml").read_text()
+    version = re.search(r'^version = "(.*)"', manifest, re.M).group(1)
+    zipf = ROOT / "dist" / f"metahandles-{version}-linux-x64.zip"
+    if not zipf.is_file():
+        raise RuntimeError(f"{zipf} is missing: run `make extension` first")
+    return zipf
+
+
+def _install():
+    repo_dir = pathlib.Path(_USER) / "test_repo"
+    repo_dir.mkdir()
+    bpy.context.preferences.extensions.repos.new(name=REPO, module=REPO, custom_directory=str(repo_dir), source="USER")
+    bpy.ops.extensions.package_install_files(filepath=str(_zip_path()), repo=REPO, enable_on_install=True)
+
+
+_install()
+EXT_MODULE = f"bl_ext.{REPO}.metahandles"
+
+
+@pytest.fixture(autouse=True)
+def empty_scene():
+    bpy.ops.wm.read_homefile(use_empty=True)
+    yield
+    bpy.ops.wm.read_homefile(use_empty=True)
+
+
+@pytest.fixture(scope="session")
+def ext():
+    import importlib
+
+    return importlib.import_module(EXT_MODULE)
+
+
+@pytest.fixture(scope="session")
+def model_file(tmp_path_factory):
+    """An untrained model (PyTorch default init, seeded): real networks, no training needed."""
+    import metahandles
+
+    path = tmp_path_factory.mktemp("models") / "untrained.safetensors"
+    metahandles.init_model(seed=3).save(path)
+    return path

@@ -1,0 +1,115 @@
+"""Generate on real meshes: shape keys, sliders, simple-expression drivers, and evaluated
+positions equal to V + sum_i a_i W M_i computed independently."""
+import json
+
+import bpy
+import numpy as np
+import pytest
+
+import mhtest
+from mhtest import MESHES
+
+
+
+def tol(V):
+    """float32 shape key coordinates: a few ulps at the mesh's size."""
+    return 2e-6 * max(1.0, float(np.abs(V).max()))
+
+
+def generate(obj, model_file, **kw):
+    mhtest.activate(obj)
+    assert bpy.ops.metahandles.generate(model=str(model_file), **kw) == {"FINISHED"}
+
+
+def check_rig(obj, ref, rng):
+    key = obj.data.shape_keys
+    props = mhtest.handle_props(obj)
+    assert [kb.name for kb in key.key_blocks] == ["Basis"] + [p for _, p in props]
+    for d in key.animation_data.drivers:
+        assert d.driver.type == "SCRIPTED" and d.driver.is_simple_expression, d.driver.expression
+    assert len(key.animation_data.drivers) == len(props)
+    coeffs = np.zeros(len(ref.ranges))
+    for i, prop in props:
+        lo, hi = ref.ranges[i]
+        ui = obj.id_properties_ui(prop).as_dict()
+        assert ui["soft_min"] == pytest.approx(lo) and ui["soft_max"] == pytest.approx(hi)
+        assert ui["min"] < lo and ui["max"] > hi and "plausible range" in ui["description"]
+        coeffs[i] = rng.uniform(ui["min"], ui["max"])
+    TOL = tol(ref.V)
+    assert np.abs(mhtest.evaluated(obj) - ref.V).max() < TOL  # all zero: undeformed
+    mhtest.set_props(obj, {p: coeffs[i] for i, p in props})
+    got = mhtest.evaluated(obj)
+    want = ref.deform(coeffs)
+    assert np.abs(want - ref.V).max() > 100 * TOL  # the deformation is visible at this tolerance
+    assert np.abs(got - want).max() < TOL
+
+
+@pytest.mark.parametrize("make", ["chair", "suzanne", "teapot"])
+def test_generate_matches_the_model(ext, model_file, make):
+    obj = mhtest.chair() if make == "chair" else mhtest.import_obj(MESHES / "clean" / f"{make}.obj")
+    V = mhtest.positions(obj.data)
+    generate(obj, model_file)
+    ref = mhtest.Reference(model_file, V, mhtest.triangles(obj.data))
+    assert len(mhtest.handle_props(obj)) == 15
+    check_rig(obj, ref, np.random.default_rng(1))
+
+
+def test_up_axis_keeps_shape_keys_in_local_frame(ext, model_file):
+    up_z = mhtest.chair("z")
+    generate(up_z, model_file)
+    up_y = mhtest.chair("y")
+    V = mhtest.positions(up_y.data)
+    up_y.data.vertices.foreach_set("co", (V @ mhtest.ROT["Y"]).ravel())  # the same chair, Y up
+    up_y.data.update()
+    generate(up_y, model_file, up_axis="Y")
+    ref = mhtest.Reference(model_file, mhtest.positions(up_y.data), mhtest.triangles(up_y.data), up="Y")
+    check_rig(up_y, ref, np.random.default_rng(2))
+    # Same offsets as the Z-up chair, rotated: the model saw the same shape.
+    kz, ky = up_z.data.shape_keys.key_blocks, up_y.data.shape_keys.key_blocks
+    for a, b in zip(kz[1:], ky[1:]):
+        dz = mhtest.positions_of(a) - mhtest.positions_of(kz[0])
+        dy = mhtest.positions_of(b) - mhtest.positions_of(ky[0])
+        assert np.abs(dz @ mhtest.ROT["Y"] - dy).max() < 1e-5
+
+
+def test_handle_names_and_unused(ext, tmp_path):
+    import metahandles
+
+    names = [f"part {i}" for i in range(15)]
+    names[3] = "unused"
+    path = tmp_path / "named.safetensors"
+    metahandles.init_model(seed=3).save(path, metadata={"handle_names": json.dumps(names)})
+    obj = mhtest.chair()
+    generate(obj, path)
+    props = mhtest.handle_props(obj)
+    assert [i for i, _ in props] == [i for i in range(15) if i != 3]
+    assert props[0][1] == "MH00 part 0" and "MH03 unused" not in obj.keys()
+    assert [kb.name for kb in obj.data.shape_keys.key_blocks][1:3] == ["MH00 part 0", "MH01 part 1"]
+
+
+def test_generate_again_replaces_cleanly(ext, model_file):
+    obj = mhtest.chair()
+    V = mhtest.positions(obj.data)
+    generate(obj, model_file)
+    first = {p: obj[p] for _, p in mhtest.handle_props(obj)}
+    mhtest.set_props(obj, {p: 0.3 for p in first})
+    generate(obj, model_file, seed=5)
+    assert len(obj.data.shape_keys.key_blocks) == 16 and len(obj.data.shape_keys.animation_data.drivers) == 15
+    assert all(obj[p] == 0.0 for p in first)
+    assert np.abs(mhtest.evaluated(obj) - V).max() < 1e-6  # Basis is the original mesh
+    ref = mhtest.Reference(model_file, V, mhtest.triangles(obj.data), seed=5)
+    check_rig(obj, ref, np.random.default_rng(3))
+
+
+def test_selected_vertices_as_control_points(ext, model_file):
+    obj = mhtest.chair()
+    V = mhtest.positions(obj.data)
+    chosen = np.random.default_rng(0).choice(len(V), 50, replace=False)
+    sel = np.zeros(len(V), dtype=bool)
+    sel[chosen] = True
+    obj.data.vertices.foreach_set("select", sel)
+    generate(obj, model_file, use_selected=True)
+    rec = json.loads(obj["_metahandles"]["record"])
+    assert sorted(rec["control_vertices"]) == sorted(chosen.tolist())
+    ref = mhtest.Reference(model_file, V, mhtest.triangles(obj.data), control_vertices=np.sort(chosen))
+    check_rig(obj, ref, np.random.default_rng(4))
