@@ -76,7 +76,7 @@ def test_corrupt_model_file(ext, model_file, tmp_path, content):
     elif content == "truncated":
         path.write_bytes(model_file.read_bytes()[:100000])
     mhtest.activate(mhtest.chair())
-    match = "model file not found" if content == "missing" else "model"
+    match = "model file not found" if content == "missing" else "bad.safetensors: not a usable metahandles model"
     fails("generate", match, model=str(path))
 
 
