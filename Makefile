@@ -84,6 +84,8 @@ bench: cli $(VENV)/.installed
 	$(VENV)/bin/pip install -q $(BENCH_DEPS)
 	$(CLI) bench
 	$(PY) tests/bench/bench_tet_vs_libigl.py target/bench-data
+	$(MAKE) extension .venv-bpy50/.installed
+	for v in $(BPY_VERSIONS); do .venv-bpy$$v/bin/python tests/bench/bench_blender.py --zip $(EXT_ZIP) || exit 1; done
 
 clean:
 	rm -rf target $(VENV) dist $(OUT)

@@ -92,7 +92,8 @@ def meta_handles(model, analysis: Analysis, progress: Progress = _quiet) -> Resu
     W = np.asarray(w["weights"], dtype=np.float64)[analysis.vertex_map]  # (n, c)
     # Normalized offsets times scale are model-frame offsets; rotate back to local.
     M_local = frames.to_local(M * analysis.scale, analysis.up)
-    offsets = np.einsum("nc,kcd->knd", W, M_local)
+    k, c, _ = M_local.shape
+    offsets = (W @ M_local.transpose(1, 0, 2).reshape(c, 3 * k)).reshape(-1, k, 3).transpose(1, 0, 2)  # BLAS
     c0 = np.asarray(w["control_positions"], dtype=np.float64) * analysis.scale + analysis.center
     inverse = _first_caller_vertex(analysis.vertex_map)
     return Result(

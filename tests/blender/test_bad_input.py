@@ -89,22 +89,38 @@ def add_vertex(obj):
     obj.data.update()
 
 
-@pytest.mark.parametrize("edit", ["vertex added", "basis moved"])
+def move_in_edit_mode(obj):
+    mhtest.activate(obj)
+    bpy.ops.object.mode_set(mode="EDIT")
+    bm = bmesh.from_edit_mesh(obj.data)
+    bm.verts.ensure_lookup_table()
+    bm.verts[0].co.z += 0.05
+    bmesh.update_edit_mesh(obj.data)
+    bpy.context.view_layer.update()
+    bpy.ops.object.mode_set(mode="OBJECT")
+
+
+@pytest.mark.parametrize("edit", ["vertex added", "moved in edit mode", "basis moved by a script"])
 def test_edited_mesh_after_generate(ext, model_file, edit):
     obj, ref = rigged_chair(model_file)
     mhtest.set_props(obj, {p: 0.001 for _, p in mhtest.handle_props(obj)})
     if edit == "vertex added":
         add_vertex(obj)
         match = "'chair' has 337 vertices but its meta-handles were made for 336"
+    elif edit == "moved in edit mode":
+        move_in_edit_mode(obj)
+        match = "the Basis of 'chair' was edited"
     else:
         kb = obj.data.shape_keys.key_blocks["Basis"]
         kb.data[0].co.z += 0.05
         obj.data.update()
         match = "the Basis of 'chair' was edited"
     bpy.context.view_layer.update()
-    # never a wrong deformation: the handle keys are muted, the mesh shows its Basis
-    basis = mhtest.positions_of(obj.data.shape_keys.key_blocks["Basis"])
-    assert np.abs(mhtest.evaluated(obj) - basis).max() < tol(ref.V)
+    if edit != "basis moved by a script":  # caught as the edit happens (a script's: by the operators)
+        # never a wrong deformation: the handle keys are muted, the mesh shows its Basis
+        basis = mhtest.positions_of(obj.data.shape_keys.key_blocks["Basis"])
+        assert all(kb.mute for kb in obj.data.shape_keys.key_blocks[1:])
+        assert np.abs(mhtest.evaluated(obj) - basis).max() < tol(ref.V)
     target = mhtest.chair("target")
     bpy.context.scene.metahandles.fit_target = target
     mhtest.activate(obj)
