@@ -43,7 +43,7 @@ def main():
     except ext.blender.rigging.UserError as e:
         sys.exit(f"error: {e}")
     print(f"wrote {len(paths)} {args.format} variants of '{obj.name}' (seed {args.seed}) to {args.out} "
-          f"in {time.perf_counter() - t0:.1f} s")
+          f"in {time.perf_counter() - t0:.2f} s")
 
 
 def pick(bpy, ext, name):
