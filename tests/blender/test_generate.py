@@ -113,3 +113,23 @@ def test_selected_vertices_as_control_points(ext, model_file):
     assert sorted(rec["control_vertices"]) == sorted(chosen.tolist())
     ref = mhtest.Reference(model_file, V, mhtest.triangles(obj.data), control_vertices=np.sort(chosen))
     check_rig(obj, ref, np.random.default_rng(4))
+
+
+def test_selected_in_edit_mode(ext, model_file):
+    import bmesh
+
+    obj = mhtest.chair()
+    V = mhtest.positions(obj.data)
+    mhtest.activate(obj)
+    bpy.ops.object.mode_set(mode="EDIT")
+    bm = bmesh.from_edit_mesh(obj.data)
+    chosen = np.arange(0, 336, 6)[:50]
+    for v in bm.verts:
+        v.select = v.index in set(chosen.tolist())
+    bmesh.update_edit_mesh(obj.data)
+    assert bpy.ops.metahandles.generate(model=str(model_file), use_selected=True) == {"FINISHED"}
+    assert obj.mode == "OBJECT"
+    rec = json.loads(obj["_metahandles"]["record"])
+    assert sorted(rec["control_vertices"]) == chosen.tolist()
+    ref = mhtest.Reference(model_file, V, mhtest.triangles(obj.data), control_vertices=chosen)
+    check_rig(obj, ref, np.random.default_rng(5))
