@@ -1,0 +1,74 @@
+//! `metahandles eval MODEL --data DIR...`: the paper's metrics on the held-out splits, as a
+//! markdown table (and JSON), a contact sheet of every meta-handle at three values, and
+//! optionally the metrics recorded into the model file.
+
+use crate::splits::load_shapes;
+use indicatif::ProgressBar;
+use metahandles::data::Split;
+use metahandles::eval::{self, EvalOptions};
+use metahandles::nets::Model;
+use metahandles::{Error, Result};
+use std::path::PathBuf;
+
+#[derive(clap::Args)]
+pub struct Args {
+    model: PathBuf,
+    /// Preprocessed dataset folders: their test splits are held out, their training splits
+    /// give the sources of variants.
+    #[arg(long = "data", required = true)]
+    data: Vec<PathBuf>,
+    /// Folder for report.md, report.json and the contact sheets.
+    #[arg(short, long)]
+    out: PathBuf,
+    #[arg(long, default_value_t = 100)]
+    pairs: usize,
+    #[arg(long, default_value_t = 20)]
+    variants: usize,
+    #[arg(long, default_value_t = 50)]
+    sources: usize,
+    /// Held-out shapes drawn on the contact sheet (one sheet each).
+    #[arg(long, default_value_t = 3)]
+    sheets: usize,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Write the metrics into the model file's metadata.
+    #[arg(long)]
+    record: bool,
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let mut model = Model::load(&args.model)?;
+    let (test, _) = load_shapes(&args.data, Split::Test)?;
+    let (train, _) = load_shapes(&args.data, Split::Train)?;
+    let opts = EvalOptions { pairs: args.pairs, variants: args.variants, generation_sources: args.sources, seed: args.seed, ..EvalOptions::default() };
+    let bar = ProgressBar::new(1);
+    let name = args.model.display().to_string();
+    let report = eval::evaluate(&model, &name, &train, &test, &opts, &mut |stage, i, n| {
+        bar.set_length(n as u64);
+        bar.set_position(i as u64);
+        bar.set_message(stage.to_string());
+    })?;
+    bar.finish_and_clear();
+    std::fs::create_dir_all(&args.out).map_err(|e| Error::io(&args.out, e))?;
+    let markdown = eval::report::markdown(&report);
+    let json = serde_json::to_string_pretty(&report).map_err(|e| Error::Network(e.to_string()))?;
+    let (md_path, json_path) = (args.out.join("report.md"), args.out.join("report.json"));
+    std::fs::write(&md_path, &markdown).map_err(|e| Error::io(&md_path, e))?;
+    std::fs::write(&json_path, &json).map_err(|e| Error::io(&json_path, e))?;
+    for (i, shape) in test.iter().take(args.sheets).enumerate() {
+        let path = args.out.join(format!("sheet-{i}-{}.png", sanitize(&shape.name)));
+        eval::sheet::contact_sheet(&model, shape, &path)?;
+        eprintln!("wrote {}", path.display());
+    }
+    println!("{markdown}");
+    if args.record {
+        model.metadata.metrics = serde_json::to_string(&report).map_err(|e| Error::Network(e.to_string()))?;
+        model.save(&args.model)?;
+        eprintln!("recorded the metrics in {}", args.model.display());
+    }
+    Ok(())
+}
+
+fn sanitize(name: &str) -> String {
+    name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect()
+}

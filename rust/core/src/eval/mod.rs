@@ -1,0 +1,223 @@
+//! Evaluation of a trained model on held-out shapes, with the paper's protocol (section 5 and
+//! Table S1): target-driven Chamfer distance (x100) and cotangent-Laplacian distortion (x10)
+//! against the undeformed source; coverage and minimum matching distance (x100) of sampled
+//! variants against held-out shapes; the four disentanglement terms; and, for procedural shapes,
+//! how well single meta-handles follow single generative parameters.
+
+pub mod distance;
+pub mod params;
+pub mod report;
+pub mod sheet;
+
+use crate::data::Shape;
+use crate::geometry::Vec3;
+use crate::nets::inference::{control_offsets, deform};
+use crate::nets::{Model, ShapeInput};
+use crate::train::losses;
+use crate::{Error, Result};
+use candle_core::{Device, Tensor};
+use distance::{chamfer, coverage, Cloud};
+use ndarray::{Array1, Array3};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+
+#[derive(Debug, Clone)]
+pub struct EvalOptions {
+    /// Held-out (source, target) pairs for the target-driven metrics.
+    pub pairs: usize,
+    /// Sources (from the training split) whose variants make the generated set.
+    pub generation_sources: usize,
+    /// Random variants per source (the paper: 20).
+    pub variants: usize,
+    /// Points per cloud for coverage and MMD (subsampled; Chamfer cost grows with it).
+    pub generation_points: usize,
+    pub seed: u64,
+}
+
+impl Default for EvalOptions {
+    fn default() -> Self {
+        EvalOptions { pairs: 100, generation_sources: 50, variants: 20, generation_points: 1024, seed: 0 }
+    }
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct TargetDriven {
+    pub pairs: usize,
+    /// Chamfer distance x100, deformed source to target, and the undeformed source to target.
+    pub cd_x100: f64,
+    pub cd_undeformed_x100: f64,
+    /// Cotangent-Laplacian distortion of the deformed mesh x10 (0 for the undeformed source).
+    pub cotlap_x10: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Generation {
+    pub sources: usize,
+    pub variants: usize,
+    pub references: usize,
+    /// In percent.
+    pub cov: f64,
+    pub mmd_x100: f64,
+    /// The same with the undeformed sources as the generated set.
+    pub cov_undeformed: f64,
+    pub mmd_undeformed_x100: f64,
+}
+
+/// Table S1's terms on the held-out pairs (the covariance over all pairs' coefficients).
+#[derive(Debug, Clone, Serialize)]
+pub struct Disentanglement {
+    pub sparsity: f64,
+    pub covariance: f64,
+    pub orthogonality: f64,
+    pub svd: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct EvalReport {
+    pub model: String,
+    pub test_shapes: usize,
+    pub target_driven: TargetDriven,
+    pub generation: Generation,
+    pub disentanglement: Disentanglement,
+    /// Per generative parameter (procedural shapes only), the handle that follows it best.
+    pub parameters: Vec<params::ParamMatch>,
+    /// Mean predicted range width R - L per handle (0 width: an unused handle).
+    pub range_widths: Vec<f64>,
+}
+
+/// One shape through the model: its meta-handles, ranges and input.
+struct Source<'a> {
+    shape: &'a Shape,
+    handles: Array3<f64>,
+    ranges: ndarray::Array2<f64>,
+}
+
+fn input(s: &Shape) -> ShapeInput<'_> {
+    ShapeInput { points: &s.points, point_weights: s.point_weights.view(), control_positions: &s.control_positions }
+}
+
+/// Evaluates `model` with `train` shapes as sources of variants and `test` shapes held out.
+pub fn evaluate(model: &Model, name: &str, train: &[Shape], test: &[Shape], opts: &EvalOptions, progress: &mut dyn FnMut(&str, usize, usize)) -> Result<EvalReport> {
+    if test.len() < 2 || train.is_empty() {
+        return Err(Error::InvalidArgument(format!(
+            "evaluation needs at least 2 held-out shapes and 1 training shape (got {} and {})",
+            test.len(),
+            train.len()
+        )));
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
+    let pairs: Vec<(usize, usize)> = (0..opts.pairs.max(1))
+        .map(|_| {
+            let s = rng.random_range(0..test.len());
+            let t = (s + 1 + rng.random_range(0..test.len() - 1)) % test.len();
+            (s, t)
+        })
+        .collect();
+
+    let device = Device::Cpu;
+    let (mut cd, mut cd0, mut lap) = (0.0, 0.0, 0.0);
+    let mut coefficients: Vec<Array1<f64>> = Vec::new();
+    let mut handles_of_pairs: Vec<Array3<f64>> = Vec::new();
+    let mut fits: Vec<(usize, usize, Array1<f64>)> = Vec::new();
+    let mut widths = vec![0.0; model.metadata.handles];
+    for (i, &(s, t)) in pairs.iter().enumerate() {
+        progress("target-driven pairs", i, pairs.len());
+        let (src, tar) = (&test[s], &test[t]);
+        let fit = model.fit(input(src), &tar.points)?;
+        let target = Cloud::new(&tar.points)?;
+        cd += chamfer(&Cloud::new(&fit.deformed_points)?, &target);
+        cd0 += chamfer(&Cloud::new(&src.points)?, &target);
+        let offsets = control_offsets(&fit.handles, &fit.coefficients)?;
+        let deformed = deform(&src.vertices, src.weights.view(), &offsets)?;
+        lap += cot_laplacian_distortion(src, &deformed, &device)?;
+        for (w, r) in widths.iter_mut().zip(fit.ranges.rows()) {
+            *w += (r[1] - r[0]) / pairs.len() as f64;
+        }
+        coefficients.push(fit.coefficients.clone());
+        handles_of_pairs.push(fit.handles.clone());
+        fits.push((s, t, fit.coefficients));
+    }
+    let n = pairs.len() as f64;
+    let target_driven = TargetDriven { pairs: pairs.len(), cd_x100: 100.0 * cd / n, cd_undeformed_x100: 100.0 * cd0 / n, cotlap_x10: 10.0 * lap / n };
+    let disentanglement = disentanglement(&handles_of_pairs, &coefficients, &device)?;
+    let parameters = params::match_parameters(test, &fits);
+
+    let sources: Vec<Source<'_>> = train
+        .iter()
+        .take(opts.generation_sources.max(1))
+        .enumerate()
+        .map(|(i, shape)| {
+            progress("meta-handles of sources", i, opts.generation_sources.min(train.len()));
+            let h = model.predict_handles(input(shape))?;
+            Ok(Source { shape, handles: h.handles, ranges: h.ranges })
+        })
+        .collect::<Result<_>>()?;
+    let generation = generation(&sources, test, opts, &mut rng, progress)?;
+    Ok(EvalReport { model: name.to_string(), test_shapes: test.len(), target_driven, generation, disentanglement, parameters, range_widths: widths })
+}
+
+/// The authors' cot-Laplacian term between a source mesh and its deformation.
+fn cot_laplacian_distortion(src: &Shape, deformed: &[Vec3], device: &Device) -> Result<f64> {
+    let terms = losses::MeshTerms::new(&src.vertices, &src.faces, device)?;
+    let v: Vec<f32> = deformed.iter().flatten().map(|&x| x as f32).collect();
+    let v = Tensor::from_vec(v, (deformed.len(), 3), device)?;
+    Ok(losses::laplacian(&[v], &[&terms])?.to_dtype(candle_core::DType::F64)?.to_scalar::<f64>()?)
+}
+
+fn disentanglement(handles: &[Array3<f64>], coefficients: &[Array1<f64>], device: &Device) -> Result<Disentanglement> {
+    let (m, k, _) = handles[0].dim();
+    let b = handles.len();
+    let h: Vec<f32> = handles.iter().flat_map(|a| a.iter().map(|&x| x as f32)).collect();
+    let h = Tensor::from_vec(h, (b, m, k, 3), device)?;
+    let a: Vec<f32> = coefficients.iter().flat_map(|a| a.iter().map(|&x| x as f32)).collect();
+    let a = Tensor::from_vec(a, (b, m), device)?;
+    let value = |t: Tensor| -> Result<f64> { Ok(t.to_dtype(candle_core::DType::F64)?.to_scalar::<f64>()?) };
+    Ok(Disentanglement {
+        sparsity: value(losses::sparsity(&h, &a)?)?,
+        covariance: if b > 1 { value(losses::covariance(&a)?)? } else { 0.0 },
+        orthogonality: value(losses::orthogonality(&h)?)?,
+        svd: value(losses::svd(&h)?)?,
+    })
+}
+
+/// A random variant within the ranges: a = rho L + (1 - rho) R, points P + W_pc sum_j a_j M_j.
+pub fn variant_points(shape: &Shape, handles: &Array3<f64>, ranges: &ndarray::Array2<f64>, rng: &mut ChaCha8Rng) -> Result<Vec<Vec3>> {
+    let a: Array1<f64> = ranges.rows().into_iter().map(|r| {
+        let rho: f64 = rng.random();
+        rho * r[0] + (1.0 - rho) * r[1]
+    }).collect();
+    let offsets = control_offsets(handles, &a)?;
+    deform(&shape.points, shape.point_weights.view(), &offsets)
+}
+
+fn subsample(points: &[Vec3], count: usize) -> Vec<Vec3> {
+    let step = (points.len() / count.max(1)).max(1);
+    points.iter().step_by(step).take(count.max(1)).copied().collect()
+}
+
+fn generation(sources: &[Source<'_>], test: &[Shape], opts: &EvalOptions, rng: &mut ChaCha8Rng, progress: &mut dyn FnMut(&str, usize, usize)) -> Result<Generation> {
+    let p = opts.generation_points;
+    let reference = test.iter().map(|s| Cloud::new(&subsample(&s.points, p))).collect::<Result<Vec<_>>>()?;
+    let mut generated = Vec::with_capacity(sources.len() * opts.variants);
+    for (i, s) in sources.iter().enumerate() {
+        progress("variants", i, sources.len());
+        for _ in 0..opts.variants.max(1) {
+            let pts = variant_points(s.shape, &s.handles, &s.ranges, rng)?;
+            generated.push(Cloud::new(&subsample(&pts, p))?);
+        }
+    }
+    let undeformed = sources.iter().map(|s| Cloud::new(&subsample(&s.shape.points, p))).collect::<Result<Vec<_>>>()?;
+    progress("coverage", 0, 1);
+    let with = coverage(&generated, &reference)?;
+    let without = coverage(&undeformed, &reference)?;
+    Ok(Generation {
+        sources: sources.len(),
+        variants: opts.variants.max(1),
+        references: reference.len(),
+        cov: 100.0 * with.coverage,
+        mmd_x100: 100.0 * with.mmd,
+        cov_undeformed: 100.0 * without.coverage,
+        mmd_undeformed_x100: 100.0 * without.mmd,
+    })
+}

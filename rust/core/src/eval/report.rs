@@ -1,0 +1,54 @@
+//! The evaluation as a markdown table, beside the undeformed baseline and the paper's chair
+//! numbers (Tables 1-3 and S1 of DeepMetaHandles).
+
+use super::EvalReport;
+use std::fmt::Write;
+
+/// The paper's chair results: CD x100, CotLap x10, COV %, MMD x100; Table S1 sp, cov, ortho, SVD.
+pub const PAPER_CHAIR: [(&str, f64); 8] = [
+    ("cd_x100", 6.28),
+    ("cotlap_x10", 5.75),
+    ("cov", 64.6),
+    ("mmd_x100", 4.28),
+    ("sparsity", 7.75),
+    ("covariance", 1.32),
+    ("orthogonality", 4.28),
+    ("svd", 0.0002),
+];
+
+fn paper(key: &str) -> String {
+    PAPER_CHAIR.iter().find(|(k, _)| *k == key).map_or("".into(), |(_, v)| format!("{v}"))
+}
+
+pub fn markdown(r: &EvalReport) -> String {
+    let t = &r.target_driven;
+    let g = &r.generation;
+    let d = &r.disentanglement;
+    let mut s = String::new();
+    let _ = writeln!(s, "### {} ({} held-out shapes)\n", r.model, r.test_shapes);
+    let _ = writeln!(s, "| metric | model | undeformed | paper (chair) |");
+    let _ = writeln!(s, "|---|---|---|---|");
+    let _ = writeln!(s, "| target-driven CD x100 ({} pairs) | {:.3} | {:.3} | {} |", t.pairs, t.cd_x100, t.cd_undeformed_x100, paper("cd_x100"));
+    let _ = writeln!(s, "| CD ratio model / undeformed | {:.3} | 1 | |", t.cd_x100 / t.cd_undeformed_x100.max(1e-300));
+    let _ = writeln!(s, "| CotLap x10 | {:.3} | 0 | {} |", t.cotlap_x10, paper("cotlap_x10"));
+    let _ = writeln!(
+        s,
+        "| COV % ({} sources x {} variants vs {} shapes) | {:.1} | {:.1} | {} |",
+        g.sources, g.variants, g.references, g.cov, g.cov_undeformed, paper("cov")
+    );
+    let _ = writeln!(s, "| MMD x100 | {:.3} | {:.3} | {} |", g.mmd_x100, g.mmd_undeformed_x100, paper("mmd_x100"));
+    let _ = writeln!(s, "| sparsity (S1) | {:.3} | | {} |", d.sparsity, paper("sparsity"));
+    let _ = writeln!(s, "| covariance (S1) | {:.3} | | {} |", d.covariance, paper("covariance"));
+    let _ = writeln!(s, "| orthogonality (S1) | {:.3} | | {} |", d.orthogonality, paper("orthogonality"));
+    let _ = writeln!(s, "| SVD (S1) | {:.5} | | {} |", d.svd, paper("svd"));
+    if !r.parameters.is_empty() {
+        let _ = writeln!(s, "\n| generative parameter | best handle | correlation | runner-up abs(r) | pairs |");
+        let _ = writeln!(s, "|---|---|---|---|---|");
+        for p in &r.parameters {
+            let _ = writeln!(s, "| {} | {} | {:.2} | {:.2} | {} |", p.parameter, p.handle, p.correlation, p.second, p.pairs);
+        }
+    }
+    let widths: Vec<String> = r.range_widths.iter().map(|w| format!("{w:.3}")).collect();
+    let _ = writeln!(s, "\nMean range width R - L per handle: {}", widths.join(", "));
+    s
+}

@@ -1,0 +1,156 @@
+//! What a training run is: batch, points, iterations, the learning-rate and BatchNorm-momentum
+//! schedule, loss weights, checkpoint cadence, seed. Saved in every checkpoint as JSON, so a
+//! resumed run is the same run.
+
+use super::losses::LossWeights;
+use crate::{Error, Result};
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainConfig {
+    /// The preset this config started from ("cpu", "paper"), for the record.
+    pub preset: String,
+    pub batch: usize,
+    /// Points per cloud the networks see (p), drawn afresh each iteration from each shape's
+    /// cached samples; their weight rows come with them.
+    pub points: usize,
+    pub iterations: usize,
+    /// Iterations per "epoch" of the schedule: the authors halve the learning rate and the
+    /// BatchNorm momentum every `decay_every` epochs.
+    pub epoch_iterations: usize,
+    pub decay_every: usize,
+    pub lr: f64,
+    pub min_lr: f64,
+    pub momentum: f64,
+    pub min_momentum: f64,
+    pub handles: usize,
+    pub control_points: usize,
+    pub weights: LossWeights,
+    /// Iterations between checkpoints (and the last one always).
+    pub checkpoint_every: usize,
+    pub seed: u64,
+}
+
+impl TrainConfig {
+    /// The authors' schedule (train.py, paper): batch 39, p 4096, 2.8e4 iterations, 30 epochs,
+    /// halving every 5. An epoch is 20 passes over the training shapes, as their dataset.
+    pub fn paper(train_shapes: usize) -> TrainConfig {
+        let batch = 39;
+        TrainConfig {
+            preset: "paper".into(),
+            batch,
+            points: 4096,
+            iterations: 28_000,
+            epoch_iterations: (20 * train_shapes / batch).max(1),
+            decay_every: 5,
+            lr: 1e-4,
+            min_lr: 1e-7,
+            momentum: 0.1,
+            min_momentum: 0.01,
+            handles: 15,
+            control_points: crate::weights::DEFAULT_CONTROL_POINTS,
+            weights: LossWeights::default(),
+            checkpoint_every: 500,
+            seed: 0,
+        }
+    }
+
+    /// Sized by measurement to give a good model within 90 minutes on a 2-core CPU (see the
+    /// README, "Training"): fewer points and a smaller batch; the schedule keeps the authors'
+    /// shape (30 epochs, halving every 5) over the shorter run.
+    pub fn cpu() -> TrainConfig {
+        let iterations = 2_400;
+        TrainConfig {
+            preset: "cpu".into(),
+            batch: 8,
+            points: 1024,
+            iterations,
+            epoch_iterations: iterations / 30,
+            lr: 3e-4,
+            checkpoint_every: 100,
+            ..TrainConfig::paper(0)
+        }
+    }
+
+    pub fn preset(name: &str, train_shapes: usize) -> Result<TrainConfig> {
+        match name {
+            "cpu" => Ok(TrainConfig::cpu()),
+            "paper" => Ok(TrainConfig::paper(train_shapes)),
+            other => Err(Error::InvalidArgument(format!("unknown training preset {other:?} (cpu, paper)"))),
+        }
+    }
+
+    pub fn epoch(&self, iteration: usize) -> usize {
+        iteration / self.epoch_iterations.max(1)
+    }
+
+    /// lr = max(lr0 0.5^floor(epoch / decay_every), min_lr), as train.py.
+    pub fn learning_rate(&self, iteration: usize) -> f64 {
+        (self.lr * self.halvings(iteration)).max(self.min_lr)
+    }
+
+    /// The BatchNorm momentum on the same schedule, floor min_momentum.
+    pub fn bn_momentum(&self, iteration: usize) -> f64 {
+        (self.momentum * self.halvings(iteration)).max(self.min_momentum)
+    }
+
+    fn halvings(&self, iteration: usize) -> f64 {
+        0.5f64.powi((self.epoch(iteration) / self.decay_every.max(1)) as i32)
+    }
+
+    pub fn validate(&self) -> Result<()> {
+        let bad = |what: &str| Err(Error::InvalidArgument(format!("training config: {what}")));
+        if self.batch < 2 {
+            return bad("the batch needs at least 2 shapes (the covariance loss divides by B - 1)");
+        }
+        if self.points == 0 || self.iterations == 0 || self.handles == 0 || self.control_points == 0 {
+            return bad("points, iterations, handles and control points must be positive");
+        }
+        if !(self.lr > 0.0 && self.lr.is_finite()) {
+            return bad("the learning rate must be positive");
+        }
+        if self.checkpoint_every == 0 {
+            return bad("checkpoint_every must be positive");
+        }
+        Ok(())
+    }
+
+    /// Whether a checkpoint written under `saved` can be continued under `self`: everything
+    /// but the number of iterations (a run may be extended) and the checkpoint cadence.
+    pub fn resumable_from(&self, saved: &TrainConfig) -> bool {
+        let strip = |c: &TrainConfig| TrainConfig { iterations: 0, checkpoint_every: 0, ..c.clone() };
+        strip(self) == strip(saved)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn schedule_halves_every_five_epochs_with_floors() {
+        let c = TrainConfig { epoch_iterations: 10, ..TrainConfig::paper(0) };
+        assert_eq!(c.learning_rate(0), 1e-4);
+        assert_eq!(c.learning_rate(49), 1e-4);
+        assert_eq!(c.learning_rate(50), 5e-5);
+        assert_eq!(c.learning_rate(100), 2.5e-5);
+        assert_eq!(c.learning_rate(10_000), 1e-7);
+        assert_eq!(c.bn_momentum(0), 0.1);
+        assert_eq!(c.bn_momentum(50), 0.05);
+        assert_eq!(c.bn_momentum(200), 0.01);
+    }
+
+    #[test]
+    fn extending_a_run_is_a_resume_changing_the_batch_is_not() {
+        let c = TrainConfig::cpu();
+        assert!(TrainConfig { iterations: 10_000, ..c.clone() }.resumable_from(&c));
+        assert!(!TrainConfig { batch: 4, ..c.clone() }.resumable_from(&c));
+    }
+
+    #[test]
+    fn config_round_trips_through_json() {
+        let c = TrainConfig::cpu();
+        let back: TrainConfig = serde_json::from_str(&serde_json::to_string(&c).unwrap()).unwrap();
+        assert_eq!(back, c);
+    }
+}

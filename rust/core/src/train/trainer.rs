@@ -1,0 +1,295 @@
+//! The training loop, in the authors' order (train.py): the generator's forward pass, a random
+//! sample within the predicted ranges, renders of real and fake shapes, one discriminator step,
+//! then the generator's loss (with the updated discriminator) and its step.
+//!
+//! Every iteration draws its randomness from its own ChaCha stream (seed, iteration), so a run
+//! resumed from a checkpoint continues exactly as if it had not stopped.
+
+use super::batch::{Batch, TrainShape};
+use super::checkpoint::{self, TrainState};
+use super::config::TrainConfig;
+use super::log::{IterationLog, TrainLog};
+use super::losses;
+use super::optimizer::{Adam, AdamConfig};
+use crate::data::Shape;
+use crate::nets::discriminator::Discriminator;
+use crate::nets::metahandle_net::combine;
+use crate::nets::{Mode, Model, ModelMetadata};
+use crate::render::{discriminator_images, Camera, SoftRasterizer};
+use crate::{Error, Result};
+use candle_core::{Device, Tensor};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Files of a run folder.
+pub const CHECKPOINT_FILE: &str = "checkpoint.safetensors";
+pub const LOG_FILE: &str = "log.jsonl";
+pub const MODEL_FILE: &str = "model.safetensors";
+pub const PLOT_FILE: &str = "losses.png";
+
+/// The discriminator's seed is derived from the run's, apart from the generator's.
+const DISCRIMINATOR_SEED: u64 = 0x0D15_C0DE;
+
+pub struct Trainer {
+    pub config: TrainConfig,
+    pub model: Model,
+    discriminator: Discriminator,
+    g_adam: Adam,
+    d_adam: Adam,
+    shapes: Vec<TrainShape>,
+    rasterizer: SoftRasterizer,
+    /// Iterations done.
+    pub iteration: usize,
+    dir: PathBuf,
+    log: TrainLog,
+    device: Device,
+}
+
+impl Trainer {
+    /// A run in `dir`: continued from its checkpoint when there is one (the config must match
+    /// but for the iteration count), else started fresh.
+    pub fn open(config: TrainConfig, shapes: &[Shape], metadata: ModelMetadata, dir: &Path) -> Result<Trainer> {
+        config.validate()?;
+        if shapes.len() < 2 {
+            return Err(Error::InvalidArgument(format!("training needs at least 2 shapes, the data has {}", shapes.len())));
+        }
+        let device = Device::Cpu;
+        let shapes = shapes.iter().map(|s| TrainShape::new(s, &device)).collect::<Result<Vec<_>>>()?;
+        for s in &shapes {
+            if s.control_count() != config.control_points {
+                return Err(Error::InvalidArgument(format!(
+                    "shape {} has {} control points; the run uses {} (preprocess the data with that count)",
+                    s.name,
+                    s.control_count(),
+                    config.control_points
+                )));
+            }
+            if s.sample_count() < config.points {
+                return Err(Error::InvalidArgument(format!(
+                    "shape {} has {} cached surface samples; the run draws {} per iteration",
+                    s.name,
+                    s.sample_count(),
+                    config.points
+                )));
+            }
+        }
+        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+        let gconfig = crate::nets::GeneratorConfig { control_points: config.control_points, handles: config.handles };
+        let metadata = ModelMetadata { points: config.points, ..metadata };
+        let model = Model::init(gconfig, config.seed, metadata)?;
+        let discriminator = Discriminator::new(config.seed ^ DISCRIMINATOR_SEED, &device)?;
+        let g_adam = Adam::new(model.generator.store.parameters(), AdamConfig { lr: config.lr, ..AdamConfig::generator() })?;
+        let d_adam = Adam::new(discriminator.store.parameters(), AdamConfig { lr: config.lr, ..AdamConfig::discriminator() })?;
+        let mut trainer = Trainer {
+            log: TrainLog { path: dir.join(LOG_FILE) },
+            config,
+            model,
+            discriminator,
+            g_adam,
+            d_adam,
+            shapes,
+            rasterizer: SoftRasterizer::default(),
+            iteration: 0,
+            dir: dir.to_path_buf(),
+            device,
+        };
+        let ckpt = dir.join(CHECKPOINT_FILE);
+        if ckpt.exists() {
+            let saved = checkpoint::read_config(&ckpt)?;
+            if !trainer.config.resumable_from(&saved) {
+                return Err(Error::InvalidArgument(format!(
+                    "{} holds a run with another config; use another folder, or the same settings to resume \
+                     (only --iterations may change)",
+                    ckpt.display()
+                )));
+            }
+            let device = trainer.device.clone();
+            let mut state = trainer.state();
+            trainer.iteration = checkpoint::load(&ckpt, &mut state, &device)?;
+        }
+        trainer.log = TrainLog::open(&dir.join(LOG_FILE), trainer.iteration)?;
+        Ok(trainer)
+    }
+
+    fn state(&mut self) -> TrainState<'_> {
+        TrainState {
+            generator: &self.model.generator.store,
+            discriminator: &self.discriminator.store,
+            g_adam: &mut self.g_adam,
+            d_adam: &mut self.d_adam,
+        }
+    }
+
+    pub fn shape_names(&self) -> Vec<String> {
+        self.shapes.iter().map(|s| s.name.clone()).collect()
+    }
+
+    pub fn done(&self) -> bool {
+        self.iteration >= self.config.iterations
+    }
+
+    /// Runs to the configured iteration count, checkpointing on the way; `progress` sees each
+    /// iteration's record.
+    pub fn run(&mut self, progress: &mut dyn FnMut(&IterationLog)) -> Result<()> {
+        while !self.done() {
+            let record = self.step()?;
+            self.log.append(&record)?;
+            progress(&record);
+            if self.iteration % self.config.checkpoint_every == 0 || self.done() {
+                self.checkpoint()?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Saves the checkpoint and the generator as a model file, and redraws the loss plot.
+    pub fn checkpoint(&mut self) -> Result<()> {
+        let (dir, iteration, config) = (self.dir.clone(), self.iteration, self.config.clone());
+        checkpoint::save(&dir.join(CHECKPOINT_FILE), &self.state(), iteration, &config)?;
+        let mut extra = self.model.metadata.extra.clone();
+        extra.insert("training_iterations".into(), iteration.to_string());
+        extra.insert("training_config".into(), serde_json::to_string(&config).map_err(|e| Error::Network(e.to_string()))?);
+        self.model.metadata.extra = extra;
+        self.model.save(&dir.join(MODEL_FILE))
+    }
+
+    /// One iteration; returns its record (not yet logged).
+    pub fn step(&mut self) -> Result<IterationLog> {
+        let start = Instant::now();
+        let c = self.config.clone();
+        let it = self.iteration;
+        let mut rng = ChaCha8Rng::seed_from_u64(c.seed);
+        rng.set_stream(it as u64);
+        let (lr, momentum) = (c.learning_rate(it), c.bn_momentum(it));
+        self.g_adam.set_learning_rate(lr);
+        self.d_adam.set_learning_rate(lr);
+        self.model.generator.set_momentum(momentum);
+        self.discriminator.set_momentum(momentum);
+
+        let batch = Batch::draw(&self.shapes, c.batch, c.points, &mut rng, &self.device)?;
+        let g = &self.model.generator;
+        let out = g.forward(&batch.points, &batch.target_points, &batch.controls, &batch.point_weights, Mode::Train)?;
+        let mut terms: BTreeMap<&str, Tensor> = BTreeMap::new();
+        terms.insert("fit", losses::fitting(&out.deformed_points, &batch.target_points)?);
+
+        // a random shape within the predicted ranges: a = rho L + (1 - rho) R
+        let (b, m) = (c.batch, c.handles);
+        let rho: Vec<f32> = (0..b * m).map(|_| rng.random::<f32>()).collect();
+        let rho = Tensor::from_vec(rho, (b, m), &self.device)?;
+        let lo = out.meta.ranges.narrow(2, 0, 1)?.squeeze(2)?;
+        let hi = out.meta.ranges.narrow(2, 1, 1)?.squeeze(2)?;
+        let sampled_coefficients = ((&rho * &lo)? + ((1.0 - &rho)? * &hi)?)?;
+        let sampled_controls = (&batch.controls + combine(&sampled_coefficients, &out.meta.handles)?)?;
+        let sampled_points = batch.point_weights.matmul(&sampled_controls)?;
+        terms.insert("symmetry", losses::symmetry(&sampled_points)?);
+
+        let sources: Vec<&TrainShape> = batch.sources.iter().map(|&i| &self.shapes[i]).collect();
+        let deformed: Vec<Tensor> = sources
+            .iter()
+            .enumerate()
+            .map(|(j, s)| Ok(s.mesh_weights.matmul(&sampled_controls.get(j)?)?))
+            .collect::<Result<_>>()?;
+        let mesh_terms: Vec<_> = sources.iter().map(|s| &s.terms).collect();
+        terms.insert("laplacian", losses::laplacian(&deformed, &mesh_terms)?);
+        terms.insert("normal", losses::normal(&deformed, &mesh_terms)?);
+        terms.insert("sparsity", losses::sparsity(&out.meta.handles, &out.coefficients)?);
+        terms.insert("covariance", losses::covariance(&out.coefficients)?);
+        terms.insert("orthogonality", losses::orthogonality(&out.meta.handles)?);
+        terms.insert("svd", losses::svd(&out.meta.handles)?);
+
+        let mut logged: BTreeMap<String, f64> = BTreeMap::new();
+        if c.weights.adversarial > 0.0 {
+            let fake = self.render(&deformed, &sources, &mut rng)?;
+            let reals: Vec<&TrainShape> = batch.reals.iter().map(|&i| &self.shapes[i]).collect();
+            let real_vertices: Vec<Tensor> = reals.iter().map(|s| s.vertices.clone()).collect();
+            let real = self.render(&real_vertices, &reals, &mut rng)?;
+            // discriminator step on detached renders, soft labels U[0.9, 1] and U[0, 0.1]
+            let real_labels: Vec<f32> = (0..b).map(|_| 0.9 + 0.1 * rng.random::<f32>()).collect();
+            let fake_labels: Vec<f32> = (0..b).map(|_| 0.1 * rng.random::<f32>()).collect();
+            let real_logits = self.discriminator.logits(&real.detach(), Mode::Train)?;
+            let fake_logits = self.discriminator.logits(&fake.detach(), Mode::Train)?;
+            let d_real = losses::bce_with_logits(&real_logits, &Tensor::from_vec(real_labels, (b, 1), &self.device)?)?;
+            let d_fake = losses::bce_with_logits(&fake_logits, &Tensor::from_vec(fake_labels, (b, 1), &self.device)?)?;
+            let d_total = (&d_real + &d_fake)?;
+            self.d_adam.step(&d_total.backward()?)?;
+            let accuracy = accuracy(&real_logits, &fake_logits)?;
+            logged.insert("d_loss".into(), scalar(&d_total)? / 2.0);
+            logged.insert("d_real".into(), scalar(&d_real)?);
+            logged.insert("d_fake".into(), scalar(&d_fake)?);
+            logged.insert("d_accuracy".into(), accuracy);
+            // the generator is judged by the updated discriminator
+            let logits = self.discriminator.logits(&fake, Mode::Train)?;
+            terms.insert("adversarial", losses::bce_with_logits(&logits, &Tensor::ones((b, 1), candle_core::DType::F32, &self.device)?)?);
+        }
+
+        let w = &c.weights;
+        let weight = |name: &str| match name {
+            "fit" => w.fit,
+            "symmetry" => w.symmetry,
+            "laplacian" => w.laplacian,
+            "normal" => w.normal,
+            "adversarial" => w.adversarial,
+            "svd" => w.svd,
+            "sparsity" => w.sparsity,
+            "orthogonality" => w.orthogonality,
+            "covariance" => w.covariance,
+            _ => 0.0,
+        };
+        let mut total: Option<Tensor> = None;
+        for (name, t) in &terms {
+            logged.insert((*name).to_string(), scalar(t)?);
+            let wt = weight(name);
+            if wt != 0.0 {
+                let term = (t * wt)?;
+                total = Some(match total {
+                    None => term,
+                    Some(acc) => (acc + term)?,
+                });
+            }
+        }
+        let total = total.ok_or_else(|| Error::InvalidArgument("every loss weight is 0".into()))?;
+        let total_value = scalar(&total)?;
+        if !total_value.is_finite() {
+            return Err(Error::Network(format!(
+                "the loss became {total_value} at iteration {}; the terms were {logged:?} (try a lower learning rate)",
+                it + 1
+            )));
+        }
+        logged.insert("total".into(), total_value);
+        self.g_adam.step(&total.backward()?)?;
+        self.iteration += 1;
+        Ok(IterationLog {
+            iteration: self.iteration,
+            epoch: c.epoch(it),
+            lr,
+            bn_momentum: momentum,
+            seconds: start.elapsed().as_secs_f64(),
+            losses: logged,
+        })
+    }
+
+    /// Soft silhouettes from fresh random views, as the discriminator takes them.
+    fn render(&self, vertices: &[Tensor], shapes: &[&TrainShape], rng: &mut ChaCha8Rng) -> Result<Tensor> {
+        let images = vertices
+            .iter()
+            .zip(shapes)
+            .map(|(v, s)| self.rasterizer.silhouette(v, &s.faces, &Camera::random(rng)))
+            .collect::<Result<Vec<_>>>()?;
+        discriminator_images(&images)
+    }
+}
+
+fn scalar(t: &Tensor) -> Result<f64> {
+    Ok(t.to_dtype(candle_core::DType::F64)?.to_scalar::<f64>()?)
+}
+
+/// Share of real renders the discriminator calls real and fake ones it calls fake.
+fn accuracy(real_logits: &Tensor, fake_logits: &Tensor) -> Result<f64> {
+    let r = real_logits.flatten_all()?.to_vec1::<f32>()?;
+    let f = fake_logits.flatten_all()?.to_vec1::<f32>()?;
+    let correct = r.iter().filter(|&&x| x > 0.0).count() + f.iter().filter(|&&x| x < 0.0).count();
+    Ok(correct as f64 / (r.len() + f.len()).max(1) as f64)
+}
