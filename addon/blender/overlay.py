@@ -17,7 +17,7 @@ def _draw():
     if obj is None or obj.type != "MESH" or not store.has(obj):
         return
     rec = store.read(obj)
-    if rigging.problem(obj, rec):
+    if rigging.problem(obj, rec, full=False):
         return
     m = np.array(obj.matrix_world)
     to_world = lambda p: p @ m[:3, :3].T + m[:3, 3]

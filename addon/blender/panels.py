@@ -31,7 +31,7 @@ class METAHANDLES_PT_main(bpy.types.Panel):
             col.label(text="Select a mesh and Generate", icon="INFO")
             return
         rec = store.read(obj)
-        why = rigging.problem(obj, rec)
+        why = rigging.problem(obj, rec, full=False)  # every redraw: the cheap check
         if why:
             box = layout.box()
             for j, line in enumerate(_wrap(why)):

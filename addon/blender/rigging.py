@@ -91,8 +91,10 @@ def uninstall(obj, *, keep_positions=None):
     mesh.update()
 
 
-def problem(obj, rec) -> str | None:
-    """Why the stored meta-handles no longer fit the object's mesh, or None when they do."""
+def problem(obj, rec, *, full=True) -> str | None:
+    """Why the stored meta-handles no longer fit the object's mesh, or None when they do. `full`
+    compares the Basis key itself (what operators do); otherwise the mesh positions (cheap: for
+    redraws and depsgraph updates)."""
     mesh = obj.data
     key = mesh.shape_keys
     name = obj.name
@@ -105,7 +107,8 @@ def problem(obj, rec) -> str | None:
     missing = [h["prop"] for h in rec["handles"] if h["prop"] not in key.key_blocks or h["prop"] not in obj.keys()]
     if missing:
         return f"'{name}' lost the shape key or property of {', '.join(missing)}. {again}"
-    if store.checksum(store.key_positions(key.key_blocks[BASIS])) != rec["checksum"]:
+    crc = store.checksum(store.key_positions(key.key_blocks[BASIS])) if full else store.position_checksum(mesh)
+    if crc != rec["checksum"]:
         return f"the Basis of '{name}' was edited since its meta-handles were made. {again}"
     return None
 

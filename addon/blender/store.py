@@ -22,6 +22,15 @@ def key_positions(key_block) -> np.ndarray:
     return co.reshape(-1, 3).astype(np.float64)
 
 
+def position_checksum(mesh) -> int:
+    """checksum() of the mesh's own positions, through the position attribute's fast path (the
+    Basis key's data has none: 10-20x slower at 100k vertices). Outside Edit Mode they equal the
+    Basis, except after a script writes the key's data directly."""
+    co = np.empty(len(mesh.vertices) * 3, dtype=np.float32)
+    mesh.attributes["position"].data.foreach_get("vector", co)
+    return zlib.crc32(co.tobytes())
+
+
 def checksum(points: np.ndarray) -> int:
     """crc32 of the float32 coordinates: any edit of the Basis changes it."""
     return zlib.crc32(np.ascontiguousarray(points, dtype=np.float32).tobytes())

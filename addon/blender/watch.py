@@ -1,32 +1,24 @@
-"""Never a wrong deformation: when a mesh with meta-handles is edited (vertex count or Basis no
-longer what Generate saw), its handle keys are muted until the user generates again or removes
-them. Checked fully when a file loads and when an object leaves Edit or Sculpt Mode; on other
-geometry updates (slider drags) only the vertex count is compared, which costs nothing.
+"""Never a wrong deformation: when a mesh with meta-handles is edited (vertex count or positions
+no longer what Generate saw), its handle keys are muted until the user generates again or removes
+them. A full check when a file loads; on each geometry update (leaving Edit Mode, sculpting, slider
+drags) the cheap one: vertex count and a crc32 of the positions, about 2 ms at 100k vertices.
 Operators always check fully (api.record)."""
 import bpy
 from bpy.app.handlers import persistent
 
 from . import rigging, store
 
-_EDITING_MODES = {"EDIT", "SCULPT"}
-_editing = set()  # names of objects seen in an editing mode
-
 
 def check(obj, full=True):
-    if obj.type != "MESH" or not store.has(obj):
+    if obj.type != "MESH" or obj.mode == "EDIT" or not store.has(obj):
         return
     rec = store.read(obj)
-    if full:
-        bad = rigging.problem(obj, rec) is not None
-    else:
-        bad = len(obj.data.vertices) != rec["vertex_count"]
-    if bad:
+    if rigging.problem(obj, rec, full=full):
         rigging.mute(obj, rec, True)
 
 
 @persistent
 def on_load(_):
-    _editing.clear()
     for obj in bpy.data.objects:
         check(obj)
 
@@ -37,14 +29,7 @@ def on_depsgraph(scene, depsgraph):
     if not meshes:
         return
     for obj in scene.objects:
-        if obj.type != "MESH" or obj.data not in meshes:
-            continue
-        if obj.mode in _EDITING_MODES:
-            _editing.add(obj.name)
-        elif obj.name in _editing:
-            _editing.discard(obj.name)
-            check(obj)
-        else:
+        if obj.type == "MESH" and obj.data in meshes:
             check(obj, full=False)
 
 

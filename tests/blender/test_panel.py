@@ -7,6 +7,7 @@ import numpy as np
 
 import mhtest
 from test_animation import rigged_chair
+from test_bad_input import move_in_edit_mode
 
 
 class Layout:
@@ -79,8 +80,7 @@ def test_panel_shows_sliders_and_tools(ext, model_file):
 
 def test_panel_warns_about_an_edited_mesh(ext, model_file):
     obj, _ = rigged_chair(model_file)
-    kb = obj.data.shape_keys.key_blocks["Basis"]
-    kb.data[3].co.x += 0.1
+    move_in_edit_mode(obj)
     log = draw()
     text = " ".join(e[1] for e in log if e[0] == "label")
     assert "the Basis of 'chair' was edited since its meta-handles were made. Generate again, or Remove them" in text
