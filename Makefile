@@ -28,6 +28,7 @@ demo: cli $(VENV)/.installed
 	mkdir -p $(OUT)
 	$(CLI) weights $(SAMPLE) -o $(OUT)/spot_weights.npz
 	$(PY) tests/tools/summarize_weights.py $(OUT)/spot_weights.npz
+	@test -f addon/models/chair.safetensors || { echo "make demo: addon/models/chair.safetensors is missing (the trained chair model, issue 4)"; exit 1; }
 	$(MAKE) extension bpy-libs
 	$(BPY_PY) addon/examples/demo.py --zip $(EXT_ZIP) --out $(OUT)/demo
 

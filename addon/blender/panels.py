@@ -66,10 +66,12 @@ class METAHANDLES_PT_main(bpy.types.Panel):
         row.prop(s, "copy_mode", text="")
         box = layout.box()
         box.prop(s, "fit_target")
+        box.prop(s, "fit_up_axis")
         row = box.row()
         row.prop(s, "fit_keyframe")
         op = row.operator("metahandles.fit_target")
         op.target, op.keyframe = (s.fit_target.name if s.fit_target else ""), s.fit_keyframe
+        op.target_up_axis = s.fit_up_axis
         box = layout.box()
         row = box.row()
         row.prop(s, "variants_count")

@@ -46,6 +46,8 @@ class MetaHandlesSettings(bpy.types.PropertyGroup):
     fit_target: PointerProperty(name="Target", type=bpy.types.Object,
                                 poll=lambda self, ob: ob.type == "MESH",
                                 description="Mesh the sliders should make the object look like")
+    fit_up_axis: EnumProperty(name="Target up", items=[("SAME", "Same", "As the source")] + UP_ITEMS,
+                              description="The target's up axis in its local frame")
     fit_keyframe: BoolProperty(name="Keyframe", default=False, description="Keyframe the fitted values")
     copy_mode: EnumProperty(name="Copy", items=[
         ("VALUES", "Values", "Current slider values"), ("ANIMATION", "Animation", "Slider keyframes")])

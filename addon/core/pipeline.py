@@ -70,11 +70,13 @@ def analyze(positions, triangles, *, up="Z", count=50, control_vertices=None, re
             raise ValueError(f"the mesh has {n_welded} distinct vertices, fewer than the {count} control points asked for")
         control = None
     progress(0.15, "computing biharmonic coordinates")
-    kwargs = dict(count=count, points=points, seed=seed)
+    kwargs = dict(points=points, seed=seed)
     if resolution:
         kwargs["resolution"] = resolution
     if control is not None:
         kwargs["control_points"] = control
+    else:
+        kwargs["count"] = count
     w = metahandles.compute_weights(prep["vertices"], prep["faces"], **kwargs)
     return Analysis(up, vmap, np.asarray(prep["center"], dtype=np.float64), float(prep["scale"]), w)
 

@@ -3,6 +3,7 @@ import json
 
 import bpy
 import numpy as np
+import pytest
 
 import mhtest
 from test_animation import expected, rigged_chair
@@ -99,3 +100,37 @@ def test_remove_restores_the_mesh(ext, model_file):
     after = mhtest.snapshot()
     after = {k: v for k, v in after.items() if not k.startswith(("act:", "anim:", "key:"))}
     assert after == {k: v for k, v in before.items() if not k.startswith(("act:", "anim:"))}
+
+
+@pytest.mark.parametrize("name", ["suzanne", "teapot"])
+def test_every_operator_on_real_meshes(ext, model_file, tmp_path, name):
+    """A multi-part mesh and an open, non-manifold one, through every operator."""
+    obj = mhtest.import_obj(mhtest.MESHES / "clean" / f"{name}.obj", name)
+    other = mhtest.import_obj(mhtest.MESHES / "clean" / "spot.obj", "spot")
+    V = mhtest.positions(obj.data)
+    mhtest.activate(other)
+    assert bpy.ops.metahandles.generate(model=str(model_file)) == {"FINISHED"}
+    mhtest.activate(obj)
+    assert bpy.ops.metahandles.generate(model=str(model_file)) == {"FINISHED"}
+    ref = mhtest.Reference(model_file, V, mhtest.triangles(obj.data))
+    T = tol(V)
+    assert bpy.ops.metahandles.randomize(seed=2) == {"FINISHED"}
+    assert np.abs(mhtest.evaluated(obj) - expected(ref, values(obj))).max() < T
+    assert bpy.ops.metahandles.keyframe(frame=1) == {"FINISHED"}
+    mhtest.activate(obj, other)
+    assert bpy.ops.metahandles.copy_to_selected(mode="VALUES") == {"FINISHED"}
+    assert [other[p] for _, p in mhtest.handle_props(other)] == list(values(obj).values())
+    mhtest.activate(obj)
+    assert bpy.ops.metahandles.fit_target(target="spot") == {"FINISHED"}
+    assert np.abs(mhtest.evaluated(obj) - expected(ref, values(obj))).max() < T
+    assert bpy.ops.metahandles.variants(count=2, seed=1, mode="FILES", format="GLB", directory=str(tmp_path)) == {"FINISHED"}
+    assert len(list(tmp_path.glob("*.glb"))) == 2
+    assert bpy.ops.metahandles.variants(count=2, seed=1) == {"FINISHED"}
+    assert bpy.ops.metahandles.reset() == {"FINISHED"}
+    assert np.abs(mhtest.evaluated(obj) - V).max() < T
+    assert bpy.ops.metahandles.randomize(seed=3) == {"FINISHED"}
+    want = expected(ref, values(obj))
+    assert bpy.ops.metahandles.apply(copy=True) == {"FINISHED"}
+    assert np.abs(mhtest.positions(bpy.data.objects[f"{name} applied"].data) - want).max() < T
+    assert bpy.ops.metahandles.remove() == {"FINISHED"}
+    assert np.array_equal(mhtest.positions(obj.data), V) and obj.data.shape_keys is None
