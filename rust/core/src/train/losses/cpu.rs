@@ -1,0 +1,30 @@
+//! Reading and writing the CPU storage of the losses' custom ops. The ops compute in f64 for
+//! f32 and f64 tensors alike (f64 lets the tests check gradients by finite differences).
+
+use candle_core::{bail, CpuStorage, DType, Layout, Result};
+
+/// The values of a contiguous f32 or f64 storage, as f64.
+pub fn read(s: &CpuStorage, l: &Layout, op: &str) -> Result<Vec<f64>> {
+    let Some((a, b)) = l.contiguous_offsets() else { bail!("{op}: input must be contiguous") };
+    match s {
+        CpuStorage::F32(v) => Ok(v[a..b].iter().map(|&x| x as f64).collect()),
+        CpuStorage::F64(v) => Ok(v[a..b].to_vec()),
+        _ => bail!("{op}: input must be f32 or f64"),
+    }
+}
+
+/// Storage of the given dtype (f32 or f64) holding `v`.
+pub fn write(v: Vec<f64>, dtype: DType) -> CpuStorage {
+    match dtype {
+        DType::F64 => CpuStorage::F64(v),
+        _ => CpuStorage::F32(v.into_iter().map(|x| x as f32).collect()),
+    }
+}
+
+/// The dtype of a storage the ops accept (read() refuses the others).
+pub fn dtype(s: &CpuStorage) -> DType {
+    match s {
+        CpuStorage::F64(_) => DType::F64,
+        _ => DType::F32,
+    }
+}

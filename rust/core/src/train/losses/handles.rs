@@ -1,0 +1,122 @@
+//! The disentanglement losses of the authors' train.py on the meta-handles M (B, m, K, 3), read
+//! as their (B, m, 3K) basis (entry [j, 3k + d], the same order) and the target-driven
+//! coefficients a (B, m).
+
+use super::row_norm::row_norm;
+use crate::{Error, Result};
+use candle_core::{Tensor, D};
+
+/// |x| with PyTorch's gradient sign(x) (0 at 0; candle's abs gives 1 there).
+fn abs(x: &Tensor) -> Result<Tensor> {
+    Ok((x * x.sign()?.detach())?)
+}
+
+fn basis(handles: &Tensor, what: &str) -> Result<(usize, usize, Tensor)> {
+    let (b, m, k, three) = handles
+        .dims4()
+        .map_err(|_| Error::InvalidArgument(format!("{what}: handles {:?} must be (B, m, K, 3)", handles.dims())))?;
+    if three != 3 || b == 0 || m == 0 || k == 0 {
+        return Err(Error::InvalidArgument(format!("{what}: handles {:?} must be (B, m, K, 3)", handles.dims())));
+    }
+    Ok((b, m, handles.reshape((b, m, k * 3))?))
+}
+
+fn coefficients_of(a: &Tensor, what: &str) -> Result<(usize, usize)> {
+    a.dims2().map_err(|_| Error::InvalidArgument(format!("{what}: coefficients {:?} must be (B, m)", a.dims())))
+}
+
+/// mean_{b,j} |M_bj|_1 + mean_b |a_b|_1.
+pub fn sparsity(handles: &Tensor, coefficients: &Tensor) -> Result<Tensor> {
+    let (b, m, basis) = basis(handles, "sparsity")?;
+    if coefficients_of(coefficients, "sparsity")? != (b, m) {
+        return Err(Error::InvalidArgument(format!("sparsity: coefficients {:?} for handles {:?}", coefficients.dims(), handles.dims())));
+    }
+    Ok((abs(&basis)?.sum(D::Minus1)?.mean_all()? + abs(coefficients)?.sum(D::Minus1)?.mean_all()?)?)
+}
+
+/// Sum of |Sigma_ij| over all entries (diagonal included) of the batch covariance of a (B, m),
+/// Sigma = sum_b (a_b - mean a)(a_b - mean a)^T / (B - 1).
+pub fn covariance(coefficients: &Tensor) -> Result<Tensor> {
+    let (b, _) = coefficients_of(coefficients, "covariance")?;
+    if b < 2 {
+        return Err(Error::InvalidArgument(format!("covariance needs a batch of at least 2, not {b}")));
+    }
+    let centred = coefficients.broadcast_sub(&coefficients.mean_keepdim(0)?)?;
+    let sigma = (centred.t()?.matmul(&centred)? / (b - 1) as f64)?;
+    Ok(abs(&sigma)?.sum_all()?)
+}
+
+/// Batch mean of the Frobenius norm of |M| |M|^T (B, m, m) with its diagonal zeroed.
+pub fn orthogonality(handles: &Tensor) -> Result<Tensor> {
+    let (b, m, basis) = basis(handles, "orthogonality")?;
+    let a = abs(&basis)?;
+    let gram = a.matmul(&a.transpose(1, 2)?)?;
+    let off = (Tensor::ones((m, m), gram.dtype(), gram.device())? - Tensor::eye(m, gram.dtype(), gram.device())?)?;
+    Ok(row_norm(&gram.broadcast_mul(&off)?.reshape((b, m * m))?)?.mean_all()?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::train::losses::test_util::{finite_difference_check, noise};
+    use candle_core::{Device, Var};
+
+    fn t(v: Vec<f64>, dims: &[usize]) -> Tensor {
+        Tensor::from_vec(v, dims, &Device::Cpu).unwrap()
+    }
+
+    #[test]
+    fn sparsity_by_hand() {
+        // B = 1, m = 2, K = 1: |(1, -2, 0)|_1 = 3, |(0, 0, 0.5)|_1 = 0.5: mean 1.75; |a|_1 = 3
+        let h = t(vec![1.0, -2.0, 0.0, 0.0, 0.0, 0.5], &[1, 2, 1, 3]);
+        let a = t(vec![-1.0, 2.0], &[1, 2]);
+        let l = sparsity(&h, &a).unwrap().to_scalar::<f64>().unwrap();
+        assert!((l - 4.75).abs() < 1e-12, "{l}");
+        assert!(sparsity(&h, &t(vec![1.0; 3], &[1, 3])).is_err());
+    }
+
+    #[test]
+    fn covariance_by_hand_with_diagonal() {
+        // a = [[1, 2], [3, 0], [2, 1]]: centred [[-1, 1], [1, -1], [0, 0]]
+        // Sigma = [[2, -2], [-2, 2]] / 2 = [[1, -1], [-1, 1]]: sum of |.| = 4 (2 without the diagonal)
+        let a = t(vec![1.0, 2.0, 3.0, 0.0, 2.0, 1.0], &[3, 2]);
+        let l = covariance(&a).unwrap().to_scalar::<f64>().unwrap();
+        assert!((l - 4.0).abs() < 1e-12, "{l}");
+        assert!(covariance(&t(vec![1.0, 2.0], &[1, 2])).is_err());
+    }
+
+    #[test]
+    fn orthogonality_disjoint_against_overlapping() {
+        // disjoint supports: |M_1| . |M_2| = 0, loss 0
+        let h = t(vec![1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0], &[1, 2, 2, 3]);
+        assert_eq!(orthogonality(&h).unwrap().to_scalar::<f64>().unwrap(), 0.0);
+        // orthogonal but overlapping (1, 1) and (1, -1) / sqrt 2: |.| makes them parallel, dot 1,
+        // off-diagonal entries 1 and 1, Frobenius sqrt 2
+        let s = 0.5f64.sqrt();
+        let h = t(vec![s, 0.0, 0.0, s, 0.0, 0.0, s, 0.0, 0.0, -s, 0.0, 0.0], &[1, 2, 2, 3]);
+        let l = orthogonality(&h).unwrap().to_scalar::<f64>().unwrap();
+        assert!((l - 2f64.sqrt()).abs() < 1e-12, "{l}");
+    }
+
+    #[test]
+    fn zero_entries_get_zero_gradient() {
+        // one handle: the zeroed diagonal leaves nothing, so every gradient is 0 (not NaN);
+        // zero entries of M get 0 from the L1 term, as in PyTorch
+        let h = Var::from_tensor(&t(vec![0.0, 1.0, 0.0], &[1, 1, 1, 3])).unwrap();
+        let a = Var::from_tensor(&t(vec![0.0], &[1, 1])).unwrap();
+        let l = (orthogonality(h.as_tensor()).unwrap() + sparsity(h.as_tensor(), a.as_tensor()).unwrap()).unwrap();
+        let g = l.backward().unwrap();
+        assert_eq!(g.get(h.as_tensor()).unwrap().flatten_all().unwrap().to_vec1::<f64>().unwrap(), vec![0.0, 1.0, 0.0]);
+        assert_eq!(g.get(a.as_tensor()).unwrap().flatten_all().unwrap().to_vec1::<f64>().unwrap(), vec![0.0]);
+    }
+
+    #[test]
+    fn gradients_match_finite_differences() {
+        let a = noise(&[5, 4], 1.0, 3);
+        finite_difference_check(&[a], |x| covariance(&x[0]), 1e-6);
+        let h = noise(&[2, 3, 4, 3], 1.0, 4);
+        finite_difference_check(&[h.clone()], |x| orthogonality(&x[0]), 1e-6);
+        let a = noise(&[2, 3], 1.0, 5);
+        finite_difference_check(&[h, a], |x| sparsity(&x[0], &x[1]), 1e-6);
+    }
+}

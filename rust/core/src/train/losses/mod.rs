@@ -1,0 +1,127 @@
+//! The paper's training losses (reference-brief.md, section 4; the authors' losses.py,
+//! laplacian.py and train.py), on candle tensors, batch first, differentiable: fitting and
+//! symmetry on point clouds, normal and cotangent Laplacian on the deformed source meshes,
+//! the disentanglement terms on the meta-handles and coefficients, BCE for the adversarial
+//! term. Their weights default to the authors' code.
+//!
+//! Where autograd would be slow or give NaN, a custom op with a hand-written backward does the
+//! work: the sparse Laplacian, row norms (zero rows), BCE on logits.
+
+mod bce;
+mod cpu;
+mod handles;
+mod laplacian;
+mod mesh_terms;
+mod normal;
+mod points;
+#[cfg(test)]
+mod real_meshes;
+mod row_norm;
+mod svd;
+#[cfg(test)]
+mod test_util;
+
+pub use bce::bce_with_logits;
+pub use handles::{covariance, orthogonality, sparsity};
+pub use laplacian::{laplacian, laplacian_offsets};
+pub use mesh_terms::{face_cotangents, CotLaplacian, MeshTerms};
+pub use normal::{cross, normal};
+pub use points::{fitting, symmetry};
+pub use row_norm::row_norm;
+pub use svd::{smallest_eigen, svd};
+
+use crate::{Error, Result};
+use candle_core::Tensor;
+
+/// Weights of the terms of the generator's loss (saved with training configs).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct LossWeights {
+    pub fit: f64,
+    pub symmetry: f64,
+    pub laplacian: f64,
+    pub normal: f64,
+    pub adversarial: f64,
+    pub svd: f64,
+    pub sparsity: f64,
+    pub orthogonality: f64,
+    pub covariance: f64,
+}
+
+impl Default for LossWeights {
+    /// The authors' train.py (the paper says 0.3 for SVD; their code uses 0.4).
+    fn default() -> Self {
+        LossWeights {
+            fit: 1.0,
+            symmetry: 1.0,
+            laplacian: 3.0,
+            normal: 0.1,
+            adversarial: 0.006,
+            svd: 0.4,
+            sparsity: 0.001,
+            orthogonality: 0.001,
+            covariance: 0.001,
+        }
+    }
+}
+
+/// Deformed vertices V'_i = W_i C'_i of each mesh: weights (n_i, K) per mesh, controls (B, K, 3).
+pub fn deform_meshes(weights: &[Tensor], controls: &Tensor) -> Result<Vec<Tensor>> {
+    let (b, k, three) = controls.dims3().map_err(|_| Error::InvalidArgument(format!("controls {:?} must be (B, K, 3)", controls.dims())))?;
+    if three != 3 || b != weights.len() {
+        return Err(Error::InvalidArgument(format!("{} meshes' weights for controls {:?}", weights.len(), controls.dims())));
+    }
+    weights
+        .iter()
+        .enumerate()
+        .map(|(i, w)| {
+            if w.dims().len() != 2 || w.dim(1)? != k {
+                return Err(Error::InvalidArgument(format!("mesh {i}: weights {:?} for {k} control points", w.dims())));
+            }
+            Ok(w.matmul(&controls.get(i)?)?)
+        })
+        .collect()
+}
+
+/// Deformed meshes must pair one to one with their source terms, (n_i, 3) each, one dtype.
+fn check_meshes(deformed: &[Tensor], meshes: &[&MeshTerms], what: &str) -> Result<()> {
+    if deformed.is_empty() || deformed.len() != meshes.len() {
+        return Err(Error::InvalidArgument(format!("{what}: {} deformed meshes for {} sources", deformed.len(), meshes.len())));
+    }
+    for (i, (v, m)) in deformed.iter().zip(meshes).enumerate() {
+        if v.dims() != [m.vertex_count(), 3] || v.dtype() != deformed[0].dtype() {
+            return Err(Error::InvalidArgument(format!(
+                "{what}: mesh {i} deformed as {:?} {:?}, its source has {} vertices",
+                v.dims(),
+                v.dtype(),
+                m.vertex_count()
+            )));
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use candle_core::{DType, Device};
+
+    #[test]
+    fn default_weights_are_the_authors_code() {
+        let w = LossWeights::default();
+        assert_eq!((w.fit, w.symmetry, w.laplacian, w.normal, w.adversarial), (1.0, 1.0, 3.0, 0.1, 0.006));
+        assert_eq!((w.svd, w.sparsity, w.orthogonality, w.covariance), (0.4, 0.001, 0.001, 0.001));
+    }
+
+    #[test]
+    fn deform_meshes_multiplies_each_mesh_by_its_controls() {
+        let d = Device::Cpu;
+        let controls = Tensor::arange(0f32, 12.0, &d).unwrap().reshape((2, 2, 3)).unwrap();
+        let w0 = Tensor::new(&[[1.0f32, 0.0], [0.5, 0.5], [0.0, 1.0]], &d).unwrap();
+        let w1 = Tensor::new(&[[0.0f32, 1.0]], &d).unwrap();
+        let v = deform_meshes(&[w0, w1.clone()], &controls).unwrap();
+        assert_eq!(v[0].to_vec2::<f32>().unwrap(), vec![vec![0.0, 1.0, 2.0], vec![1.5, 2.5, 3.5], vec![3.0, 4.0, 5.0]]);
+        assert_eq!(v[1].to_vec2::<f32>().unwrap(), vec![vec![9.0, 10.0, 11.0]]);
+        assert!(deform_meshes(&[w1.clone()], &controls).is_err());
+        assert!(deform_meshes(&[w1.clone(), Tensor::zeros((1, 3), DType::F32, &d).unwrap()], &controls).is_err());
+    }
+}
