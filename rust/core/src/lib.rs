@@ -2,6 +2,7 @@
 //! embedding. No Python here: the bindings crate (rust/python) is a thin layer over this one.
 
 pub mod bihar;
+pub mod data;
 pub mod embed;
 pub mod error;
 pub mod geometry;
@@ -9,6 +10,7 @@ pub mod mesh;
 pub mod nets;
 pub mod render;
 pub mod sampling;
+pub mod synth;
 pub mod weights;
 
 pub use error::{Error, Result};

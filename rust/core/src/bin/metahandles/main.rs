@@ -3,6 +3,7 @@
 
 mod bench;
 mod bench_nets;
+mod dataset_cmd;
 mod fit_cmd;
 mod handles_cmd;
 mod memory;
@@ -32,6 +33,8 @@ enum Command {
     Fit(fit_cmd::Args),
     /// Time and memory of the networks: inference for one shape and one training step.
     BenchNets(bench_nets::Args),
+    /// Import and preprocess training shapes (Sweet Home 3D furniture, procedural, a folder).
+    Dataset(dataset_cmd::Args),
 }
 
 fn main() -> ExitCode {
@@ -42,6 +45,7 @@ fn main() -> ExitCode {
         Command::Handles(args) => handles_cmd::run(args),
         Command::Fit(args) => fit_cmd::run(args),
         Command::BenchNets(args) => bench_nets::run(args),
+        Command::Dataset(args) => dataset_cmd::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,0 +1,240 @@
+//! `manifest.json`: what a dataset folder holds. Written by the importers (shapes `pending`),
+//! completed by preprocessing (settings, counts, weight ranges, status), read by `Dataset`.
+
+use crate::{Error, Result};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+pub const MANIFEST_FILE: &str = "manifest.json";
+pub const FORMAT: &str = "metahandles-dataset";
+pub const VERSION: u32 = 1;
+/// The frame of every mesh under meshes/ (see data/frame.rs).
+pub const FRAME: &str = "Z up, symmetric in X, front towards -Y";
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    pub format: String,
+    pub version: u32,
+    /// "chair", "table", ... (a merged dataset joins distinct categories with '+').
+    pub category: String,
+    pub frame: String,
+    /// Where the shapes came from (one per dataset folder; several once merged).
+    pub sources: Vec<Source>,
+    /// Set by preprocessing.
+    pub settings: Option<Settings>,
+    pub shapes: Vec<ShapeEntry>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Source {
+    /// "sweethome3d", "folder" or "synth".
+    pub kind: String,
+    /// What was read (the .sh3f folder, the mesh folder) or generated (kind, count, seed).
+    pub description: String,
+    /// The command line that made the folder.
+    pub command: String,
+}
+
+/// Everything that decides a shape's cached arrays, plus the selection rules.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Settings {
+    pub control_points: usize,
+    /// Lattice cells along the longest side (the lattice method is always used).
+    pub resolution: usize,
+    pub points: usize,
+    /// Seed of the surface samples.
+    pub sample_seed: u64,
+    /// The authors' pruning: drop shapes whose W_mesh leaves [-limit, limit] (they use 1.5).
+    pub prune_weight_limit: Option<f64>,
+    /// Shapes with more triangles are skipped (losses and the rasterizer touch every face).
+    pub max_faces: Option<usize>,
+    pub split_seed: u64,
+    pub train_fraction: f64,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings {
+            control_points: crate::weights::DEFAULT_CONTROL_POINTS,
+            resolution: crate::embed::lattice::DEFAULT_RESOLUTION,
+            points: crate::weights::DEFAULT_SAMPLE_POINTS,
+            sample_seed: 0,
+            prune_weight_limit: None,
+            max_faces: None,
+            split_seed: 0,
+            train_fraction: 0.8,
+        }
+    }
+}
+
+impl Settings {
+    /// The part of the settings a cached file depends on.
+    pub fn cache_key(&self) -> String {
+        format!(
+            "lattice resolution={} control_points={} points={} sample_seed={}",
+            self.resolution, self.control_points, self.points, self.sample_seed
+        )
+    }
+
+    pub fn check(&self) -> Result<()> {
+        let bad = |m: String| Err(Error::InvalidArgument(m));
+        if !(0.0..=1.0).contains(&self.train_fraction) {
+            return bad(format!("the train fraction must be in [0, 1], not {}", self.train_fraction));
+        }
+        if self.control_points < 4 || self.points == 0 || self.resolution < 2 {
+            return bad(format!(
+                "need at least 4 control points, 1 surface sample and resolution 2 (got {}, {}, {})",
+                self.control_points, self.points, self.resolution
+            ));
+        }
+        if self.prune_weight_limit.is_some_and(|l| !(l > 0.0)) {
+            return bad("the pruning limit must be positive".into());
+        }
+        Ok(())
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    /// Imported, not preprocessed yet.
+    Pending,
+    /// Preprocessed and selected: listed by `Dataset::names`.
+    Ready,
+    /// Preprocessed, but its weights leave the pruning range.
+    Pruned,
+    /// More triangles than `max_faces`: not preprocessed.
+    TooLarge,
+    /// Could not be read or preprocessed (see `error`).
+    Failed,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ShapeEntry {
+    /// Unique in the folder (and across folders that are opened together).
+    pub name: String,
+    /// The imported mesh, relative to the folder (Z up, source units).
+    pub mesh: String,
+    /// Where it came from: "<catalog>.sh3f:<model path>", a file path, or the generator's seed.
+    pub origin: String,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub catalog_name: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub creator: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub license: Option<String>,
+    /// Width (X), depth (Y), height (Z) in the source's units (cm for sweethome3d and synth).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub size: Option<[f64; 3]>,
+    /// Generative parameters (procedural shapes), in the mesh's units and degrees.
+    #[serde(default)]
+    pub params: BTreeMap<String, f64>,
+    pub status: Status,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
+    /// Vertices and polygons of the imported file.
+    pub file_vertices: usize,
+    pub file_polygons: usize,
+    /// After welding and triangulation (set by preprocessing).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vertices: Option<usize>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub faces: Option<usize>,
+    /// normalized = (mesh - center) / scale (set by preprocessing).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub normalization_center: Option<[f64; 3]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub normalization_scale: Option<f64>,
+    /// Range of W_mesh (set by preprocessing).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub weight_min: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub weight_max: Option<f64>,
+    /// Seconds preprocessing took when it was computed (not on a cache hit).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seconds: Option<f64>,
+    /// The cached arrays, relative to the folder.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cache: Option<String>,
+}
+
+impl ShapeEntry {
+    pub fn new(name: String, mesh: String, origin: String, file_vertices: usize, file_polygons: usize) -> Self {
+        ShapeEntry {
+            name,
+            mesh,
+            origin,
+            catalog_name: None,
+            creator: None,
+            license: None,
+            size: None,
+            params: BTreeMap::new(),
+            status: Status::Pending,
+            error: None,
+            file_vertices,
+            file_polygons,
+            vertices: None,
+            faces: None,
+            normalization_center: None,
+            normalization_scale: None,
+            weight_min: None,
+            weight_max: None,
+            seconds: None,
+            cache: None,
+        }
+    }
+}
+
+impl Manifest {
+    pub fn new(category: &str, source: Source) -> Self {
+        Manifest {
+            format: FORMAT.into(),
+            version: VERSION,
+            category: category.into(),
+            frame: FRAME.into(),
+            sources: vec![source],
+            settings: None,
+            shapes: Vec::new(),
+        }
+    }
+
+    pub fn read(dir: &Path) -> Result<Manifest> {
+        let path = dir.join(MANIFEST_FILE);
+        let bytes = std::fs::read(&path).map_err(|e| Error::io(&path, e))?;
+        let manifest: Manifest = serde_json::from_slice(&bytes)
+            .map_err(|e| Error::parse(&path, format!("not a dataset manifest ({e})")))?;
+        if manifest.format != FORMAT || manifest.version != VERSION {
+            return Err(Error::parse(
+                &path,
+                format!("format {:?} version {}, expected {FORMAT:?} version {VERSION}", manifest.format, manifest.version),
+            ));
+        }
+        let mut seen = std::collections::HashSet::new();
+        if let Some(dup) = manifest.shapes.iter().find(|s| !seen.insert(s.name.as_str())) {
+            return Err(Error::parse(&path, format!("shape {:?} is listed twice", dup.name)));
+        }
+        Ok(manifest)
+    }
+
+    /// Written to a temporary file, then renamed: a crash never leaves half a manifest.
+    pub fn write(&self, dir: &Path) -> Result<()> {
+        let path = dir.join(MANIFEST_FILE);
+        let text = serde_json::to_string_pretty(self)
+            .map_err(|e| Error::InvalidArgument(format!("cannot encode the manifest: {e}")))?;
+        write_atomic(&path, text.as_bytes())
+    }
+
+    pub fn shape(&self, name: &str) -> Option<&ShapeEntry> {
+        self.shapes.iter().find(|s| s.name == name)
+    }
+}
+
+/// Writes `path.tmp` and renames it over `path`.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".tmp");
+    let tmp = std::path::PathBuf::from(tmp);
+    std::fs::write(&tmp, bytes).map_err(|e| Error::io(&tmp, e))?;
+    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
+}

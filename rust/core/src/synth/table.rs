@@ -1,0 +1,89 @@
+//! Procedural tables (cm, floor at z = 0, centred on the Z axis, long side along X). Parameters:
+//! - top: `top_width` (X), `top_depth` (Y), `top_thickness`, `top_round` (0: rectangle,
+//!   1: ellipse of those diameters); its top is at `height` = leg_length cos(splay) + top_thickness;
+//! - legs: `leg_count` (4 at the corners, 6 with two more at x = 0 on long rectangular tables),
+//!   `leg_length` (along the leg), `leg_thickness`, `leg_splay` (degrees, outwards), `leg_inset`
+//!   (from the top's edge, for rectangles; round tops set the legs at 45 degrees), `leg_round`;
+//! - `apron` (0/1): rails of height `apron_height` under a rectangular top, between the legs.
+
+use super::builder::{unit, MeshBuilder};
+use super::Params;
+use rand::RngExt;
+use rand_chacha::ChaCha8Rng;
+
+fn uniform(rng: &mut ChaCha8Rng, lo: f64, hi: f64) -> f64 {
+    lo + (hi - lo) * rng.random::<f64>()
+}
+
+/// Thickness of the apron's rails (cm).
+const APRON_THICKNESS: f64 = 2.0;
+
+pub fn sample(rng: &mut ChaCha8Rng) -> Params {
+    let mut p = Params::new();
+    let round = rng.random::<f64>() < 0.25;
+    let width = uniform(rng, 70.0, 200.0);
+    let depth = if round && rng.random::<f64>() < 0.5 { width } else { uniform(rng, 50.0, width.min(110.0)) };
+    let mut set = |k: &str, v: f64| {
+        p.insert(k.to_string(), v);
+    };
+    set("top_round", if round { 1.0 } else { 0.0 });
+    set("top_width", width);
+    set("top_depth", depth);
+    set("top_thickness", uniform(rng, 2.0, 7.0));
+    set("leg_count", if !round && width > 150.0 && rng.random::<f64>() < 0.5 { 6.0 } else { 4.0 });
+    set("leg_length", uniform(rng, 60.0, 76.0));
+    set("leg_thickness", uniform(rng, 3.0, 10.0));
+    set("leg_splay", if rng.random::<f64>() < 0.5 { 0.0 } else { uniform(rng, 0.0, 10.0) });
+    set("leg_inset", uniform(rng, 2.0, 12.0));
+    set("leg_round", if rng.random::<f64>() < 0.5 { 1.0 } else { 0.0 });
+    let apron = !round && rng.random::<f64>() < 0.5;
+    set("apron", if apron { 1.0 } else { 0.0 });
+    set("apron_height", if apron { uniform(rng, 5.0, 12.0) } else { 0.0 });
+    let height = p["leg_length"] * p["leg_splay"].to_radians().cos() + p["top_thickness"];
+    p.insert("height".into(), height);
+    p
+}
+
+pub fn build(p: &Params, b: &mut MeshBuilder) {
+    let (w, d, t) = (p["top_width"], p["top_depth"], p["top_thickness"]);
+    let splay = p["leg_splay"].to_radians();
+    let (length, lt, inset) = (p["leg_length"], p["leg_thickness"], p["leg_inset"]);
+    let bottom = length * splay.cos();
+    let round = p["top_round"] == 1.0;
+    if round {
+        b.elliptic_cylinder("top", [0.0, 0.0, bottom], [0.0, 0.0, bottom + t], [w / 2.0, 0.0, 0.0], [0.0, d / 2.0, 0.0]);
+    } else {
+        b.aligned_box("top", [-w / 2.0, -d / 2.0, bottom], [w / 2.0, d / 2.0, bottom + t]);
+    }
+    let (x, y) = if round {
+        // On the diagonals, inside the ellipse by the leg's size.
+        let c = std::f64::consts::FRAC_1_SQRT_2;
+        (c * (w / 2.0 - inset - lt), c * (d / 2.0 - inset - lt))
+    } else {
+        (w / 2.0 - inset - lt / 2.0, d / 2.0 - inset - lt / 2.0)
+    };
+    let mut attach = vec![[x, -y], [-x, -y], [x, y], [-x, y]];
+    if p["leg_count"] == 6.0 {
+        attach.extend([[0.0, -y], [0.0, y]]);
+    }
+    for (i, a) in attach.iter().enumerate() {
+        let out = unit([a[0], a[1], 0.0]);
+        let from = [a[0], a[1], bottom];
+        let to = [a[0] + length * splay.sin() * out[0], a[1] + length * splay.sin() * out[1], 0.0];
+        let name = format!("leg{i}");
+        if p["leg_round"] == 1.0 {
+            b.cylinder(&name, from, to, lt / 2.0);
+        } else {
+            b.square_bar(&name, from, to, lt);
+        }
+    }
+    if p["apron"] == 1.0 && !round {
+        let (ah, at) = (p["apron_height"], APRON_THICKNESS);
+        let (xi, yi) = (x - lt / 2.0, y - lt / 2.0);
+        let (z0, z1) = (bottom - ah, bottom);
+        b.aligned_box("apron_front", [-xi, -y - at / 2.0, z0], [xi, -y + at / 2.0, z1]);
+        b.aligned_box("apron_back", [-xi, y - at / 2.0, z0], [xi, y + at / 2.0, z1]);
+        b.aligned_box("apron_right", [x - at / 2.0, -yi, z0], [x + at / 2.0, yi, z1]);
+        b.aligned_box("apron_left", [-x - at / 2.0, -yi, z0], [-x + at / 2.0, yi, z1]);
+    }
+}
