@@ -9,7 +9,7 @@ import bpy
 import numpy as np
 from bpy.props import BoolProperty, EnumProperty, IntProperty, StringProperty
 
-from ..core import export, frames, models, pipeline
+from ..core import frames, models, pipeline
 from . import animation, api, meshdata, rigging, store
 from .rigging import UserError
 
@@ -94,10 +94,11 @@ class METAHANDLES_OT_generate(_Operator):
     bl_idname = "metahandles.generate"
     bl_label = "Generate"
     model: StringProperty(name="Model", description="A bundled model's category (chair) or a model file path; empty: the first bundled model")
-    control_points: IntProperty(name="Control points", default=50, min=4, max=1000)
+    control_points: IntProperty(name="Control points", default=50, min=4, max=1000,
+                                description="Control points placed automatically (the model's own count)")
     use_selected: BoolProperty(name="Selected vertices", default=False, description="Control points at the vertices selected in Edit Mode")
     resolution: IntProperty(name="Resolution", default=0, min=0, max=256, description="Lattice resolution (0: default)")
-    up_axis: EnumProperty(name="Up", items=UP_ITEMS, default="Z")
+    up_axis: EnumProperty(name="Up", items=UP_ITEMS, default="Z", description="The mesh's up axis (models expect Z)")
     seed: IntProperty(name="Seed", default=0, min=0, description="Seed of the surface sample")
 
     def run(self, context):
@@ -194,7 +195,8 @@ class METAHANDLES_OT_copy_to_selected(_Operator):
 
     bl_idname = "metahandles.copy_to_selected"
     bl_label = "Copy to Selected"
-    mode: EnumProperty(name="Copy", items=[("VALUES", "Values", ""), ("ANIMATION", "Animation", "")])
+    mode: EnumProperty(name="Copy", description="What to copy", items=[("VALUES", "Values", "The current values (clamped to each target's limits)"),
+                                           ("ANIMATION", "Animation", "The keyframes (replacing the targets' own)")])
 
     def run(self, context):
         src = context.active_object
@@ -250,8 +252,9 @@ class METAHANDLES_OT_fit_target(_Operator):
     bl_idname = "metahandles.fit_target"
     bl_label = "Fit to Target"
     target: StringProperty(name="Target", description="Target object name; empty: the panel's target")
-    target_up_axis: EnumProperty(name="Target up", items=[("SAME", "Same", "As the source")] + UP_ITEMS)
-    keyframe: BoolProperty(name="Keyframe", default=False)
+    target_up_axis: EnumProperty(name="Target up", items=[("SAME", "Same", "As the source")] + UP_ITEMS,
+                                 description="The target's up axis in its local frame")
+    keyframe: BoolProperty(name="Keyframe", default=False, description="Keyframe the fitted values at the current frame")
 
     def run(self, context):
         obj = context.active_object
@@ -285,11 +288,13 @@ class METAHANDLES_OT_variants(_Operator):
 
     bl_idname = "metahandles.variants"
     bl_label = "Variants"
-    count: IntProperty(name="Count", default=9, min=1, max=10000)
-    seed: IntProperty(name="Seed", default=0, min=0)
-    mode: EnumProperty(name="Output", items=[("OBJECTS", "Objects", ""), ("FILES", "Files", "")])
-    format: EnumProperty(name="Format", items=[(f, f, "") for f in export.FORMATS])
-    directory: StringProperty(name="Folder", subtype="DIR_PATH", default="//variants")
+    count: IntProperty(name="Count", default=9, min=1, max=10000, description="Number of variants")
+    seed: IntProperty(name="Seed", default=0, min=0, description="The same seed gives the same variants")
+    mode: EnumProperty(name="Output", description="Objects in the scene or files", items=[("OBJECTS", "Objects", "New objects in their own collection, in a grid"),
+                                             ("FILES", "Files", "Mesh files; the scene is not touched")])
+    format: EnumProperty(name="Format", description="File format of Files output", items=[("GLB", "glTF (.glb)", "Binary glTF 2.0"), ("OBJ", "OBJ", "Wavefront OBJ")])
+    directory: StringProperty(name="Folder", subtype="DIR_PATH", default="//variants",
+                              description="Folder of the files (// is the .blend's folder)")
 
     def run(self, context):
         obj = context.active_object

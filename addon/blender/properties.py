@@ -2,7 +2,7 @@
 import bpy
 from bpy.props import BoolProperty, EnumProperty, IntProperty, PointerProperty, StringProperty
 
-from ..core import export, frames, models
+from ..core import frames, models
 
 FILE = "FILE"
 _items_cache = []  # Blender needs the enum item strings to outlive the callback
@@ -41,7 +41,7 @@ class MetaHandlesSettings(bpy.types.PropertyGroup):
     variants_mode: EnumProperty(name="Output", items=[
         ("OBJECTS", "Objects", "New objects in their own collection, in a grid"),
         ("FILES", "Files", "Mesh files in a folder; the scene is not touched")])
-    variants_format: EnumProperty(name="Format", items=[(f, f, f"{f} files") for f in export.FORMATS])
+    variants_format: EnumProperty(name="Format", items=[("GLB", "glTF (.glb)", "Binary glTF 2.0"), ("OBJ", "OBJ", "Wavefront OBJ")])
     variants_dir: StringProperty(name="Folder", subtype="DIR_PATH", default="//variants")
     fit_target: PointerProperty(name="Target", type=bpy.types.Object,
                                 poll=lambda self, ob: ob.type == "MESH",

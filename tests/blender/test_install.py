@@ -32,6 +32,10 @@ def test_operators_have_undo_and_descriptions(ext):
     for cls in operators.classes:
         assert {"REGISTER", "UNDO"} <= cls.bl_options, cls.bl_idname
         assert cls.__doc__ and cls.__doc__.strip(), cls.bl_idname
+        mod, name = cls.bl_idname.split(".")
+        for prop in getattr(getattr(bpy.ops, mod), name).get_rna_type().properties:
+            if prop.identifier != "rna_type":
+                assert prop.description, f"{cls.bl_idname}.{prop.identifier} has no description"
 
 
 def test_no_overlay_in_background(ext):
