@@ -8,8 +8,15 @@ ROOT = pathlib.Path(__file__).resolve().parents[2]
 _USER = tempfile.mkdtemp(prefix="mh_blender_user_")
 os.environ["BLENDER_USER_RESOURCES"] = _USER  # before bpy: keeps the real user folders untouched
 
-import bpy  # noqa: E402
 import pytest  # noqa: E402
+
+try:
+    import bpy  # noqa: E402
+except ModuleNotFoundError:
+    # A plain venv (`pytest tests` in .venv): these tests belong to the bpy venvs, where
+    # `make test-blender` always runs them; here they are not collected rather than all failing.
+    bpy = None
+    collect_ignore_glob = ["test_*.py"]
 
 REPO = "mh_test_repo"
 
@@ -30,7 +37,8 @@ def _install():
     bpy.ops.extensions.package_install_files(filepath=str(_zip_path()), repo=REPO, enable_on_install=True)
 
 
-_install()
+if bpy is not None:
+    _install()
 EXT_MODULE = f"bl_ext.{REPO}.metahandles"
 
 
