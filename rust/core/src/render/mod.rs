@@ -1,11 +1,24 @@
 //! Images of meshes: the differentiable soft silhouette of the adversarial loss (the authors'
-//! pytorch3d settings, as a candle custom op) with the cameras it is seen from, and PNG output.
+//! pytorch3d settings, as a candle custom op) with the cameras it is seen from; and pictures for
+//! people: PNG output, text with a bundled font, the loss plot.
 
 pub mod camera;
 pub mod image;
+pub mod plot;
+pub mod preview;
+pub mod sheet;
 pub mod silhouette;
 mod soft_raster;
+pub mod text;
 
 pub use camera::Camera;
 pub use image::{write_png, Channels, Image};
+pub use plot::plot_losses;
+pub use preview::{Colouring, Preview};
+pub use sheet::contact_sheet;
 pub use silhouette::{discriminator_images, SoftRasterizer};
+
+#[cfg(test)]
+mod preview_tests;
+#[cfg(test)]
+mod silhouette_tests;
