@@ -103,3 +103,32 @@ def test_bundled_models_are_found(ext, model_file):
         assert len(mhtest.handle_props(obj)) == 15
     finally:
         shipped.unlink()
+
+
+def test_overlay_geometry(ext, model_file):
+    from bl_ext.mh_test_repo.metahandles.blender import overlay
+
+    obj, ref = rigged_chair(model_file)
+    obj.location = (1.0, 2.0, 3.0)
+    obj.rotation_euler = (0.0, 0.0, 0.5)
+    bpy.context.view_layer.update()
+    points, lines = overlay.geometry(obj, 2)
+    M = np.array(obj.matrix_world)
+    C0 = ref.weights["control_positions"]  # normalized frame; back to local through the mesh's bbox
+    import metahandles
+
+    prep = metahandles.prepare_mesh(ref.V, mhtest.triangles(obj.data))
+    local = C0 * prep["scale"] + np.array(prep["center"])
+    assert np.abs(points - (local @ M[:3, :3].T + M[:3, 3])).max() < 1e-9
+    # arrows: from each control point along handle 2 (soft max R times M_2, in world units)
+    R = ref.ranges[2][1]
+    lo = np.array(lines[0::2]), np.array(lines[1::2])
+    assert np.abs(lo[0] - points).max() < 1e-12
+    arrows = (lo[1] - lo[0]) @ M[:3, :3]  # back to local: rotation only
+    model = metahandles.load_model(model_file)
+    w = ref.weights
+    M2 = model.predict_handles(w["points"], w["point_weights"], w["control_positions"])["handles"][2]
+    assert np.abs(arrows - R * M2 * prep["scale"]).max() < 1e-9
+    assert overlay.geometry(obj, 99)[1].shape == (0, 3)
+    move_in_edit_mode(obj)
+    assert overlay.geometry(obj, 2) is None
