@@ -35,6 +35,8 @@ def test_handle_names():
         models.handle_names({"handle_names": "[a"}, 1)
     used = models.used_handles({"handle_names": json.dumps(["a", "unused", "c"])}, [[-1, 1], [-1, 1], [0, 0]], 3)
     assert [(h.index, h.prop) for h in used] == [(0, "MH00 a")]
+    assert models.property_name(7, 'seat "front" \\ edge') == "MH07 seat 'front' / edge"
+    assert len(models.property_name(1, "x" * 100)) == 63
 
 
 def small_rig():

@@ -38,9 +38,14 @@ def handle_names(metadata: dict, count: int) -> list[str]:
     return [n.strip() or f"handle {i}" for i, n in enumerate(names)]
 
 
+MAX_NAME = 63  # Blender's limit for property and shape key names
+
+
 def property_name(index: int, name: str) -> str:
-    # The index keeps names unique and sorted, and says which model handle it is.
-    return f"MH{index:02d} {name}"
+    """The index keeps names unique and sorted, and says which model handle it is. Quotes and
+    backslashes would break the driver's data path `["..."]`, so they are replaced."""
+    clean = name.replace('"', "'").replace("\\", "/")
+    return f"MH{index:02d} {clean}"[:MAX_NAME]
 
 
 def used_handles(metadata: dict, ranges, count: int) -> list[HandleInfo]:

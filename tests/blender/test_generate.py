@@ -77,14 +77,20 @@ def test_handle_names_and_unused(ext, tmp_path):
 
     names = [f"part {i}" for i in range(15)]
     names[3] = "unused"
+    names[5] = 'back "tall" \\ wide'
     path = tmp_path / "named.safetensors"
     metahandles.init_model(seed=3).save(path, metadata={"handle_names": json.dumps(names)})
     obj = mhtest.chair()
+    V = mhtest.positions(obj.data)
     generate(obj, path)
     props = mhtest.handle_props(obj)
     assert [i for i, _ in props] == [i for i in range(15) if i != 3]
     assert props[0][1] == "MH00 part 0" and "MH03 unused" not in obj.keys()
+    assert props[4][1] == "MH05 back 'tall' / wide"
     assert [kb.name for kb in obj.data.shape_keys.key_blocks][1:3] == ["MH00 part 0", "MH01 part 1"]
+    desc = obj.id_properties_ui("MH05 back 'tall' / wide").as_dict()["description"]
+    assert desc.startswith('Meta-handle 5 (back "tall" \\ wide): plausible range [')
+    check_rig(obj, mhtest.Reference(path, V, mhtest.triangles(obj.data)), np.random.default_rng(6))
 
 
 def test_generate_again_replaces_cleanly(ext, model_file):
