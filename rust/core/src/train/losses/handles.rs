@@ -115,7 +115,7 @@ mod tests {
         let a = noise(&[5, 4], 1.0, 3);
         finite_difference_check(&[a], |x| covariance(&x[0]), 1e-6);
         let h = noise(&[2, 3, 4, 3], 1.0, 4);
-        finite_difference_check(&[h.clone()], |x| orthogonality(&x[0]), 1e-6);
+        finite_difference_check(std::slice::from_ref(&h), |x| orthogonality(&x[0]), 1e-6);
         let a = noise(&[2, 3], 1.0, 5);
         finite_difference_check(&[h, a], |x| sparsity(&x[0], &x[1]), 1e-6);
     }

@@ -79,7 +79,7 @@ mod tests {
         let mut moved = v;
         moved[0][2] = 2.0;
         let t = Tensor::from_iter(moved.iter().flatten().copied(), &Device::Cpu).unwrap().reshape((4, 3)).unwrap();
-        let loss = laplacian(&[t.clone()], &[&m]).unwrap().to_scalar::<f64>().unwrap();
+        let loss = laplacian(std::slice::from_ref(&t), &[&m]).unwrap().to_scalar::<f64>().unwrap();
         assert!((loss - (2.0 + 1.0 + 1.0 + 0.0) / 4.0).abs() < 1e-12, "{loss}");
         // a translation is no deformation; the mean over meshes of (1.0, 0.0) is 0.5
         let shifted = (m.vertices.clone() + 0.3).unwrap();

@@ -121,7 +121,7 @@ mod tests {
         let v = deform_meshes(&[w0, w1.clone()], &controls).unwrap();
         assert_eq!(v[0].to_vec2::<f32>().unwrap(), vec![vec![0.0, 1.0, 2.0], vec![1.5, 2.5, 3.5], vec![3.0, 4.0, 5.0]]);
         assert_eq!(v[1].to_vec2::<f32>().unwrap(), vec![vec![9.0, 10.0, 11.0]]);
-        assert!(deform_meshes(&[w1.clone()], &controls).is_err());
+        assert!(deform_meshes(std::slice::from_ref(&w1), &controls).is_err());
         assert!(deform_meshes(&[w1.clone(), Tensor::zeros((1, 3), DType::F32, &d).unwrap()], &controls).is_err());
     }
 }

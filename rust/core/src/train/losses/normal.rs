@@ -139,7 +139,7 @@ mod tests {
         let (v, f) = grid_mesh(3, 3);
         let m = MeshTerms::new(&v, &f, &Device::Cpu).unwrap();
         let x = m.vertices.to_dtype(DType::F32).unwrap();
-        let l = normal(&[x.clone()], &[&m]).unwrap().to_scalar::<f32>().unwrap();
+        let l = normal(std::slice::from_ref(&x), &[&m]).unwrap().to_scalar::<f32>().unwrap();
         assert!(l.abs() < 1e-6);
         assert!(normal(&[x.clone(), x], &[&m]).is_err());
     }

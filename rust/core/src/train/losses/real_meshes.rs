@@ -117,7 +117,7 @@ fn translation_is_free_and_a_mirror_costs_its_normals() {
     let (v, f) = real_mesh("fertility.off");
     let m = MeshTerms::new(&v, &f, &d).unwrap();
     let moved = (&m.vertices + 0.25).unwrap();
-    assert!(laplacian(&[moved.clone()], &[&m]).unwrap().to_scalar::<f64>().unwrap() < 1e-12);
+    assert!(laplacian(std::slice::from_ref(&moved), &[&m]).unwrap().to_scalar::<f64>().unwrap() < 1e-12);
     assert!(normal(&[moved], &[&m]).unwrap().to_scalar::<f64>().unwrap() < 1e-12);
     // mirrored in X: each normal n becomes (n_x, -n_y, -n_z) and keeps its length a, so
     // 1 - cos = 2 (n_y^2 + n_z^2) / a^2 and omega = (2a / mean(2a) + 1) / 2
@@ -140,11 +140,11 @@ fn gradients_on_a_real_mesh_match_finite_differences() {
     let (v, f) = real_mesh("fertility.off");
     let m = MeshTerms::new(&v, &f, &d).unwrap();
     let x = (&m.vertices + noise(m.vertices.dims(), 0.01, 33)).unwrap();
-    finite_difference_sample(&[x.clone()], |xs| laplacian(xs, &[&m]), 1e-6, 60);
+    finite_difference_sample(std::slice::from_ref(&x), |xs| laplacian(xs, &[&m]), 1e-6, 60);
     // omega has no gradient: finite differences of the reference with omega frozen at x
     let at = [rows(&x)];
     let frozen = |xs: &[Tensor]| -> crate::Result<Tensor> {
         Ok(Tensor::new(plain_normal_loss(&[(&v, &f)], &[rows(&xs[0])], &at), &d)?)
     };
-    super::test_util::check_gradient_sample(&[x.clone()], |xs| normal(xs, &[&m]), frozen, 1e-6, 60);
+    super::test_util::check_gradient_sample(std::slice::from_ref(&x), |xs| normal(xs, &[&m]), frozen, 1e-6, 60);
 }
