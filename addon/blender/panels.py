@@ -24,9 +24,7 @@ class METAHANDLES_PT_main(bpy.types.Panel):
         row.prop(s, "control_points")
         row.prop(s, "use_selected", text="Selected")
         col.prop(s, "resolution")
-        op = col.operator("metahandles.generate", icon="MOD_SIMPLEDEFORM")
-        op.model, op.control_points, op.use_selected = properties.model_choice(s), s.control_points, s.use_selected
-        op.resolution, op.up_axis = s.resolution, s.up_axis
+        _generate_button(col, s)
         if obj is None or obj.type != "MESH" or not store.has(obj):
             col.label(text="Select a mesh and Generate", icon="INFO")
             return
@@ -36,7 +34,9 @@ class METAHANDLES_PT_main(bpy.types.Panel):
             box = layout.box()
             for j, line in enumerate(_wrap(why)):
                 box.label(text=line, icon="ERROR" if j == 0 else "BLANK1")
-            box.operator("metahandles.remove")
+            row = box.row()
+            _generate_button(row, s, text="Generate Again")
+            row.operator("metahandles.remove")
             return
         self._sliders(layout, obj, rec, s)
         self._actions(layout, obj, rec, s)
@@ -87,6 +87,12 @@ class METAHANDLES_PT_main(bpy.types.Panel):
         row.operator("metahandles.apply").copy = s.apply_copy
         row.prop(s, "apply_copy", text="Copy")
         row.operator("metahandles.remove", icon="X")
+
+
+def _generate_button(layout, s, text="Generate"):
+    op = layout.operator("metahandles.generate", text=text, icon="MOD_SIMPLEDEFORM")
+    op.model, op.control_points, op.use_selected = properties.model_choice(s), s.control_points, s.use_selected
+    op.resolution, op.up_axis = s.resolution, s.up_axis
 
 
 def _wrap(text, width=38):

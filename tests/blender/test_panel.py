@@ -61,7 +61,7 @@ def draw():
 def test_panel_before_generate(ext):
     mhtest.activate(mhtest.chair())
     log = draw()
-    assert ("operator", "metahandles.generate", None) in log
+    assert ("operator", "metahandles.generate", "Generate") in log
     assert ("label", "Select a mesh and Generate") in log
 
 
@@ -85,6 +85,7 @@ def test_panel_warns_about_an_edited_mesh(ext, model_file):
     text = " ".join(e[1] for e in log if e[0] == "label")
     assert "the Basis of 'chair' was edited since its meta-handles were made. Generate again, or Remove them" in text
     assert ("operator", "metahandles.remove", None) in log
+    assert ("operator", "metahandles.generate", "Generate Again") in log
     assert not [e for e in log if e[0] == "prop" and e[1].startswith('["MH')]
 
 
