@@ -22,7 +22,3 @@ def selected_vertices(mesh) -> np.ndarray:
     mesh.vertices.foreach_get("select", sel)
     return np.flatnonzero(sel)
 
-
-def world_positions(obj, local: np.ndarray) -> np.ndarray:
-    m = np.array(obj.matrix_world, dtype=np.float64)
-    return local @ m[:3, :3].T + m[:3, 3]
