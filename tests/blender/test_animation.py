@@ -3,8 +3,8 @@ after save + reload with Python auto-run off, and animation copied from one chai
 import bpy
 import numpy as np
 
-import mhtest
-from test_generate import generate, tol
+from . import mhtest
+from .test_generate import generate, tol
 
 
 def rigged_chair(model_file, name="chair", **kw):

@@ -3,9 +3,9 @@ import bpy
 import numpy as np
 import pytest
 
-import mhtest
-from test_animation import expected, rigged_chair
-from test_generate import tol
+from . import mhtest
+from .test_animation import expected, rigged_chair
+from .test_generate import tol
 
 
 @pytest.fixture

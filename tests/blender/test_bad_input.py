@@ -4,9 +4,9 @@ import bpy
 import numpy as np
 import pytest
 
-import mhtest
-from test_animation import rigged_chair
-from test_generate import tol
+from . import mhtest
+from .test_animation import rigged_chair
+from .test_generate import tol
 
 ALL = ["generate", "randomize", "reset", "keyframe", "copy_to_selected", "fit_target", "variants", "apply", "remove"]
 

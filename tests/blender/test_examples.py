@@ -8,8 +8,8 @@ import sys
 import bpy
 import pytest
 
-import mhtest
-from conftest import ROOT, _zip_path
+from . import mhtest
+from .conftest import ROOT, _zip_path
 
 EXAMPLES = ROOT / "addon" / "examples"
 

@@ -6,8 +6,8 @@ import bpy
 import numpy as np
 import pytest
 
-import mhtest
-from mhtest import MESHES
+from . import mhtest
+from .mhtest import MESHES
 
 
 

@@ -4,7 +4,7 @@ import pathlib
 import addon_utils
 import bpy
 
-from conftest import EXT_MODULE
+from .conftest import EXT_MODULE
 
 OPERATORS = ["generate", "randomize", "reset", "keyframe", "copy_to_selected", "fit_target", "variants", "apply", "remove"]
 

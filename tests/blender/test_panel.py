@@ -5,9 +5,9 @@ import shutil
 import bpy
 import numpy as np
 
-import mhtest
-from test_animation import rigged_chair
-from test_bad_input import move_in_edit_mode
+from . import mhtest
+from .test_animation import rigged_chair
+from .test_bad_input import move_in_edit_mode
 
 
 class Layout:

@@ -6,9 +6,9 @@ import bpy
 import numpy as np
 import pytest
 
-import mhtest
-from test_animation import rigged_chair
-from test_generate import tol
+from . import mhtest
+from .test_animation import rigged_chair
+from .test_generate import tol
 
 
 def rig_of(obj):

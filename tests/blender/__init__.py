@@ -1,0 +1,1 @@
+"""Blender tests (a package, so that its conftest does not shadow tests/conftest.py)."""
