@@ -29,7 +29,7 @@ demo: cli $(VENV)/.installed
 	$(CLI) weights $(SAMPLE) -o $(OUT)/spot_weights.npz
 	$(PY) tests/tools/summarize_weights.py $(OUT)/spot_weights.npz
 	@test -f addon/models/chair.safetensors || { echo "make demo: addon/models/chair.safetensors is missing (the trained chair model, issue 4)"; exit 1; }
-	$(MAKE) extension bpy-libs
+	$(MAKE) bpy-libs extension
 	$(BPY_PY) addon/examples/demo.py --zip $(EXT_ZIP) --out $(OUT)/demo
 
 test: test-rust test-python test-blender
@@ -41,7 +41,7 @@ test-python: native cli
 	$(PY) -m pytest -q tests --ignore=tests/blender
 
 # The Blender tests, once per bpy version: they install $(EXT_ZIP) into a temporary repository.
-test-blender: extension bpy-libs .venv-bpy50/.installed
+test-blender: bpy-libs extension .venv-bpy50/.installed
 	for v in $(BPY_VERSIONS); do .venv-bpy$$v/bin/python -m pytest -q tests/blender || exit 1; done
 
 .venv-bpy%/.installed: Makefile
