@@ -89,4 +89,4 @@ bench: cli $(VENV)/.installed
 	for v in $(BPY_VERSIONS); do .venv-bpy$$v/bin/python tests/bench/bench_blender.py --zip $(EXT_ZIP) || exit 1; done
 
 clean:
-	rm -rf target $(VENV) dist $(OUT)
+	rm -rf target $(VENV) dist $(OUT) $(BPY_VERSIONS:%=.venv-bpy%) addon/wheels
