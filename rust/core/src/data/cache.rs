@@ -25,6 +25,10 @@ pub struct CacheInfo {
     pub weight_max: f64,
     pub normalization_center: [f64; 3],
     pub normalization_scale: f64,
+    /// `symmetry::asymmetry` of the surface samples.
+    pub asymmetry: f64,
+    /// Times the mesh was split to carry the control points (data/refine.rs).
+    pub subdivisions: usize,
 }
 
 pub fn write(path: &Path, shape: &Shape, info: &CacheInfo) -> Result<()> {
@@ -59,6 +63,8 @@ pub fn write(path: &Path, shape: &Shape, info: &CacheInfo) -> Result<()> {
         ("weight_max", info.weight_max.to_string()),
         ("normalization_center", format!("{} {} {}", center[0], center[1], center[2])),
         ("normalization_scale", info.normalization_scale.to_string()),
+        ("asymmetry", info.asymmetry.to_string()),
+        ("subdivisions", info.subdivisions.to_string()),
         ("params", params),
     ]
     .into_iter()
@@ -69,7 +75,8 @@ pub fn write(path: &Path, shape: &Shape, info: &CacheInfo) -> Result<()> {
     write_atomic(path, &bytes)
 }
 
-/// The metadata alone (the header is read, not the arrays); None when the file is missing.
+/// The metadata alone (the header is read, not the arrays); None when the file is missing or
+/// shorter than its header says.
 pub fn read_info(path: &Path) -> Result<Option<CacheInfo>> {
     let mut file = match std::fs::File::open(path) {
         Ok(f) => f,
@@ -86,6 +93,16 @@ pub fn read_info(path: &Path) -> Result<Option<CacheInfo>> {
     file.read_exact(&mut header).map_err(|e| Error::io(path, e))?;
     let json: serde_json::Value =
         serde_json::from_slice(&header).map_err(|e| Error::parse(path, format!("not a safetensors header ({e})")))?;
+    // A file cut short (a crash while copying, a full disk) has a whole header but not its
+    // arrays: count it as missing.
+    let data_end = json
+        .as_object()
+        .map(|o| o.values().filter_map(|t| t.get("data_offsets")?.get(1)?.as_u64()).max().unwrap_or(0))
+        .unwrap_or(0);
+    let file_len = file.metadata().map_err(|e| Error::io(path, e))?.len();
+    if file_len != 8 + len + data_end {
+        return Ok(None);
+    }
     let meta: HashMap<String, String> = json
         .get("__metadata__")
         .and_then(|m| serde_json::from_value(m.clone()).ok())
@@ -116,6 +133,8 @@ fn info_from(meta: &HashMap<String, String>) -> std::result::Result<CacheInfo, S
         weight_max: number("weight_max")?,
         normalization_center,
         normalization_scale: number("normalization_scale")?,
+        asymmetry: number("asymmetry")?,
+        subdivisions: count("subdivisions")?,
     })
 }
 

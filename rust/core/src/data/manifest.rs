@@ -49,6 +49,10 @@ pub struct Settings {
     pub prune_weight_limit: Option<f64>,
     /// Shapes with more triangles are skipped (losses and the rasterizer touch every face).
     pub max_faces: Option<usize>,
+    /// Shapes whose `asymmetry` is above this are left out (a symmetric one scores about 1;
+    /// desks with drawers on one side 2.5-4.5).
+    #[serde(default)]
+    pub max_asymmetry: Option<f64>,
     pub split_seed: u64,
     pub train_fraction: f64,
 }
@@ -62,6 +66,7 @@ impl Default for Settings {
             sample_seed: 0,
             prune_weight_limit: None,
             max_faces: None,
+            max_asymmetry: None,
             split_seed: 0,
             train_fraction: 0.8,
         }
@@ -88,8 +93,8 @@ impl Settings {
                 self.control_points, self.points, self.resolution
             ));
         }
-        if self.prune_weight_limit.is_some_and(|l| !(l > 0.0)) {
-            return bad("the pruning limit must be positive".into());
+        if self.prune_weight_limit.is_some_and(|l| !(l > 0.0)) || self.max_asymmetry.is_some_and(|a| !(a > 0.0)) {
+            return bad("the pruning limit and the asymmetry bound must be positive".into());
         }
         Ok(())
     }
@@ -106,6 +111,8 @@ pub enum Status {
     Pruned,
     /// More triangles than `max_faces`: not preprocessed.
     TooLarge,
+    /// Preprocessed, but further from X symmetry than `max_asymmetry`.
+    Asymmetric,
     /// Could not be read or preprocessed (see `error`).
     Failed,
 }
@@ -136,7 +143,7 @@ pub struct ShapeEntry {
     /// Vertices and polygons of the imported file.
     pub file_vertices: usize,
     pub file_polygons: usize,
-    /// After welding and triangulation (set by preprocessing).
+    /// After welding, triangulation and any refinement (set by preprocessing).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub vertices: Option<usize>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -151,6 +158,13 @@ pub struct ShapeEntry {
     pub weight_min: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub weight_max: Option<f64>,
+    /// Mean distance of the mirrored surface samples to the samples (unit sphere; see
+    /// data/symmetry.rs): about 0.01 for a symmetric shape at p = 4096.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub asymmetry: Option<f64>,
+    /// Times a low-poly mesh was split flat to carry the control points (data/refine.rs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub subdivisions: Option<usize>,
     /// Seconds preprocessing took when it was computed (not on a cache hit).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub seconds: Option<f64>,
@@ -180,6 +194,8 @@ impl ShapeEntry {
             normalization_scale: None,
             weight_min: None,
             weight_max: None,
+            asymmetry: None,
+            subdivisions: None,
             seconds: None,
             cache: None,
         }

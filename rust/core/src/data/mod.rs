@@ -9,8 +9,10 @@ pub mod manifest;
 pub mod objfile;
 pub mod preprocess;
 pub mod properties;
+pub mod refine;
 pub mod split;
 pub mod sweethome3d;
+pub mod symmetry;
 
 pub use manifest::{Manifest, Settings, ShapeEntry, Source, Status};
 pub use preprocess::{preprocess, PreprocessReport};

@@ -1,11 +1,14 @@
 //! Preprocessing a dataset folder: for every imported shape, control points, W on the mesh (the
 //! lattice method), surface samples and W_pc, in parallel, one cache file per shape. Resumable:
 //! a shape whose cache file was written with the same settings from the same mesh bytes is not
-//! computed again. Pruning and the face budget only change a shape's status, never its cache.
+//! computed again. Pruning, the face budget and the symmetry bound only change a shape's status,
+//! never its cache.
 
 use super::cache::{self, CacheInfo};
 use super::manifest::{Manifest, Settings, ShapeEntry, Status};
 use super::split::stable_hash;
+use super::refine::refine_until;
+use super::symmetry::asymmetry;
 use super::Shape;
 use crate::mesh;
 use crate::weights::{compute_weights, ControlPoints, Method, WeightOptions};
@@ -25,6 +28,7 @@ pub struct PreprocessReport {
     pub ready: usize,
     pub pruned: usize,
     pub too_large: usize,
+    pub asymmetric: usize,
     pub failed: usize,
 }
 
@@ -51,6 +55,7 @@ pub fn preprocess(dir: &Path, settings: &Settings, on_shape: &(dyn Fn(&ShapeEntr
             Status::Ready => report.ready += 1,
             Status::Pruned => report.pruned += 1,
             Status::TooLarge => report.too_large += 1,
+            Status::Asymmetric => report.asymmetric += 1,
             Status::Failed | Status::Pending => report.failed += 1,
         }
         if entry.cache.is_some() {
@@ -99,9 +104,10 @@ fn process_or_fail(dir: &Path, settings: &Settings, entry: &mut ShapeEntry) -> R
             let start = Instant::now();
             // Read again through the path, so that errors name the file.
             let prepared = mesh::load(&mesh_path)?;
-            let faces = prepared.mesh.faces.len();
+            let (refined, subdivisions) = refine_until(prepared.mesh, 2 * settings.control_points);
+            let faces = refined.faces.len();
             if settings.max_faces.is_some_and(|m| faces > m) {
-                entry.vertices = Some(prepared.mesh.vertices.len());
+                entry.vertices = Some(refined.vertices.len());
                 entry.faces = Some(faces);
                 entry.status = Status::TooLarge;
                 entry.cache = None;
@@ -113,22 +119,24 @@ fn process_or_fail(dir: &Path, settings: &Settings, entry: &mut ShapeEntry) -> R
                 points: settings.points,
                 seed: settings.sample_seed,
             };
-            let w = compute_weights(&prepared.mesh, &options)?;
+            let w = compute_weights(&refined, &options)?;
             let (weight_min, weight_max) = w.weights.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &x| (lo.min(x), hi.max(x)));
             let info = CacheInfo {
                 key,
                 mesh_hash,
-                vertices: prepared.mesh.vertices.len(),
+                vertices: refined.vertices.len(),
                 faces,
                 weight_min,
                 weight_max,
                 normalization_center: prepared.normalization.center,
                 normalization_scale: prepared.normalization.scale,
+                asymmetry: asymmetry(&w.points),
+                subdivisions,
             };
             let shape = Shape {
                 name: entry.name.clone(),
-                vertices: prepared.mesh.vertices,
-                faces: prepared.mesh.faces,
+                vertices: refined.vertices,
+                faces: refined.faces,
                 control_points: w.control_points,
                 control_positions: w.control_positions,
                 weights: w.weights,
@@ -147,9 +155,13 @@ fn process_or_fail(dir: &Path, settings: &Settings, entry: &mut ShapeEntry) -> R
     entry.weight_max = Some(info.weight_max);
     entry.normalization_center = Some(info.normalization_center);
     entry.normalization_scale = Some(info.normalization_scale);
+    entry.asymmetry = Some(info.asymmetry);
+    entry.subdivisions = (info.subdivisions > 0).then_some(info.subdivisions);
     entry.cache = Some(cache_rel);
     entry.status = if settings.max_faces.is_some_and(|m| info.faces > m) {
         Status::TooLarge
+    } else if settings.max_asymmetry.is_some_and(|a| !(info.asymmetry <= a)) {
+        Status::Asymmetric
     } else if settings.prune_weight_limit.is_some_and(|l| info.weight_min < -l || info.weight_max > l) {
         Status::Pruned
     } else {

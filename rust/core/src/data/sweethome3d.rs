@@ -48,7 +48,8 @@ pub struct CatalogModel {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Category {
     /// Chairs, armchairs, stools; not deck, beach, relax or high chairs, nor ottomans (a
-    /// chair with a footstool), which have other proportions.
+    /// chair with a footstool), which have other proportions. ("Class seat", a school chair,
+    /// is left out too: its writing tablet on one side breaks the X symmetry.)
     Chair,
     /// Tables and desks; not bedside/changing/dressing tables (cabinets), game tables, or
     /// desk lamps and table fans.
@@ -82,8 +83,7 @@ impl Category {
         let any = |ws: &[&str]| ws.iter().any(|w| has(w));
         match self {
             Category::Chair => {
-                (any(&["chair", "armchair", "stool"]) || name == "class seat")
-                    && !any(&["deck", "beach", "relax", "high", "ottoman"])
+                any(&["chair", "armchair", "stool"]) && !any(&["deck", "beach", "relax", "high", "ottoman"])
             }
             Category::Table => {
                 any(&["table", "desk"])
@@ -352,7 +352,7 @@ mod tests {
     fn categories_by_catalog_name() {
         let chair = |n: &str| Category::Chair.matches(&model(n, "Living room"));
         assert!(chair("Chair") && chair("Armchair") && chair("Bar stool") && chair("Chair with cushion"));
-        assert!(chair("Class seat") && chair("Rattan armchair"));
+        assert!(!chair("Class seat") && chair("Rattan armchair"));
         assert!(!chair("Deck chair") && !chair("Wheelchair") && !chair("Armchair ottoman") && !chair("Baby high chair"));
         assert!(!chair("Seat Leon") && !chair("Bench"));
         let table = |n: &str| Category::Table.matches(&model(n, "Living room"));

@@ -93,6 +93,9 @@ struct SettingsArgs {
     /// Skip shapes with more triangles than this.
     #[arg(long)]
     max_faces: Option<usize>,
+    /// Leave out shapes further from X symmetry than this (1 is symmetric; try 1.5).
+    #[arg(long)]
+    max_asymmetry: Option<f64>,
     #[arg(long, default_value_t = 0)]
     split_seed: u64,
     /// Fraction of the shapes in the training split.
@@ -112,6 +115,7 @@ impl SettingsArgs {
             sample_seed: self.sample_seed,
             prune_weight_limit: self.prune_limit.or(if self.prune { Some(1.5) } else { None }),
             max_faces: self.max_faces,
+            max_asymmetry: self.max_asymmetry,
             split_seed: self.split_seed,
             train_fraction: self.train_fraction,
         }
@@ -173,12 +177,13 @@ fn run_preprocess(dir: &Path, settings: &Settings) -> Result<()> {
     let seconds: Vec<f64> = manifest.shapes.iter().filter_map(|s| s.seconds).collect();
     let mean = if seconds.is_empty() { 0.0 } else { seconds.iter().sum::<f64>() / seconds.len() as f64 };
     eprintln!(
-        "{}: {} ready, {} pruned, {} over the face budget, {} failed; {} computed (mean {:.2} s per shape, \
-         wall {:.1} s), {} from the cache",
+        "{}: {} ready, {} pruned, {} over the face budget, {} asymmetric, {} failed; {} computed (mean {:.2} s \
+         per shape, wall {:.1} s), {} from the cache",
         dir.display(),
         report.ready,
         report.pruned,
         report.too_large,
+        report.asymmetric,
         report.failed,
         report.computed,
         mean,

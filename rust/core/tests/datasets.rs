@@ -1,0 +1,371 @@
+//! Datasets end to end: the Sweet Home 3D importer on the real package files (Debian
+//! `sweethome3d-furniture`, installed by `make test`), units and frame against catalog sizes,
+//! procedural shapes through preprocessing, determinism, resume, pruning, the face budget,
+//! the split, several folders at once, folders of meshes, and bad input.
+
+use metahandles::data::frame::{bounds, Frame};
+use metahandles::data::sweethome3d::{self, Category, Selection, DEFAULT_FURNITURE_DIR};
+use metahandles::data::{folder, preprocess, Dataset, Manifest, Settings, Split, Status};
+use metahandles::mesh;
+use metahandles::synth::{self, Kind};
+use metahandles::Error;
+use std::path::{Path, PathBuf};
+
+/// A fresh folder under the system's temp dir, removed when dropped.
+struct TempDir(PathBuf);
+
+impl TempDir {
+    fn new(tag: &str) -> TempDir {
+        let p = std::env::temp_dir().join(format!("mh-datasets-{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&p);
+        std::fs::create_dir_all(&p).unwrap();
+        TempDir(p)
+    }
+
+    fn join(&self, rel: &str) -> PathBuf {
+        self.0.join(rel)
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn furniture() -> &'static Path {
+    let dir = Path::new(DEFAULT_FURNITURE_DIR);
+    assert!(dir.is_dir(), "{DEFAULT_FURNITURE_DIR} is missing: apt-get install sweethome3d-furniture (make test does)");
+    dir
+}
+
+/// Small settings: these tests are about the data flow, not the weights.
+fn quick() -> Settings {
+    Settings { control_points: 20, resolution: 16, points: 512, ..Settings::default() }
+}
+
+fn silent(_: &metahandles::data::ShapeEntry) {}
+
+fn catalog_model(catalog: &str, model_path: &str) -> sweethome3d::CatalogModel {
+    let path = furniture().join(catalog);
+    sweethome3d::read_catalog(&path).unwrap().into_iter().find(|m| m.model == model_path).unwrap()
+}
+
+#[test]
+fn the_package_has_the_expected_furniture_with_creators_and_licenses() {
+    let mut models = Vec::new();
+    for file in sweethome3d::catalog_files(furniture()).unwrap() {
+        models.extend(sweethome3d::read_catalog(&file).unwrap());
+    }
+    assert!(models.len() > 800, "{} models", models.len());
+    for (category, at_least) in [(Category::Chair, 55), (Category::Table, 40), (Category::Sofa, 15), (Category::Car, 10)] {
+        let picked: Vec<_> = models.iter().filter(|m| category.matches(m)).collect();
+        assert!(picked.len() >= at_least, "{} {:?}", picked.len(), category);
+        assert!(picked.iter().all(|m| !m.creator.is_empty() && !m.license.is_empty()), "{category:?}");
+        // Each kind is its own: nothing is picked twice.
+        for other in Category::ALL.into_iter().filter(|&c| c != category) {
+            assert!(picked.iter().all(|m| !other.matches(m)), "{category:?} and {other:?}");
+        }
+    }
+    let osaka = models.iter().find(|m| m.name == "Osaka chair").unwrap();
+    assert_eq!(osaka.license, "Public domain");
+    assert_eq!(osaka.creator, "Daniliescudsg");
+    assert!(models.iter().any(|m| m.license.starts_with("Creative Commons Attribution 3.0")));
+}
+
+#[test]
+fn catalog_size_in_cm_becomes_the_bounding_box_in_the_dataset_frame() {
+    // Scopia's "Chair" is stored turned (modelRotation) and in other units: once placed it is
+    // 42 wide (X), 47.4 deep (Y) and 88 high (Z), floor at 0, back towards +Y.
+    let model = catalog_model("Scopia.sh3f", "scopia/chair/chair.obj");
+    assert!(model.rotation.is_some());
+    let zip = furniture().join("Scopia.sh3f");
+    let mut archive = zip::ZipArchive::new(std::fs::File::open(&zip).unwrap()).unwrap();
+    let raw = sweethome3d::load_model(&mut archive, &zip, &model).unwrap();
+    let (lo, hi) = bounds(&raw.positions).unwrap();
+    let size: Vec<f64> = (0..3).map(|k| hi[k] - lo[k]).collect();
+    for (got, want) in size.iter().zip([42.0, 47.4, 88.0]) {
+        assert!((got - want).abs() < 1e-9, "{size:?}");
+    }
+    assert!(lo[2].abs() < 1e-12 && (lo[0] + hi[0]).abs() < 1e-9 && (lo[1] + hi[1]).abs() < 1e-9);
+    // In the unit sphere the ratios stay those of the catalog.
+    let prepared = mesh::prepare(&raw).unwrap();
+    let (nlo, nhi) = bounds(&prepared.mesh.vertices).unwrap();
+    let n: Vec<f64> = (0..3).map(|k| nhi[k] - nlo[k]).collect();
+    assert!((n[0] / n[2] - 42.0 / 88.0).abs() < 1e-9 && (n[1] / n[2] - 47.4 / 88.0).abs() < 1e-9, "{n:?}");
+    let radius = prepared.mesh.vertices.iter().map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()).fold(0.0, f64::max);
+    assert!((radius - 1.0).abs() < 1e-12);
+}
+
+#[test]
+fn every_imported_chair_faces_minus_y_and_is_centred_in_x() {
+    let out = TempDir::new("chairs");
+    let manifest = sweethome3d::import(furniture(), &Selection::Category(Category::Chair), &out.0, "test").unwrap();
+    assert!(manifest.shapes.len() >= 55);
+    let mut backed = 0;
+    for s in &manifest.shapes {
+        assert_eq!(s.status, Status::Pending, "{}: {:?}", s.name, s.error);
+        let raw = mesh::read(&out.join(&s.mesh)).unwrap();
+        let [w, d, h] = s.size.unwrap();
+        let (lo, hi) = bounds(&raw.positions).unwrap();
+        assert!((hi[2] - lo[2] - h).abs() < 1e-6 && (hi[1] - lo[1] - d).abs() < 1e-6 && (hi[0] - lo[0] - w).abs() < 1e-6);
+        // The top 30% of a chair is its back (or the seat of a stool): behind or over the middle.
+        let top: Vec<_> = raw.positions.iter().filter(|p| p[2] > 0.7 * h).collect();
+        let y = top.iter().map(|p| p[1]).sum::<f64>() / top.len() as f64 / d;
+        let x = top.iter().map(|p| p[0]).sum::<f64>() / top.len() as f64 / w;
+        assert!(y > -0.05, "{} ({:?}) leans forwards: {y}", s.name, s.catalog_name);
+        assert!(x.abs() < 0.06, "{} is off-centre in X: {x}", s.name);
+        backed += usize::from(y > 0.2);
+        assert!(s.creator.as_deref().is_some_and(|c| !c.is_empty()) && s.license.is_some());
+    }
+    assert!(backed >= 40, "only {backed} chairs with the back at +Y");
+    let text = std::fs::read_to_string(out.join(&manifest.shapes[0].mesh)).unwrap();
+    assert!(text.starts_with("# ") && text.contains("License"), "the mesh file names its license");
+}
+
+#[test]
+fn sweethome3d_by_name_through_preprocessing_to_shapes() {
+    let out = TempDir::new("byname");
+    // Two chairs and a table with drawers on one side (not symmetric in X).
+    let selection = Selection::Names(vec!["osaka chair".into(), "teck chair".into(), "wooden teak table".into()]);
+    sweethome3d::import(furniture(), &selection, &out.0, "test").unwrap();
+    let report = preprocess(&out.0, &quick(), &silent).unwrap();
+    assert_eq!((report.ready, report.computed, report.failed), (3, 3, 0));
+    let symmetric = Settings { max_asymmetry: Some(1.5), ..quick() };
+    let report = preprocess(&out.0, &symmetric, &silent).unwrap();
+    assert_eq!((report.ready, report.asymmetric, report.computed), (2, 1, 0));
+    let data = Dataset::open(&out.0).unwrap();
+    let table = data.manifest().shape("sh3d-scopia-wooden-office-teak-table").unwrap();
+    assert_eq!(table.status, Status::Asymmetric);
+    assert!(table.asymmetry.unwrap() > 2.0, "{:?}", table.asymmetry);
+    let mut names = data.names(Split::Train);
+    names.extend(data.names(Split::Test));
+    names.sort();
+    assert_eq!(names, ["sh3d-blendswap-cc-0-osakachair", "sh3d-scopia-silla-teca"]);
+    for name in &names {
+        let shape = data.load(name).unwrap();
+        let entry = data.manifest().shape(name).unwrap();
+        let [w, d, h] = entry.size.unwrap();
+        let (lo, hi) = bounds(&shape.vertices).unwrap();
+        assert!(((hi[0] - lo[0]) / (hi[2] - lo[2]) - w / h).abs() < 1e-9, "{name}");
+        assert!(((hi[1] - lo[1]) / (hi[2] - lo[2]) - d / h).abs() < 1e-9, "{name}");
+        // Normalized: mesh = center + scale * shape.
+        assert!((entry.normalization_scale.unwrap() * (hi[2] - lo[2]) - h).abs() < 1e-9);
+        assert_eq!(shape.weights.dim(), (shape.vertices.len(), 20));
+        assert_eq!(shape.point_weights.dim(), (512, 20));
+        assert!(shape.params.is_empty());
+        assert_eq!(entry.faces, Some(shape.faces.len()));
+        assert!(entry.asymmetry.unwrap() < 1.3, "{name}: asymmetry {:?}", entry.asymmetry);
+    }
+}
+
+#[test]
+fn procedural_shapes_keep_their_geometry_and_parameters() {
+    let out = TempDir::new("synth");
+    synth::import(Kind::Chair, 6, 11, &out.0, "test").unwrap();
+    preprocess(&out.0, &quick(), &silent).unwrap();
+    let data = Dataset::open(&out.0).unwrap();
+    assert_eq!(data.manifest().category, "chair");
+    for index in 0..6 {
+        let name = synth::shape_name(Kind::Chair, 11, index);
+        let made = synth::generate(Kind::Chair, 11, index);
+        let shape = data.load(&name).unwrap();
+        let entry = data.manifest().shape(&name).unwrap();
+        assert_eq!(shape.params, made.params);
+        assert_eq!(entry.params, made.params);
+        // Back in cm, every vertex is one the generator made, and its height is the one claimed.
+        let (c, s) = (entry.normalization_center.unwrap(), entry.normalization_scale.unwrap());
+        let cm: Vec<[f64; 3]> = shape.vertices.iter().map(|v| std::array::from_fn(|k| v[k] * s + c[k])).collect();
+        for v in &cm {
+            let d = made.mesh.positions.iter().map(|p| (0..3).map(|k| (p[k] - v[k]).abs()).fold(0.0, f64::max)).fold(f64::MAX, f64::min);
+            assert!(d < 1e-9, "{name}: vertex {v:?} is not the generator's");
+        }
+        let p = &made.params;
+        let top = bounds(&cm).unwrap().1[2];
+        let tilt = p["back_tilt"].to_radians();
+        let claimed = if p["back_height"] > 0.0 {
+            p["seat_height"] + p["back_height"] * tilt.cos() + p["back_thickness"] * tilt.sin()
+        } else {
+            p["seat_height"] + if p["arms"] == 1.0 { p["arm_height"] } else { 0.0 }
+        };
+        assert!((top - claimed.max(p["seat_height"] + p["arm_height"])).abs() < 1e-9, "{name}: top {top} vs {claimed}");
+        assert!(entry.asymmetry.unwrap() < 1.15, "{name}: {:?}", entry.asymmetry);
+    }
+}
+
+#[test]
+fn preprocessing_is_deterministic_and_resumes_from_the_cache() {
+    let (a, b) = (TempDir::new("det-a"), TempDir::new("det-b"));
+    for dir in [&a, &b] {
+        synth::import(Kind::Table, 4, 2, &dir.0, "test").unwrap();
+    }
+    let first = preprocess(&a.0, &quick(), &silent).unwrap();
+    assert_eq!((first.computed, first.cached, first.ready), (4, 0, 4));
+    preprocess(&b.0, &quick(), &silent).unwrap();
+    let (da, db) = (Dataset::open(&a.0).unwrap(), Dataset::open(&b.0).unwrap());
+    for name in da.names(Split::Train).iter().chain(&da.names(Split::Test)) {
+        assert_eq!(da.load(name).unwrap(), db.load(name).unwrap(), "{name}");
+    }
+    // Resume: nothing is computed again, no cache file is rewritten.
+    let cache = |n: u64| a.join(&format!("cache/{}.safetensors", synth::shape_name(Kind::Table, 2, n)));
+    let stamp = std::fs::metadata(cache(0)).unwrap().modified().unwrap();
+    let again = preprocess(&a.0, &quick(), &silent).unwrap();
+    assert_eq!((again.computed, again.cached, again.ready), (0, 4, 4));
+    assert_eq!(std::fs::metadata(cache(0)).unwrap().modified().unwrap(), stamp);
+    // A changed mesh, or a lost cache file, is computed again; only that shape.
+    let mesh1 = a.join(&format!("meshes/{}.obj", synth::shape_name(Kind::Table, 2, 1)));
+    let text = std::fs::read_to_string(&mesh1).unwrap() + "# edited\n";
+    std::fs::write(&mesh1, text).unwrap();
+    std::fs::remove_file(cache(2)).unwrap();
+    let partial = preprocess(&a.0, &quick(), &silent).unwrap();
+    assert_eq!((partial.computed, partial.cached), (2, 2));
+    // Other settings: everything again.
+    let more = Settings { points: 600, ..quick() };
+    assert_eq!(preprocess(&a.0, &more, &silent).unwrap().computed, 4);
+    assert_eq!(Dataset::open(&a.0).unwrap().load(&synth::shape_name(Kind::Table, 2, 3)).unwrap().points.len(), 600);
+}
+
+#[test]
+fn pruning_and_the_face_budget_select_shapes_without_losing_them() {
+    let out = TempDir::new("prune");
+    synth::import(Kind::Chair, 10, 4, &out.0, "test").unwrap();
+    preprocess(&out.0, &quick(), &silent).unwrap();
+    let m = Manifest::read(&out.0).unwrap();
+    let mut extremes: Vec<f64> = m.shapes.iter().map(|s| s.weight_max.unwrap().max(-s.weight_min.unwrap())).collect();
+    extremes.sort_by(f64::total_cmp);
+    let limit = (extremes[4] + extremes[5]) / 2.0;
+    let pruned = preprocess(&out.0, &Settings { prune_weight_limit: Some(limit), ..quick() }, &silent).unwrap();
+    assert_eq!((pruned.pruned, pruned.ready, pruned.computed), (5, 5, 0));
+    let data = Dataset::open(&out.0).unwrap();
+    let listed: Vec<String> = [data.names(Split::Train), data.names(Split::Test)].concat();
+    for s in &data.manifest().shapes {
+        let extreme = s.weight_min.unwrap() < -limit || s.weight_max.unwrap() > limit;
+        assert_eq!(s.status == Status::Pruned, extreme, "{}", s.name);
+        assert_eq!(listed.contains(&s.name), !extreme);
+        // Pruned shapes keep their cache: a wider limit brings them back at no cost.
+        assert!(data.load(&s.name).is_ok());
+    }
+    // Face budget, in a fresh folder: shapes over it are not computed at all.
+    let fresh = TempDir::new("budget");
+    synth::import(Kind::Chair, 10, 4, &fresh.0, "test").unwrap();
+    let mut faces: Vec<usize> = m.shapes.iter().map(|s| s.faces.unwrap()).collect();
+    faces.sort_unstable();
+    let budget = faces[6];
+    let under = faces.iter().filter(|&&f| f <= budget).count();
+    let report = preprocess(&fresh.0, &Settings { max_faces: Some(budget), ..quick() }, &silent).unwrap();
+    assert_eq!((report.computed, report.too_large, report.ready), (under, 10 - under, under));
+    assert!(std::fs::read_dir(fresh.join("cache")).unwrap().count() == under);
+}
+
+#[test]
+fn the_split_is_deterministic_stable_and_seeded() {
+    let (small, large) = (TempDir::new("split-s"), TempDir::new("split-l"));
+    synth::import(Kind::Table, 8, 1, &small.0, "test").unwrap();
+    synth::import(Kind::Table, 20, 1, &large.0, "test").unwrap();
+    let settings = Settings { train_fraction: 0.6, ..quick() };
+    preprocess(&small.0, &settings, &silent).unwrap();
+    preprocess(&large.0, &settings, &silent).unwrap();
+    let (s, l) = (Dataset::open(&small.0).unwrap(), Dataset::open(&large.0).unwrap());
+    let (train, test) = (l.names(Split::Train), l.names(Split::Test));
+    assert_eq!(train.len() + test.len(), 20);
+    assert!(train.iter().all(|n| !test.contains(n)));
+    assert!(!train.is_empty() && !test.is_empty());
+    let mut sorted = train.clone();
+    sorted.sort();
+    assert_eq!(sorted, train, "names come sorted");
+    // Adding shapes moves none: the 8 of the small folder are where they are in the large one.
+    assert!(s.names(Split::Train).iter().all(|n| train.contains(n)));
+    assert!(s.names(Split::Test).iter().all(|n| test.contains(n)));
+    assert_eq!(Dataset::open(&large.0).unwrap().names(Split::Train), train);
+    // Another seed, another split.
+    preprocess(&large.0, &Settings { split_seed: 1, ..settings }, &silent).unwrap();
+    assert_ne!(Dataset::open(&large.0).unwrap().names(Split::Train), train);
+}
+
+#[test]
+fn several_folders_open_as_one_dataset() {
+    let (chairs, tables, other) = (TempDir::new("many-c"), TempDir::new("many-t"), TempDir::new("many-o"));
+    synth::import(Kind::Chair, 3, 0, &chairs.0, "test").unwrap();
+    synth::import(Kind::Table, 2, 0, &tables.0, "test").unwrap();
+    synth::import(Kind::Table, 2, 0, &other.0, "test").unwrap();
+    for dir in [&chairs, &tables] {
+        preprocess(&dir.0, &quick(), &silent).unwrap();
+    }
+    preprocess(&other.0, &Settings { points: 256, ..quick() }, &silent).unwrap();
+    let both = Dataset::open_many(&[&chairs.0, &tables.0]).unwrap();
+    assert_eq!(both.manifest().category, "chair+table");
+    assert_eq!(both.manifest().sources.len(), 2);
+    let all = [both.names(Split::Train), both.names(Split::Test)].concat();
+    assert_eq!(all.len(), 5);
+    for name in &all {
+        assert_eq!(&both.load(name).unwrap().name, name);
+    }
+    let twice = Dataset::open_many(&[&tables.0, &tables.0]);
+    assert!(matches!(twice, Err(Error::InvalidArgument(m)) if m.contains("in two of the dataset folders")));
+    let mixed = Dataset::open_many(&[&chairs.0, &other.0]);
+    assert!(matches!(mixed, Err(Error::InvalidArgument(m)) if m.contains("other settings")));
+}
+
+#[test]
+fn folders_of_meshes_flat_and_shapenet() {
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/data/meshes/clean");
+    let out = TempDir::new("flat");
+    let m = folder::import(&data, Frame::ZUp, "mixed", &out.0, "test").unwrap();
+    assert!(m.shapes.iter().any(|s| s.name == "spot") && m.shapes.iter().any(|s| s.name == "bunny"));
+    let spot = m.shapes.iter().find(|s| s.name == "spot").unwrap();
+    assert_eq!(mesh::read(&out.join(&spot.mesh)).unwrap(), mesh::read(&data.join("spot.obj")).unwrap());
+
+    // ShapeNet's layout, Y up: (x, y, z) -> (x, -z, y).
+    let shapenet = TempDir::new("shapenet-src");
+    for id in ["1a2b", "3c4d"] {
+        std::fs::create_dir_all(shapenet.join(&format!("{id}/models"))).unwrap();
+        std::fs::copy(data.join("spot.obj"), shapenet.join(&format!("{id}/models/model_normalized.obj"))).unwrap();
+    }
+    let out = TempDir::new("shapenet");
+    let m = folder::import(&shapenet.0, Frame::YUp, "cow", &out.0, "test").unwrap();
+    assert_eq!(m.shapes.iter().map(|s| s.name.as_str()).collect::<Vec<_>>(), ["1a2b", "3c4d"]);
+    let original = mesh::read(&data.join("spot.obj")).unwrap();
+    let turned = mesh::read(&out.join(&m.shapes[0].mesh)).unwrap();
+    for (p, q) in original.positions.iter().zip(&turned.positions) {
+        assert_eq!(*q, [p[0], -p[2], p[1]]);
+    }
+    let report = preprocess(&out.0, &quick(), &silent).unwrap();
+    assert_eq!(report.ready, 2);
+}
+
+#[test]
+fn bad_input_is_a_clear_error() {
+    let empty = TempDir::new("bad");
+    assert!(matches!(Dataset::open(&empty.0), Err(Error::Io { .. })));
+    std::fs::write(empty.join("manifest.json"), "{ not json").unwrap();
+    assert!(matches!(Dataset::open(&empty.0), Err(Error::Parse { .. })));
+    // Imported but not preprocessed.
+    let pending = TempDir::new("pending");
+    synth::import(Kind::Chair, 1, 0, &pending.0, "test").unwrap();
+    assert!(matches!(Dataset::open(&pending.0), Err(Error::InvalidArgument(m)) if m.contains("dataset preprocess")));
+    // A damaged cache file fails to load with its path, and preprocessing computes it again.
+    preprocess(&pending.0, &quick(), &silent).unwrap();
+    let name = synth::shape_name(Kind::Chair, 0, 0);
+    let cache = pending.join(&format!("cache/{name}.safetensors"));
+    let bytes = std::fs::read(&cache).unwrap();
+    std::fs::write(&cache, &bytes[..bytes.len() / 2]).unwrap();
+    let data = Dataset::open(&pending.0).unwrap();
+    match data.load(&name) {
+        Err(Error::Parse { path, .. }) => assert!(path.ends_with(".safetensors")),
+        other => panic!("expected a parse error, got {:?}", other.map(|s| s.name)),
+    }
+    assert!(matches!(data.load("nope"), Err(Error::InvalidArgument(_))));
+    assert_eq!(preprocess(&pending.0, &quick(), &silent).unwrap().computed, 1);
+    assert!(Dataset::open(&pending.0).unwrap().load(&name).is_ok());
+    // A mesh that cannot be read fails that shape only, with the reader's message.
+    let two = TempDir::new("broken");
+    synth::import(Kind::Chair, 2, 0, &two.0, "test").unwrap();
+    std::fs::write(two.join(&format!("meshes/{}.obj", synth::shape_name(Kind::Chair, 0, 1))), "v 1 2\n").unwrap();
+    let report = preprocess(&two.0, &quick(), &silent).unwrap();
+    assert_eq!((report.ready, report.failed), (1, 1));
+    let failed = Manifest::read(&two.0).unwrap().shapes.into_iter().find(|s| s.status == Status::Failed).unwrap();
+    assert!(failed.error.unwrap().contains("a vertex needs 3 coordinates"));
+    // Bad settings and an empty furniture folder.
+    assert!(matches!(preprocess(&two.0, &Settings { train_fraction: 1.5, ..quick() }, &silent), Err(Error::InvalidArgument(_))));
+    assert!(matches!(sweethome3d::catalog_files(&empty.0), Err(Error::InvalidArgument(m)) if m.contains("apt-get install")));
+}
