@@ -11,7 +11,7 @@ OUT     := out
 PY_DEPS := maturin==1.16.0 ziglang==0.17.1 numpy==1.26.4 libigl==2.6.3 pytest==9.2.0
 BENCH_DEPS := tetgen==0.8.4
 
-.PHONY: demo test test-rust test-python test-blender bpy-libs native cli wheel extension bench clean
+.PHONY: demo test test-rust test-python test-blender bpy-libs sweethome3d-furniture native cli wheel extension bench clean
 
 # Blender: the extension zip and the bpy venvs its tests run in (PyPI bpy, CPython 3.11).
 BPY_VERSIONS := 45 50
@@ -34,8 +34,13 @@ demo: cli $(VENV)/.installed
 
 test: test-rust test-python test-blender
 
-test-rust:
+test-rust: sweethome3d-furniture
 	cargo test --release --workspace --exclude metahandles-py
+
+# The furniture catalogs the dataset tests import (DESIGN.md, "Data"), installed only when missing.
+sweethome3d-furniture:
+	@dpkg -s sweethome3d-furniture >/dev/null 2>&1 || { sudo=$$([ "$$(id -u)" = 0 ] || echo sudo); \
+		$$sudo apt-get update -q && DEBIAN_FRONTEND=noninteractive $$sudo apt-get install -y -q sweethome3d-furniture; }
 
 test-python: native cli
 	$(PY) -m pytest -q tests --ignore=tests/blender
