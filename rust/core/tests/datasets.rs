@@ -369,3 +369,29 @@ fn bad_input_is_a_clear_error() {
     assert!(matches!(preprocess(&two.0, &Settings { train_fraction: 1.5, ..quick() }, &silent), Err(Error::InvalidArgument(_))));
     assert!(matches!(sweethome3d::catalog_files(&empty.0), Err(Error::InvalidArgument(m)) if m.contains("apt-get install")));
 }
+
+#[test]
+fn the_dataset_command_imports_preprocesses_and_resumes() {
+    let out = TempDir::new("cli");
+    let dir = out.join("synth");
+    let run = |args: &[&str]| {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_metahandles")).args(args).output().unwrap();
+        (o.status.success(), String::from_utf8_lossy(&o.stderr).into_owned())
+    };
+    let small = ["--control-points", "20", "--resolution", "16", "--points", "256"];
+    let d = dir.to_str().unwrap();
+    let (ok, err) = run(&[&["dataset", "synth", "--kind", "table", "--count", "3", "--seed", "5", "-o", d][..], &small].concat());
+    assert!(ok, "{err}");
+    assert!(err.contains("3 ready") && err.contains("3 computed"), "{err}");
+    let (ok, err) = run(&[&["dataset", "preprocess", d][..], &small].concat());
+    assert!(ok && err.contains("0 computed") && err.contains("3 from the cache"), "{err}");
+    let data = Dataset::open(&dir).unwrap();
+    assert_eq!(data.manifest().sources[0].kind, "synth");
+    assert!(data.manifest().sources[0].command.contains("--count 3"));
+    assert_eq!(data.load(&synth::shape_name(Kind::Table, 5, 2)).unwrap().points.len(), 256);
+    // Errors are messages, not panics.
+    let (ok, err) = run(&["dataset", "synth", "--kind", "lamp", "-o", d]);
+    assert!(!ok && err.contains("unknown kind \"lamp\""), "{err}");
+    let (ok, err) = run(&["dataset", "sweethome3d", "--category", "bed", "-o", d]);
+    assert!(!ok && err.contains("unknown category"), "{err}");
+}
