@@ -52,6 +52,9 @@ struct ScreenFace {
     z: [f64; 3],
     cols: (usize, usize),
     rows: (usize, usize),
+    area: f64,
+    /// Squared lengths of the edges v1v2, v2v0, v0v1 (opposite v0, v1, v2).
+    opposite_l2: [f64; 3],
 }
 
 pub(crate) fn rasterize(
@@ -78,28 +81,41 @@ pub(crate) fn rasterize(
         }
     }
 
+    let k = settings.faces_per_pixel;
     let tiles: Vec<(Vec<(u32, f64)>, Vec<PixelFace>)> = (0..bins.len())
         .into_par_iter()
         .map(|t| {
             let (ty, tx) = (t / tiles_per_side, t % tiles_per_side);
-            let mut alphas = Vec::with_capacity(TILE * TILE);
-            let mut pairs = Vec::new();
-            let mut kept: Vec<Kept> = Vec::with_capacity(settings.faces_per_pixel);
-            for row in ty * TILE..((ty + 1) * TILE).min(s) {
-                for col in tx * TILE..((tx + 1) * TILE).min(s) {
-                    let p = [pixel_ndc(col, s), pixel_ndc(row, s)];
-                    kept.clear();
-                    for &fi in &bins[t] {
-                        let sf = screen[fi as usize].as_ref().expect("binned faces are visible");
-                        if row < sf.rows.0 || row > sf.rows.1 || col < sf.cols.0 || col > sf.cols.1 {
+            let (rows, cols) = ((ty * TILE, ((ty + 1) * TILE).min(s)), (tx * TILE, ((tx + 1) * TILE).min(s)));
+            // face by face over the pixels of the tile it covers, keeping each pixel's nearest
+            let mut kept: Vec<Vec<Kept>> = vec![Vec::with_capacity(k); TILE * TILE];
+            for &fi in &bins[t] {
+                let sf = screen[fi as usize].as_ref().expect("binned faces are visible");
+                for row in sf.rows.0.max(rows.0)..=sf.rows.1.min(rows.1 - 1) {
+                    for col in sf.cols.0.max(cols.0)..=sf.cols.1.min(cols.1 - 1) {
+                        let p = [pixel_ndc(col, s), pixel_ndc(row, s)];
+                        let here = &mut kept[(row - rows.0) * TILE + col - cols.0];
+                        let Some((inside, z)) = candidate(sf, p, settings.blur_radius) else { continue };
+                        // a full pixel only takes faces nearer than its farthest: test that
+                        // before the distances
+                        if here.len() == k && !nearer(z, fi, &here[0]) {
                             continue;
                         }
-                        if let Some((dist, z)) = fragment(sf, p, settings.blur_radius) {
-                            keep_nearest(&mut kept, settings.faces_per_pixel, Kept { z, face: fi, dist });
+                        let (dist, _) = nearest_edge(sf.v, p);
+                        if !inside && dist >= settings.blur_radius {
+                            continue;
                         }
+                        keep_nearest(here, k, Kept { z, face: fi, dist: if inside { -dist } else { dist } });
                     }
+                }
+            }
+            let mut alphas = Vec::with_capacity(TILE * TILE);
+            let mut pairs = Vec::new();
+            for row in rows.0..rows.1 {
+                for col in cols.0..cols.1 {
                     let pixel = (row * s + col) as u32;
-                    alphas.push((pixel, blend(&kept, settings.sigma, pixel, &mut pairs)));
+                    let here = &kept[(row - rows.0) * TILE + col - cols.0];
+                    alphas.push((pixel, blend(here, settings.sigma, pixel, &mut pairs)));
                 }
             }
             (alphas, pairs)
@@ -125,7 +141,8 @@ fn screen_face(q: [Projected; 3], size: usize, reach: f64) -> Option<ScreenFace>
         return None;
     }
     let v = q.map(|v| [v.x, v.y]);
-    if edge(v[0], v[1], v[2]).abs() <= ZERO_AREA {
+    let area = edge(v[2], v[0], v[1]);
+    if area.abs() <= ZERO_AREA {
         return None;
     }
     let (xmin, xmax) = (v.iter().map(|p| p[0]).fold(f64::INFINITY, f64::min), v.iter().map(|p| p[0]).fold(f64::NEG_INFINITY, f64::max));
@@ -133,7 +150,9 @@ fn screen_face(q: [Projected; 3], size: usize, reach: f64) -> Option<ScreenFace>
     // ndc = 1 - (2 i + 1) / S, so i = ((1 - ndc) S - 1) / 2 runs opposite to ndc
     let cols = pixel_range(xmin - reach, xmax + reach, size)?;
     let rows = pixel_range(ymin - reach, ymax + reach, size)?;
-    Some(ScreenFace { v, z: q.map(|v| v.z), cols, rows })
+    let l2 = |a: [f64; 2], b: [f64; 2]| (b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2);
+    let opposite_l2 = [l2(v[1], v[2]), l2(v[2], v[0]), l2(v[0], v[1])];
+    Some(ScreenFace { v, z: q.map(|v| v.z), cols, rows, area, opposite_l2 })
 }
 
 /// Pixel indices whose centres lie in the NDC interval [lo, hi], or None when none do.
@@ -149,21 +168,22 @@ fn edge(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
     (p[0] - a[0]) * (b[1] - a[1]) - (p[1] - a[1]) * (b[0] - a[0])
 }
 
-/// Signed squared distance (negative inside) and depth of a face at pixel p, if it is kept.
-fn fragment(sf: &ScreenFace, p: [f64; 2], blur_radius: f64) -> Option<(f64, f64)> {
+/// Whether pixel p is inside the face, and the face's depth there; None when p is farther than
+/// the blur radius from one of its edge lines (so surely from the face).
+fn candidate(sf: &ScreenFace, p: [f64; 2], blur_radius: f64) -> Option<(bool, f64)> {
     let [a, b, c] = sf.v;
-    let area = edge(c, a, b);
-    let w = [edge(p, b, c) / area, edge(p, c, a) / area, edge(p, a, b) / area];
-    let inside = w.iter().all(|&x| x > 0.0);
-    let (dist, _) = nearest_edge(sf.v, p);
-    if !inside && dist >= blur_radius {
+    let e = [edge(p, b, c), edge(p, c, a), edge(p, a, b)];
+    // divided, not multiplied by 1/area: depth ties between neighbours (clipped to a shared
+    // vertex) then break exactly as pytorch3d's and the reference's
+    let w = e.map(|x| x / sf.area);
+    if (0..3).any(|k| w[k] < 0.0 && e[k] * e[k] >= blur_radius * sf.opposite_l2[k]) {
         return None;
     }
+    let inside = w.iter().all(|&x| x > 0.0);
     // depth from barycentric weights clipped to the triangle (pytorch3d clips when blurring)
     let clipped = w.map(|x| x.max(0.0));
     let sum = (clipped[0] + clipped[1] + clipped[2]).max(1e-5);
-    let z = (clipped[0] * sf.z[0] + clipped[1] * sf.z[1] + clipped[2] * sf.z[2]) / sum;
-    Some((if inside { -dist } else { dist }, z))
+    Some((inside, (clipped[0] * sf.z[0] + clipped[1] * sf.z[1] + clipped[2] * sf.z[2]) / sum))
 }
 
 /// Squared distance from p to the nearest edge of the triangle, and that edge (0: v0v1, 1: v1v2, 2: v2v0).
@@ -189,16 +209,39 @@ struct Kept {
     dist: f64,
 }
 
-/// Keeps the k nearest faces in depth (ties: the lower face index), in any order.
-fn keep_nearest(kept: &mut Vec<Kept>, k: usize, new: Kept) {
-    if kept.len() < k {
-        kept.push(new);
-        return;
-    }
-    let farther = |a: &Kept, b: &Kept| (a.z, a.face).partial_cmp(&(b.z, b.face)).expect("finite depths");
-    let (worst, w) = kept.iter().enumerate().max_by(|a, b| farther(a.1, b.1)).expect("k >= 1");
-    if farther(&new, w).is_lt() {
-        kept[worst] = new;
+/// Depth order of the kept faces: by depth, ties to the lower face index.
+fn nearer(z: f64, face: u32, than: &Kept) -> bool {
+    z.total_cmp(&than.z).then(face.cmp(&than.face)).is_lt()
+}
+
+/// Keeps the k nearest faces in depth as a max-heap on depth order (the farthest at 0).
+fn keep_nearest(heap: &mut Vec<Kept>, k: usize, new: Kept) {
+    let above = |h: &[Kept], i: usize, j: usize| nearer(h[j].z, h[j].face, &h[i]);
+    if heap.len() < k {
+        heap.push(new);
+        let mut i = heap.len() - 1;
+        while i > 0 && above(heap, i, (i - 1) / 2) {
+            heap.swap(i, (i - 1) / 2);
+            i = (i - 1) / 2;
+        }
+    } else if nearer(new.z, new.face, &heap[0]) {
+        heap[0] = new;
+        let mut i = 0;
+        loop {
+            let (l, r) = (2 * i + 1, 2 * i + 2);
+            let mut top = i;
+            if l < heap.len() && above(heap, l, top) {
+                top = l;
+            }
+            if r < heap.len() && above(heap, r, top) {
+                top = r;
+            }
+            if top == i {
+                break;
+            }
+            heap.swap(i, top);
+            i = top;
+        }
     }
 }
 

@@ -3,11 +3,13 @@
 
 mod bench;
 mod bench_nets;
+mod bench_render;
 mod dataset_cmd;
 mod fit_cmd;
 mod handles_cmd;
 mod memory;
 mod npz;
+mod preview_cmd;
 mod progress;
 mod weights_cmd;
 
@@ -33,6 +35,10 @@ enum Command {
     Fit(fit_cmd::Args),
     /// Time and memory of the networks: inference for one shape and one training step.
     BenchNets(bench_nets::Args),
+    /// Time of the soft silhouette rasterizer (forward and backward) on meshes.
+    BenchRender(bench_render::Args),
+    /// A contact sheet PNG of shaded previews of meshes from several azimuths.
+    Preview(preview_cmd::Args),
     /// Import and preprocess training shapes (Sweet Home 3D furniture, procedural, a folder).
     Dataset(dataset_cmd::Args),
 }
@@ -45,6 +51,8 @@ fn main() -> ExitCode {
         Command::Handles(args) => handles_cmd::run(args),
         Command::Fit(args) => fit_cmd::run(args),
         Command::BenchNets(args) => bench_nets::run(args),
+        Command::BenchRender(args) => bench_render::run(args),
+        Command::Preview(args) => preview_cmd::run(args),
         Command::Dataset(args) => dataset_cmd::run(args),
     };
     match result {
