@@ -48,7 +48,8 @@ def orient_positive(V, T):
 
 def tet_case(cache, source, volume):
     stem = cache / f"{pathlib.Path(source).stem}_a{volume:g}"
-    mesh, surface = stem.with_suffix(".mesh"), pathlib.Path(f"{stem}_surface.obj")
+    # (not with_suffix: it would cut "a2.5e-06" at its dot)
+    mesh, surface = pathlib.Path(f"{stem}.mesh"), pathlib.Path(f"{stem}_surface.obj")
     if not mesh.exists():
         V, F = read_off(MESHES / source)
         V = V - (V.min(0) + V.max(0)) / 2

@@ -63,6 +63,12 @@ pub struct SimplexGeometry {
     pub gram: [[f64; 4]; 4],
 }
 
+impl SimplexGeometry {
+    /// A placeholder for an element whose geometry is an error (no valid element has zero
+    /// measure).
+    pub const DEGENERATE: SimplexGeometry = SimplexGeometry { measure: 0.0, gram: [[0.0; 4]; 4] };
+}
+
 /// The geometry of element `index`, or an error if it is degenerate (zero measure).
 pub fn simplex_geometry(vertices: &[[f64; 3]], element: &[usize], index: usize) -> Result<SimplexGeometry> {
     let x0 = vertices[element[0]];
@@ -86,7 +92,8 @@ pub fn simplex_geometry(vertices: &[[f64; 3]], element: &[usize], index: usize) 
     // det(EᵀE) = (d! * measure)²
     let measure = det.sqrt() / if d == 3 { 6.0 } else { 2.0 };
     let scale: f64 = edges.iter().take(d).map(|e| dot(e, e)).sum::<f64>() / d as f64;
-    if !(measure > 1e-14 * scale.powf(d as f64 / 2.0)) {
+    let reference = if d == 3 { scale * scale.sqrt() } else { scale }; // scale^(d/2)
+    if !(measure > 1e-14 * reference) {
         return Err(degenerate(index, d));
     }
     let mut gram = [[0.0; 4]; 4];

@@ -9,15 +9,21 @@ use crate::{Error, Result};
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::perm::Perm;
-use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, SymmetricOrdering};
+use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, LltRef, SymbolicCholesky, SymmetricOrdering};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
-use faer::{Conj, Mat, Side};
+use faer::{Conj, Mat, MatMut, Par, Side};
 use ndarray::Array2;
 use rayon::prelude::*;
 
 const NOT_UNKNOWN: usize = usize::MAX;
-/// Partition-of-unity error above which the solution is refined.
-const REFINE_ABOVE: f64 = 1e-11;
+/// Partition-of-unity error above which the solution is refined, ten times below what the
+/// weights must keep (1e-9). Under it the error is the conditioning floor of the system, which
+/// refinement in working precision does not lower: on the 15k-vertex benchmark mesh one step
+/// took the surface rows' distance to libigl from 3.8e-11 to 3.1e-11 at the cost of a second
+/// solve (libigl's own partition-of-unity error there is 5e-11).
+const REFINE_ABOVE: f64 = 1e-10;
+/// Columns of A assembled per parallel work item.
+const COLUMN_CHUNK: usize = 512;
 
 pub fn solve(op: &CrOperator, vertices: &[Vec3], handles: &[usize]) -> Result<Array2<f64>> {
     let n = vertices.len();
@@ -35,51 +41,23 @@ pub fn solve(op: &CrOperator, vertices: &[Vec3], handles: &[usize]) -> Result<Ar
     }
     let nu = unknowns.len();
     let c = handles.len();
+    let a = Symmetric::assemble(op, &incidence, &unknowns, &unknown_index);
 
-    // Lower triangle of A_uu, column by column.
-    let columns: Vec<Vec<(usize, f64)>> = unknowns
-        .par_iter()
-        .enumerate()
-        .map_init(
-            || Accumulator::new(nu),
-            |acc, (col, &v)| {
-                incidence.column(op, v, acc, |u| {
-                    let r = unknown_index[u];
-                    (r != NOT_UNKNOWN && r >= col).then_some(r)
-                })
-            },
-        )
-        .collect();
-    let mut col_ptr = Vec::with_capacity(nu + 1);
-    col_ptr.push(0usize);
-    let nnz: usize = columns.iter().map(Vec::len).sum();
-    let mut row_idx = Vec::with_capacity(nnz);
-    let mut values = Vec::with_capacity(nnz);
-    for column in &columns {
-        row_idx.extend(column.iter().map(|e| e.0));
-        values.extend(column.iter().map(|e| e.1));
-        col_ptr.push(row_idx.len());
-    }
-    drop(columns);
-
-    // -A_ub: the handle columns of A on the unknown rows.
-    let mut rhs = Mat::<f64>::zeros(nu, c);
+    // A_ub: the handle columns of A on the unknown rows.
     let handle_columns: Vec<Vec<(usize, f64)>> = handles
         .par_iter()
         .map_init(
             || Accumulator::new(nu),
-            |acc, &h| incidence.column(op, h, acc, |u| (unknown_index[u] != NOT_UNKNOWN).then(|| unknown_index[u])),
+            |acc, &h| {
+                incidence.column(op, h, acc, |u| (unknown_index[u] != NOT_UNKNOWN).then(|| unknown_index[u]));
+                acc.take()
+            },
         )
         .collect();
-    for (j, column) in handle_columns.iter().enumerate() {
-        for &(r, a) in column {
-            rhs[(r, j)] = -a;
-        }
-    }
-
+    let mut rhs = negated(nu, &handle_columns);
     if nu > 0 {
         let positions: Vec<Vec3> = unknowns.iter().map(|&v| vertices[v]).collect();
-        factor_and_solve(nu, &col_ptr, &row_idx, &values, &positions, &mut rhs)?;
+        factor_and_solve(&a, &positions, &mut rhs, || negated(nu, &handle_columns))?;
     }
 
     let mut w = Array2::<f64>::zeros((n, c));
@@ -96,82 +74,185 @@ pub fn solve(op: &CrOperator, vertices: &[Vec3], handles: &[usize]) -> Result<Ar
     Ok(w)
 }
 
-/// Solves A_uu X = rhs in place; A_uu is given by its lower triangle.
-fn factor_and_solve(n: usize, col_ptr: &[usize], row_idx: &[usize], values: &[f64], positions: &[Vec3], rhs: &mut Mat<f64>) -> Result<()> {
+/// The lower triangle of A_uu in compressed columns.
+struct Symmetric {
+    n: usize,
+    col_ptr: Vec<usize>,
+    row_idx: Vec<usize>,
+    values: Vec<f64>,
+}
+
+impl Symmetric {
+    /// Column by column from the operator, in parallel chunks of columns written to flat buffers.
+    fn assemble(op: &CrOperator, incidence: &Incidence, unknowns: &[usize], unknown_index: &[usize]) -> Symmetric {
+        let n = unknowns.len();
+        type Chunk = (Vec<usize>, Vec<usize>, Vec<f64>);
+        let chunks: Vec<Chunk> = unknowns
+            .par_chunks(COLUMN_CHUNK)
+            .enumerate()
+            .map_init(
+                || Accumulator::new(n),
+                |acc, (k, chunk)| {
+                    let (mut ends, mut rows, mut vals) = (Vec::new(), Vec::new(), Vec::new());
+                    for (offset, &v) in chunk.iter().enumerate() {
+                        let col = k * COLUMN_CHUNK + offset;
+                        incidence.column(op, v, acc, |u| {
+                            let r = unknown_index[u];
+                            (r != NOT_UNKNOWN && r >= col).then_some(r)
+                        });
+                        acc.drain_sorted(|r, a| {
+                            rows.push(r);
+                            vals.push(a);
+                        });
+                        ends.push(rows.len());
+                    }
+                    (ends, rows, vals)
+                },
+            )
+            .collect();
+        let nnz: usize = chunks.iter().map(|c| c.1.len()).sum();
+        let mut a = Symmetric {
+            n,
+            col_ptr: Vec::with_capacity(n + 1),
+            row_idx: Vec::with_capacity(nnz),
+            values: Vec::with_capacity(nnz),
+        };
+        a.col_ptr.push(0);
+        for (ends, rows, vals) in &chunks {
+            let offset = a.row_idx.len();
+            a.col_ptr.extend(ends.iter().map(|&e| offset + e));
+            a.row_idx.extend_from_slice(rows);
+            a.values.extend_from_slice(vals);
+        }
+        a
+    }
+
+    fn lower(&self) -> SparseColMatRef<'_, usize, f64> {
+        let symbolic = SymbolicSparseColMatRef::new_checked(self.n, self.n, &self.col_ptr, None, &self.row_idx);
+        SparseColMatRef::new(symbolic, &self.values)
+    }
+
+    /// r -= A x, the columns of x split across the threads. Each block is copied row-major, so
+    /// that every entry of A updates a contiguous run of values.
+    fn subtract_product(&self, r: &mut Mat<f64>, x: &Mat<f64>) {
+        let width = x.ncols().div_ceil(rayon::current_num_threads().max(1)).max(1);
+        let blocks: Vec<(usize, usize)> = (0..x.ncols()).step_by(width).map(|j| (j, width.min(x.ncols() - j))).collect();
+        let products: Vec<Vec<f64>> = blocks
+            .par_iter()
+            .map(|&(first, k)| {
+                let mut xt = vec![0.0; self.n * k];
+                for c in 0..k {
+                    for (i, &v) in x.col(first + c).iter().enumerate() {
+                        xt[i * k + c] = v;
+                    }
+                }
+                let mut ax = vec![0.0; self.n * k];
+                for j in 0..self.n {
+                    for p in self.col_ptr[j]..self.col_ptr[j + 1] {
+                        let (i, a) = (self.row_idx[p], self.values[p]);
+                        for c in 0..k {
+                            ax[i * k + c] += a * xt[j * k + c];
+                        }
+                        if i != j {
+                            for c in 0..k {
+                                ax[j * k + c] += a * xt[i * k + c];
+                            }
+                        }
+                    }
+                }
+                ax
+            })
+            .collect();
+        for (&(first, k), ax) in blocks.iter().zip(&products) {
+            for c in 0..k {
+                for (i, v) in r.col_mut(first + c).iter_mut().enumerate() {
+                    *v -= ax[i * k + c];
+                }
+            }
+        }
+    }
+}
+
+/// -B as a dense matrix, from B's sparse columns.
+fn negated(rows: usize, columns: &[Vec<(usize, f64)>]) -> Mat<f64> {
+    let mut m = Mat::<f64>::zeros(rows, columns.len());
+    for (j, column) in columns.iter().enumerate() {
+        for &(r, a) in column {
+            m[(r, j)] = -a;
+        }
+    }
+    m
+}
+
+/// Solves A X = rhs in place; `original_rhs` gives rhs again should the solution need refining.
+fn factor_and_solve(a: &Symmetric, positions: &[Vec3], rhs: &mut Mat<f64>, original_rhs: impl Fn() -> Mat<f64>) -> Result<()> {
+    let n = a.n;
     let not_positive = |detail: String| {
         Error::Solve(format!(
             "the system is not positive definite ({detail}); the mesh or its control points leave \
              some weights undetermined"
         ))
     };
-    let symbolic = SymbolicSparseColMatRef::new_checked(n, n, col_ptr, None, row_idx);
-    let a = SparseColMatRef::new(symbolic, values);
-    let order = nested_dissection(positions, &Adjacency::from_lower(n, col_ptr, row_idx));
-    let mut inverse = vec![0usize; n];
-    for (k, &v) in order.iter().enumerate() {
-        inverse[v] = k;
-    }
-    let perm = Perm::new_checked(order.into_boxed_slice(), inverse.into_boxed_slice(), n);
+    let lower = a.lower();
     // Nested dissection wins on lattices, minimum degree on unstructured tet meshes (half the
-    // fill on fTetWild/TetGen output): the symbolic step is cheap, so try both and keep the
-    // sparser factor.
-    let symbolic_with = |ordering| {
-        factorize_symbolic_cholesky(symbolic, Side::Lower, ordering, Default::default()).map_err(|e| not_positive(format!("{e:?}")))
+    // fill on fTetWild/TetGen output): the symbolic step is cheap, so try both (one per thread)
+    // and keep the sparser factor.
+    let symbolic_with = |ordering: SymmetricOrdering<'_, usize>| {
+        factorize_symbolic_cholesky(lower.symbolic(), Side::Lower, ordering, Default::default()).map_err(|e| not_positive(format!("{e:?}")))
     };
-    let nested = symbolic_with(SymmetricOrdering::Custom(perm.as_ref()))?;
-    let minimum_degree = symbolic_with(SymmetricOrdering::Amd)?;
+    let (nested, minimum_degree) = rayon::join(
+        || {
+            let order = nested_dissection(positions, &Adjacency::from_lower(n, &a.col_ptr, &a.row_idx));
+            let mut inverse = vec![0usize; n];
+            for (k, &v) in order.iter().enumerate() {
+                inverse[v] = k;
+            }
+            let perm = Perm::new_checked(order.into_boxed_slice(), inverse.into_boxed_slice(), n);
+            symbolic_with(SymmetricOrdering::Custom(perm.as_ref()))
+        },
+        || symbolic_with(SymmetricOrdering::Amd),
+    );
+    let (nested, minimum_degree) = (nested?, minimum_degree?);
     let factor = if minimum_degree.len_val() < nested.len_val() { minimum_degree } else { nested };
     let par = faer::get_global_parallelism();
     let mut l_values = vec![0.0; factor.len_val()];
-    let mut mem = MemBuffer::new(
-        factor
-            .factorize_numeric_llt_scratch::<f64>(par, Default::default())
-            .or(factor.solve_in_place_scratch::<f64>(rhs.ncols(), par)),
-    );
+    let mut mem = MemBuffer::new(factor.factorize_numeric_llt_scratch::<f64>(par, Default::default()));
     let llt = factor
-        .factorize_numeric_llt(&mut l_values, a, Side::Lower, LltRegularization::default(), par, MemStack::new(&mut mem), Default::default())
+        .factorize_numeric_llt(&mut l_values, lower, Side::Lower, LltRegularization::default(), par, MemStack::new(&mut mem), Default::default())
         .map_err(|e| not_positive(format!("{e:?}")))?;
-    let b = rhs.clone();
-    llt.solve_in_place_with_conj(Conj::No, rhs.as_mut(), par, MemStack::new(&mut mem));
-    // With few or far-apart handles A_uu is ill-conditioned. Rows of the exact solution sum to
-    // 1 (A's rows sum to 0), so that sum is a free accuracy check: when it is off, one step of
-    // iterative refinement brings it back to rounding level.
+    drop(mem);
+    solve_split(&factor, llt, rhs.as_mut());
+    // Rows of the exact solution sum to 1 (A's rows sum to 0), so that sum is a free accuracy
+    // check. When it is off, the factorization has lost accuracy (few or far-apart handles make
+    // A_uu ill-conditioned) and one step of iterative refinement corrects it.
     let worst_row = (0..rhs.nrows()).map(|i| (rhs.row(i).sum() - 1.0).abs()).fold(0.0, f64::max);
     if worst_row > REFINE_ABOVE {
-        let mut residual = b;
-        subtract_symmetric_product(&mut residual, col_ptr, row_idx, values, rhs);
-        llt.solve_in_place_with_conj(Conj::No, residual.as_mut(), par, MemStack::new(&mut mem));
+        let mut residual = original_rhs();
+        a.subtract_product(&mut residual, rhs);
+        solve_split(&factor, llt, residual.as_mut());
         *rhs += &residual;
     }
     Ok(())
 }
 
-/// r -= A x for symmetric A given by its lower triangle, column by column over the right-hand
-/// sides in parallel.
-fn subtract_symmetric_product(r: &mut Mat<f64>, col_ptr: &[usize], row_idx: &[usize], values: &[f64], x: &Mat<f64>) {
-    let n = r.nrows();
-    let columns: Vec<Vec<f64>> = (0..x.ncols())
-        .into_par_iter()
-        .map(|k| {
-            let xk = x.col(k);
-            let mut ax = vec![0.0; n];
-            for j in 0..n {
-                for p in col_ptr[j]..col_ptr[j + 1] {
-                    let (i, a) = (row_idx[p], values[p]);
-                    ax[i] += a * xk[j];
-                    if i != j {
-                        ax[j] += a * xk[i];
-                    }
-                }
-            }
-            ax
-        })
-        .collect();
-    for (k, ax) in columns.iter().enumerate() {
-        for (i, v) in ax.iter().enumerate() {
-            r[(i, k)] -= v;
-        }
+/// The triangular solves, the right-hand sides split across the threads: each half runs the
+/// whole supernodal sweep on its own, which keeps both cores busy without synchronizing at
+/// every (small) supernode.
+fn solve_split(factor: &SymbolicCholesky<usize>, llt: LltRef<'_, usize, f64>, rhs: MatMut<'_, f64>) {
+    let threads = rayon::current_num_threads().max(1);
+    let width = rhs.ncols().div_ceil(threads).max(1);
+    let mut parts = Vec::new();
+    let mut rest = rhs;
+    while rest.ncols() > width {
+        let (part, tail) = rest.split_at_col_mut(width);
+        parts.push(part);
+        rest = tail;
     }
+    parts.push(rest);
+    parts.into_par_iter().for_each(|part| {
+        let mut mem = MemBuffer::new(factor.solve_in_place_scratch::<f64>(part.ncols(), Par::Seq));
+        llt.solve_in_place_with_conj(Conj::No, part, Par::Seq, MemStack::new(&mut mem));
+    });
 }
 
 /// A near-singular system can factor and still give garbage: refuse weights that are not finite
@@ -219,8 +300,9 @@ impl Incidence {
         Incidence { ptr, facet, value }
     }
 
-    /// Column v of A = Σ_e k_e (1/M_e) k_eᵀ, on the rows `keep` maps (to their new index).
-    fn column(&self, op: &CrOperator, v: usize, acc: &mut Accumulator, keep: impl Fn(usize) -> Option<usize>) -> Vec<(usize, f64)> {
+    /// Adds column v of A = Σ_e k_e (1/M_e) k_eᵀ to `acc`, on the rows `keep` maps (to their
+    /// new index).
+    fn column(&self, op: &CrOperator, v: usize, acc: &mut Accumulator, keep: impl Fn(usize) -> Option<usize>) {
         for r in self.ptr[v]..self.ptr[v + 1] {
             let e = self.facet[r];
             let scale = op.inv_mass[e] * self.value[r];
@@ -231,7 +313,6 @@ impl Incidence {
                 }
             }
         }
-        acc.take()
     }
 }
 
@@ -256,15 +337,21 @@ impl Accumulator {
         self.value[row] += x;
     }
 
-    /// The column so far, sorted by row; leaves the accumulator empty.
-    fn take(&mut self) -> Vec<(usize, f64)> {
+    /// Hands out the column so far in increasing row order; leaves the accumulator empty.
+    fn drain_sorted(&mut self, mut f: impl FnMut(usize, f64)) {
         self.touched.sort_unstable();
-        let out = self.touched.iter().map(|&r| (r, self.value[r])).collect();
         for &r in &self.touched {
+            f(r, self.value[r]);
             self.value[r] = 0.0;
             self.seen[r] = false;
         }
         self.touched.clear();
+    }
+
+    /// The column so far, sorted by row; leaves the accumulator empty.
+    fn take(&mut self) -> Vec<(usize, f64)> {
+        let mut out = Vec::with_capacity(self.touched.len());
+        self.drain_sorted(|r, a| out.push((r, a)));
         out
     }
 }

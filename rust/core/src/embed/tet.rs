@@ -34,8 +34,7 @@ pub fn tet_weights(
             tet_vertices.len()
         )));
     }
-    // Work on the vertices the tets use, in their order, so unreferenced ones cannot make the
-    // system singular.
+    // Work on the vertices the tets use, so unreferenced ones cannot make the system singular.
     let mut compact = vec![usize::MAX; tet_vertices.len()];
     let mut used = Vec::new();
     for &v in tets.as_flattened() {
@@ -43,6 +42,12 @@ pub fn tet_weights(
             compact[v] = used.len();
             used.push(v);
         }
+    }
+    // Tet generators number vertices in insertion order, scattered in space; numbered along a
+    // space-filling curve instead, neighbours sit close in memory while the system is built.
+    spatial_sort(&mut used, tet_vertices);
+    for (k, &v) in used.iter().enumerate() {
+        compact[v] = k;
     }
     let points: Vec<Vec3> = used.iter().map(|&v| tet_vertices[v]).collect();
     let elements: Vec<[usize; 4]> = tets.iter().map(|t| orient_positive(&points, t.map(|v| compact[v]))).collect();
@@ -84,4 +89,37 @@ pub fn orient_positive(points: &[Vec3], t: [usize; 4]) -> [usize; 4] {
     } else {
         t
     }
+}
+
+/// Orders vertices along a Morton (Z-order) curve of their positions, ties by index.
+fn spatial_sort(vertices: &mut [usize], positions: &[Vec3]) {
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for &v in vertices.iter() {
+        for k in 0..3 {
+            lo[k] = lo[k].min(positions[v][k]);
+            hi[k] = hi[k].max(positions[v][k]);
+        }
+    }
+    let cells = (1u64 << 21) as f64;
+    let code = |p: Vec3| -> u64 {
+        let mut c = 0u64;
+        for k in 0..3 {
+            let q = ((p[k] - lo[k]) / (hi[k] - lo[k]).max(f64::MIN_POSITIVE) * cells).clamp(0.0, cells - 1.0) as u64;
+            c |= spread_bits(q) << k;
+        }
+        c
+    };
+    vertices.sort_by_cached_key(|&v| (code(positions[v]), v));
+}
+
+/// The low 21 bits of x, moved to every third bit.
+fn spread_bits(x: u64) -> u64 {
+    let mut x = x & 0x1f_ffff;
+    x = (x | x << 32) & 0x001f_0000_0000_ffff;
+    x = (x | x << 16) & 0x001f_0000_ff00_00ff;
+    x = (x | x << 8) & 0x100f_00f0_0f00_f00f;
+    x = (x | x << 4) & 0x10c3_0c30_c30c_30c3;
+    x = (x | x << 2) & 0x1249_2492_4924_9249;
+    x
 }
