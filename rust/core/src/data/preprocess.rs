@@ -19,7 +19,7 @@ use std::time::Instant;
 
 pub const CACHE_DIR: &str = "cache";
 
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct PreprocessReport {
     /// Shapes computed in this run.
     pub computed: usize,
@@ -30,6 +30,8 @@ pub struct PreprocessReport {
     pub too_large: usize,
     pub asymmetric: usize,
     pub failed: usize,
+    /// Seconds spent on the shapes computed in this run (summed over the workers).
+    pub compute_seconds: f64,
 }
 
 /// Preprocesses every shape of the folder with these settings and rewrites its manifest.
@@ -61,6 +63,7 @@ pub fn preprocess(dir: &Path, settings: &Settings, on_shape: &(dyn Fn(&ShapeEntr
         if entry.cache.is_some() {
             if *computed {
                 report.computed += 1;
+                report.compute_seconds += entry.seconds.unwrap_or(0.0);
             } else {
                 report.cached += 1;
             }

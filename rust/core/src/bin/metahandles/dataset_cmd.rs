@@ -174,8 +174,7 @@ fn run_preprocess(dir: &Path, settings: &Settings) -> Result<()> {
     bar.finish_and_clear();
     let wall = start.elapsed().as_secs_f64();
     let manifest = Manifest::read(dir)?;
-    let seconds: Vec<f64> = manifest.shapes.iter().filter_map(|s| s.seconds).collect();
-    let mean = if seconds.is_empty() { 0.0 } else { seconds.iter().sum::<f64>() / seconds.len() as f64 };
+    let mean = if report.computed == 0 { 0.0 } else { report.compute_seconds / report.computed as f64 };
     eprintln!(
         "{}: {} ready, {} pruned, {} over the face budget, {} asymmetric, {} failed; {} computed (mean {:.2} s \
          per shape, wall {:.1} s), {} from the cache",
