@@ -61,7 +61,7 @@ fn draw(series: &[(&str, Vec<(usize, f64)>)]) -> Result<Image> {
             chart
                 .draw_series(LineSeries::new(s.iter().map(|&(x, y)| (x as f64, y)), colour.stroke_width(2)))
                 .map_err(plot_error)?
-                .label(*name)
+                .label(if s.is_empty() { format!("{name} (no value > 0)") } else { name.to_string() })
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], colour.stroke_width(3)));
         }
         if !series.is_empty() {

@@ -67,7 +67,7 @@ impl Preview {
             .par_iter()
             .map(|f| {
                 let t = f.map(|i| q[i]);
-                if t.iter().any(|v| !(v.z > 0.0)) {
+                if t.iter().any(|v| v.z.is_nan() || v.z <= 0.0) {
                     return None;
                 }
                 // NDC (+x left, +y up) to pixel (column right, row down)
@@ -83,7 +83,7 @@ impl Preview {
                 let hi = |k: usize| p.iter().map(|v| v[k]).fold(f64::NEG_INFINITY, f64::max);
                 let range = |a: f64, b: f64| {
                     let (a, b) = ((a - 0.5).ceil().max(0.0), (b - 0.5).floor().min(n as f64 - 1.0));
-                    (a <= b).then(|| (a as usize, b as usize))
+                    (a <= b).then_some((a as usize, b as usize))
                 };
                 Some(ScreenTriangle {
                     p,

@@ -307,7 +307,7 @@ fn faces_behind_or_through_the_camera_plane_are_dropped() {
     assert!(render(&r, &through, &f, &cam).iter().all(|&a| a == 0.0));
     // the same face in front is drawn
     let front = vec![[-0.5f32, 0.0, -0.5], [0.5, 0.0, -0.5], [0.0, 0.0, 0.5]];
-    assert!(render(&r, &front, &f, &cam).iter().any(|&a| a == 1.0));
+    assert!(render(&r, &front, &f, &cam).contains(&1.0));
 }
 
 #[test]

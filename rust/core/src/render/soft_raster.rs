@@ -82,13 +82,15 @@ pub(crate) fn rasterize(
     }
 
     let k = settings.faces_per_pixel;
-    let tiles: Vec<(Vec<(u32, f64)>, Vec<PixelFace>)> = (0..bins.len())
+    // per tile: (pixel, alpha) and its gradient pairs
+    type Tile = (Vec<(u32, f64)>, Vec<PixelFace>);
+    let tiles: Vec<Tile> = (0..bins.len())
         .into_par_iter()
         .map(|t| {
             let (ty, tx) = (t / tiles_per_side, t % tiles_per_side);
             let (rows, cols) = ((ty * TILE, ((ty + 1) * TILE).min(s)), (tx * TILE, ((tx + 1) * TILE).min(s)));
             // face by face over the pixels of the tile it covers, keeping each pixel's nearest
-            let mut kept: Vec<Vec<Kept>> = vec![Vec::with_capacity(k); TILE * TILE];
+            let mut kept: Vec<Vec<Kept>> = (0..TILE * TILE).map(|_| Vec::with_capacity(k)).collect();
             for &fi in &bins[t] {
                 let sf = screen[fi as usize].as_ref().expect("binned faces are visible");
                 for row in sf.rows.0.max(rows.0)..=sf.rows.1.min(rows.1 - 1) {
@@ -137,7 +139,7 @@ fn screen_face(q: [Projected; 3], size: usize, reach: f64) -> Option<ScreenFace>
     // A face touching or behind the camera plane has no meaningful projection (pytorch3d drops
     // faces wholly behind and pixels whose depth is negative; in front of the camera, as the
     // authors' views always are, the two agree).
-    if q.iter().any(|v| !(v.z > 0.0)) {
+    if q.iter().any(|v| v.z.is_nan() || v.z <= 0.0) {
         return None;
     }
     let v = q.map(|v| [v.x, v.y]);
@@ -160,7 +162,7 @@ fn pixel_range(lo: f64, hi: f64, size: usize) -> Option<(usize, usize)> {
     let s = size as f64;
     let first = (((1.0 - hi) * s - 1.0) / 2.0).ceil().max(0.0);
     let last = (((1.0 - lo) * s - 1.0) / 2.0).floor().min(s - 1.0);
-    (first <= last).then(|| (first as usize, last as usize))
+    (first <= last).then_some((first as usize, last as usize))
 }
 
 /// pytorch3d's edge function: twice the signed area of (a, b, p).

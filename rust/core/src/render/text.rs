@@ -41,6 +41,13 @@ pub fn text_width(text: &str, size: f32) -> usize {
 pub fn draw_text(image: &mut Image, x: i64, y: i64, text: &str, size: f32, colour: &[u8]) {
     let f = font().as_scaled(PxScale::from(size));
     let nc = image.channels.count();
+    // per channel: the colour's (its last channel where it has fewer), opaque alpha
+    let target: Vec<f32> = (0..nc)
+        .map(|k| match (image.channels, k) {
+            (Channels::Rgba, 3) => 255.0,
+            _ => colour.get(k).or(colour.last()).copied().unwrap_or(0) as f32,
+        })
+        .collect();
     let mut caret = x as f32;
     let mut prev = None;
     for c in text.chars() {
@@ -60,10 +67,9 @@ pub fn draw_text(image: &mut Image, x: i64, y: i64, text: &str, size: f32, colou
             }
             let at = (py as usize * image.width + px as usize) * nc;
             let cover = cover.clamp(0.0, 1.0);
-            for k in 0..nc.min(colour.len()) {
+            for (k, &t) in target.iter().enumerate() {
                 let old = image.data[at + k] as f32;
-                let new = if image.channels == Channels::Rgba && k == 3 { 255.0 } else { colour[k] as f32 };
-                image.data[at + k] = (old + (new - old) * cover).round() as u8;
+                image.data[at + k] = (old + (t - old) * cover).round() as u8;
             }
         });
     }
@@ -85,8 +91,12 @@ mod tests {
             .collect();
         assert!(dark.len() > 100);
         let (minx, maxx) = (dark.iter().map(|p| p.0).min().unwrap(), dark.iter().map(|p| p.0).max().unwrap());
-        assert!(minx >= 10 && minx <= 13 && maxx <= 10 + w && maxx + 4 >= 10 + w, "{minx}..{maxx} for width {w}");
+        assert!((10..=13).contains(&minx) && maxx <= 10 + w && maxx + 4 >= 10 + w, "{minx}..{maxx} for width {w}");
         assert!(dark.iter().all(|p| p.1 >= 5 && p.1 < 30));
+        // an RGBA image gets opaque text from an RGB colour
+        let mut clear = Image::filled(40, 30, &[0, 0, 0, 0]).unwrap();
+        draw_text(&mut clear, 2, 2, "A", 24.0, &[200, 10, 10]);
+        assert!(clear.data.chunks_exact(4).any(|p| p == [200, 10, 10, 255]));
         // off the image: nothing drawn, no panic
         draw_text(&mut img, -500, -500, "x", 20.0, &[0, 0, 0]);
         draw_text(&mut img, 190, 30, "overflow", 20.0, &[0, 0, 0]);

@@ -1,0 +1,59 @@
+//! The CLI's picture commands: `preview` (a contact sheet PNG) and `bench-render` (timings).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn mesh(rel: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/data/meshes").join(rel)
+}
+
+fn cli(args: &[&std::ffi::OsStr]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_metahandles")).args(args).output().unwrap()
+}
+
+#[test]
+fn preview_writes_a_sheet_of_meshes_by_azimuths() {
+    let dir = std::env::temp_dir().join(format!("metahandles-render-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("sheet.png");
+    let (a, b) = (mesh("clean/spot.obj"), mesh("clean/decimated-knight.off"));
+    let r = cli(&[
+        "preview".as_ref(),
+        a.as_os_str(),
+        b.as_os_str(),
+        "-o".as_ref(),
+        out.as_os_str(),
+        "--azimuths".as_ref(),
+        "0,90,180".as_ref(),
+        "--size".as_ref(),
+        "64".as_ref(),
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&out).unwrap()));
+    let info = decoder.read_info().unwrap().info().clone();
+    // three 64-pixel columns and two rows, with labels, gaps and margins
+    assert!(info.width > 3 * 64 + 2 * 6 + 20 && info.width < 3 * 64 + 400, "width {}", info.width);
+    assert!(info.height > 2 * 64 + 6 + 20 && info.height < 2 * 64 + 80, "height {}", info.height);
+    // a file that is not a mesh: a clear message, no PNG
+    let bad = dir.join("bad.obj");
+    std::fs::write(&bad, "v 0 0 0\nf 1 2 3\n").unwrap();
+    let out2 = dir.join("none.png");
+    let r = cli(&["preview".as_ref(), bad.as_os_str(), "-o".as_ref(), out2.as_os_str()]);
+    assert!(!r.status.success());
+    assert!(String::from_utf8_lossy(&r.stderr).contains("bad.obj"), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(!out2.exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn bench_render_reports_each_mesh() {
+    let m = mesh("clean/decimated-knight.off");
+    let r = cli(&["bench-render".as_ref(), m.as_os_str(), "--runs".as_ref(), "2".as_ref(), "--subdivide".as_ref(), "1".as_ref()]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let text = String::from_utf8_lossy(&r.stdout);
+    let row = text.lines().find(|l| l.starts_with("decimated-knight.off")).expect("a row for the mesh");
+    let cols: Vec<&str> = row.split_whitespace().collect();
+    // 1000 faces split once: 4000 faces; both timings are numbers
+    assert!(cols.contains(&"4000"), "{row}");
+    assert!(cols[cols.len() - 2..].iter().all(|c| c.parse::<f64>().is_ok()), "{row}");
+}
