@@ -4,6 +4,7 @@
 
 use crate::{Error, Result};
 use candle_core::{Device, Tensor};
+use std::sync::Arc;
 
 /// The cotangent Laplacian as the authors build it, in CSR form: L_ij = cot a_ij + cot b_ij over
 /// the (one or two) faces of edge ij, without the usual 1/2 and without a diagonal.
@@ -94,17 +95,22 @@ pub fn face_normal(v: &[[f64; 3]], f: &[usize; 3]) -> [f64; 3] {
     [e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]]
 }
 
+/// A source mesh's faces with their un-normalized normals, for the normal loss.
+pub struct SourceFaces {
+    /// Face corners, flattened (3F).
+    pub corners: Vec<u32>,
+    /// (B - A) x (C - A) per face.
+    pub normals: Vec<[f64; 3]>,
+    /// Their lengths (twice the face areas).
+    pub lengths: Vec<f64>,
+}
+
 /// Per-mesh data of the normal and Laplacian losses.
 pub struct MeshTerms {
     /// Source vertices (n, 3), f64.
     pub vertices: Tensor,
-    /// Face corners, flattened (3F,), u32, for index_select.
-    pub corners: Vec<u32>,
-    /// Source face normals (F, 3), f64, un-normalized.
-    pub normals: Tensor,
-    /// Their lengths (F,), f64 (twice the face areas).
-    pub normal_lengths: Tensor,
-    pub laplacian: std::sync::Arc<CotLaplacian>,
+    pub faces: Arc<SourceFaces>,
+    pub laplacian: Arc<CotLaplacian>,
 }
 
 impl MeshTerms {
@@ -123,13 +129,11 @@ impl MeshTerms {
             return Err(Error::InvalidMesh(format!("face {f} {:?} refers to a vertex beyond the {n} vertices", faces[f])));
         }
         let normals: Vec<[f64; 3]> = faces.iter().map(|f| face_normal(vertices, f)).collect();
-        let lengths: Vec<f64> = normals.iter().map(|m| (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt()).collect();
+        let lengths = normals.iter().map(|m| (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt()).collect();
         Ok(MeshTerms {
             vertices: Tensor::from_iter(vertices.iter().flatten().copied(), device)?.reshape((n, 3))?,
-            corners: faces.iter().flatten().map(|&i| i as u32).collect(),
-            normals: Tensor::from_iter(normals.iter().flatten().copied(), device)?.reshape((faces.len(), 3))?,
-            normal_lengths: Tensor::from_vec(lengths, faces.len(), device)?,
-            laplacian: std::sync::Arc::new(CotLaplacian::new(vertices, faces)),
+            faces: Arc::new(SourceFaces { corners: faces.iter().flatten().map(|&i| i as u32).collect(), normals, lengths }),
+            laplacian: Arc::new(CotLaplacian::new(vertices, faces)),
         })
     }
 
@@ -138,7 +142,7 @@ impl MeshTerms {
     }
 
     pub fn face_count(&self) -> usize {
-        self.corners.len() / 3
+        self.faces.normals.len()
     }
 }
 

@@ -25,7 +25,7 @@ pub use bce::bce_with_logits;
 pub use handles::{covariance, orthogonality, sparsity};
 pub use laplacian::{laplacian, laplacian_offsets};
 pub use mesh_terms::{face_cotangents, CotLaplacian, MeshTerms};
-pub use normal::{cross, normal};
+pub use normal::normal;
 pub use points::{fitting, symmetry};
 pub use row_norm::row_norm;
 pub use svd::{smallest_eigen, svd};

@@ -3,61 +3,126 @@
 //! omega = ((a_src + a_def) / mean(a_src + a_def) + 1) / 2, a = |n|, has no gradient and its
 //! mean is over all faces of the batch; the mean per mesh, then over meshes. The cosine is
 //! PyTorch's of their time: n_src . n_def / sqrt(max(|n_src|^2 |n_def|^2, eps^2)), eps = 1e-18.
+//!
+//! One custom op computes it over the packed meshes (forward: face normals, omega, cosines; backward:
+//! the cosine's gradient scattered through the cross products), where candle's ops took a
+//! dozen strided passes each way.
 
-use super::mesh_terms::MeshTerms;
+use super::cpu;
+use super::mesh_terms::{MeshTerms, SourceFaces};
 use crate::Result;
-use candle_core::{Tensor, D};
+use candle_core::{CpuStorage, CustomOp1, Layout, Shape, Tensor};
+use std::sync::Arc;
 
 const COS_EPS: f64 = 1e-18;
 
-/// Cross products of the rows of a and b (F, 3).
-pub fn cross(a: &Tensor, b: &Tensor) -> Result<Tensor> {
-    let c = |t: &Tensor, i: usize| t.narrow(1, i, 1);
-    let (a0, a1, a2, b0, b1, b2) = (c(a, 0)?, c(a, 1)?, c(a, 2)?, c(b, 0)?, c(b, 1)?, c(b, 2)?);
-    let x = ((&a1 * &b2)? - (&a2 * &b1)?)?;
-    let y = ((&a2 * &b0)? - (&a0 * &b2)?)?;
-    let z = ((&a0 * &b1)? - (&a1 * &b0)?)?;
-    Ok(Tensor::cat(&[x, y, z], 1)?)
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// One face of the packed batch: its vertices (packed indices), deformed edges from corner 0,
+/// deformed normal, source normal, a_src + a_def, and its constant weight omega / (F_i N).
+struct Face {
+    corners: [usize; 3],
+    e1: [f64; 3],
+    e2: [f64; 3],
+    normal: [f64; 3],
+    source: [f64; 3],
+    area_sum: f64,
+    weight: f64,
+}
+
+/// The meshes of a batch, each with the offset of its vertices in the packed vertices.
+struct NormalLoss(Vec<(Arc<SourceFaces>, usize)>);
+
+impl NormalLoss {
+    fn faces(&self, v: &[f64]) -> Vec<Face> {
+        let meshes = self.0.len() as f64;
+        let mut faces = Vec::with_capacity(self.0.iter().map(|(f, _)| f.lengths.len()).sum());
+        for (src, offset) in &self.0 {
+            let per_mesh = 1.0 / (src.lengths.len() as f64 * meshes);
+            for (f, c) in src.corners.chunks_exact(3).enumerate() {
+                let corners = [c[0] as usize + offset, c[1] as usize + offset, c[2] as usize + offset];
+                let p = |k: usize| [v[corners[k] * 3], v[corners[k] * 3 + 1], v[corners[k] * 3 + 2]];
+                let (a, b, c) = (p(0), p(1), p(2));
+                let e1 = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+                let e2 = [c[0] - a[0], c[1] - a[1], c[2] - a[2]];
+                let normal = cross(e1, e2);
+                let area_sum = src.lengths[f] + dot(normal, normal).sqrt();
+                faces.push(Face { corners, e1, e2, normal, source: src.normals[f], area_sum, weight: per_mesh });
+            }
+        }
+        // omega, from the mean over the whole batch
+        let mean = faces.iter().map(|f| f.area_sum).sum::<f64>() / faces.len() as f64;
+        for f in &mut faces {
+            f.weight *= (f.area_sum / mean + 1.0) / 2.0;
+        }
+        faces
+    }
+}
+
+/// cos(s, n) as PyTorch's CosineSimilarity, and its clamped denominator.
+fn cosine(s: [f64; 3], n: [f64; 3]) -> (f64, f64, bool) {
+    let q = dot(s, s) * dot(n, n);
+    let clamped = q <= COS_EPS * COS_EPS;
+    let denom = if clamped { COS_EPS } else { q.sqrt() };
+    (dot(s, n) / denom, denom, clamped)
+}
+
+impl CustomOp1 for NormalLoss {
+    fn name(&self) -> &'static str {
+        "metahandles-normal-loss"
+    }
+
+    fn cpu_fwd(&self, s: &CpuStorage, l: &Layout) -> candle_core::Result<(CpuStorage, Shape)> {
+        let v = cpu::read(s, l, self.name())?;
+        let loss = self.faces(&v).iter().map(|f| (1.0 - cosine(f.source, f.normal).0) * f.weight).sum();
+        Ok((cpu::write(vec![loss], cpu::dtype(s)), Shape::from(())))
+    }
+
+    fn bwd(&self, x: &Tensor, _res: &Tensor, grad: &Tensor) -> candle_core::Result<Option<Tensor>> {
+        let v = x.contiguous()?.to_dtype(candle_core::DType::F64)?.flatten_all()?.to_vec1::<f64>()?;
+        let g = grad.to_dtype(candle_core::DType::F64)?.flatten_all()?.to_vec1::<f64>()?[0];
+        let mut dv = vec![0.0; v.len()];
+        for f in self.faces(&v) {
+            let (cos, denom, clamped) = cosine(f.source, f.normal);
+            // d cos / d n: s / denom, minus cos n / |n|^2 where the denominator is not clamped
+            let n2 = dot(f.normal, f.normal);
+            let c = -g * f.weight;
+            let gn: [f64; 3] = std::array::from_fn(|d| c * (f.source[d] / denom - if clamped { 0.0 } else { cos * f.normal[d] / n2 }));
+            let (d1, d2) = (cross(f.e2, gn), cross(gn, f.e1));
+            for d in 0..3 {
+                dv[f.corners[1] * 3 + d] += d1[d];
+                dv[f.corners[2] * 3 + d] += d2[d];
+                dv[f.corners[0] * 3 + d] -= d1[d] + d2[d];
+            }
+        }
+        Ok(Some(Tensor::from_vec(dv, x.shape(), x.device())?.to_dtype(x.dtype())?))
+    }
 }
 
 /// Normal loss of deformed meshes (n_i, 3), one per source mesh.
 pub fn normal(deformed: &[Tensor], meshes: &[&MeshTerms]) -> Result<Tensor> {
     super::check_meshes(deformed, meshes, "normal")?;
-    let dtype = deformed[0].dtype();
-    let device = deformed[0].device();
-    // all meshes packed into one set of vertices and faces (omega's mean spans the batch)
-    let vertices = Tensor::cat(deformed, 0)?;
-    let (mut corners, mut face_weight) = (Vec::new(), Vec::new());
-    let mut offset = 0u32;
-    for m in meshes {
-        corners.extend(m.corners.iter().map(|&i| i + offset));
-        face_weight.extend(std::iter::repeat_n(1.0 / (m.face_count() * meshes.len()) as f64, m.face_count()));
-        offset += m.vertex_count() as u32;
-    }
-    let faces = corners.len() / 3;
-    let corners = Tensor::from_vec(corners, faces * 3, device)?;
-    let p = vertices.index_select(&corners, 0)?.reshape((faces, 3, 3))?;
-    let a = p.narrow(1, 0, 1)?.squeeze(1)?;
-    let n_def = cross(&(p.narrow(1, 1, 1)?.squeeze(1)? - &a)?, &(p.narrow(1, 2, 1)?.squeeze(1)? - &a)?)?;
-    let cat_src = |f: fn(&MeshTerms) -> &Tensor| -> Result<Tensor> {
-        Ok(Tensor::cat(&meshes.iter().map(|m| f(m)).collect::<Vec<_>>(), 0)?.to_dtype(dtype)?)
-    };
-    let n_src = cat_src(|m| &m.normals)?;
-    let a_src = cat_src(|m| &m.normal_lengths)?;
-    let sq_def = n_def.sqr()?.sum(D::Minus1)?;
-    let denom = (a_src.sqr()? * &sq_def)?.maximum(COS_EPS * COS_EPS)?.sqrt()?;
-    let cos = ((&n_src * &n_def)?.sum(D::Minus1)? / denom)?;
-    let area_sum = (a_src + sq_def.detach().sqrt()?)?;
-    let mean = area_sum.mean_all()?.to_dtype(candle_core::DType::F64)?.to_scalar::<f64>()?;
-    let omega = ((area_sum / mean)? + 1.0)? * 0.5;
-    let face_weight = Tensor::from_vec(face_weight, faces, device)?.to_dtype(dtype)?;
-    Ok(((1.0 - cos)? * omega?)?.mul(&face_weight)?.sum_all()?)
+    let mut offset = 0;
+    let packed = meshes
+        .iter()
+        .map(|m| {
+            offset += m.vertex_count();
+            (m.faces.clone(), offset - m.vertex_count())
+        })
+        .collect();
+    Ok(Tensor::cat(deformed, 0)?.contiguous()?.apply_op1(NormalLoss(packed))?)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::train::losses::test_util::{check_gradient, grid_mesh, noise};
+    use crate::train::losses::test_util::{check_gradient, grid_mesh, noise, plain_normal_loss, rows};
     use candle_core::{DType, Device};
 
     fn tensor(v: &[[f64; 3]]) -> Tensor {
@@ -97,41 +162,40 @@ mod tests {
 
     #[test]
     fn gradient_matches_finite_differences_with_omega_held_constant() {
-        // the analytic gradient treats omega as a constant; finite differences would see it move,
-        // so the check compares against the loss with omega frozen at the evaluation point
+        // the gradient treats omega as a constant; finite differences would see it move, so
+        // they are taken of the plain reference with omega frozen at the evaluation point
         let (v, f) = grid_mesh(4, 3);
         let m = MeshTerms::new(&v, &f, &Device::Cpu).unwrap();
         let (v2, f2) = grid_mesh(3, 4);
         let m2 = MeshTerms::new(&v2, &f2, &Device::Cpu).unwrap();
         let x1 = (m.vertices.clone() + noise(m.vertices.dims(), 0.1, 1)).unwrap();
         let x2 = (m2.vertices.clone() + noise(m2.vertices.dims(), 0.1, 2)).unwrap();
-        let omega_free = |xs: &[Tensor]| -> Result<Tensor> {
-            // the loss with the deformed areas (hence omega) taken from x1, x2
-            let (mut w, mut terms) = (Vec::new(), Vec::new());
-            for (x, m) in [(&x1, &m), (&x2, &m2)] {
-                let corners = Tensor::from_vec(m.corners.clone(), m.corners.len(), x.device())?;
-                let p = x.index_select(&corners, 0)?.reshape((m.face_count(), 3, 3))?;
-                let a = p.narrow(1, 0, 1)?.squeeze(1)?;
-                let n = cross(&(p.narrow(1, 1, 1)?.squeeze(1)? - &a)?, &(p.narrow(1, 2, 1)?.squeeze(1)? - &a)?)?;
-                w.push((&m.normal_lengths + n.sqr()?.sum(1)?.sqrt()?)?);
-            }
-            let mean = Tensor::cat(&w, 0)?.mean_all()?.to_scalar::<f64>()?;
-            for ((x, m), w) in xs.iter().zip([&m, &m2]).zip(&w) {
-                let corners = Tensor::from_vec(m.corners.clone(), m.corners.len(), x.device())?;
-                let p = x.index_select(&corners, 0)?.reshape((m.face_count(), 3, 3))?;
-                let a = p.narrow(1, 0, 1)?.squeeze(1)?;
-                let n = cross(&(p.narrow(1, 1, 1)?.squeeze(1)? - &a)?, &(p.narrow(1, 2, 1)?.squeeze(1)? - &a)?)?;
-                let cos = ((&m.normals * &n)?.sum(1)? / (&m.normal_lengths * n.sqr()?.sum(1)?.sqrt()?)?)?;
-                let omega = (((w / mean)? + 1.0)? * 0.5)?;
-                terms.push(((1.0 - cos)? * omega)?.mean_all()?);
-            }
-            Ok((Tensor::stack(&terms, 0)?.mean_all())?)
+        let meshes = [(&v, &f), (&v2, &f2)];
+        let at = [rows(&x1), rows(&x2)];
+        let frozen = |xs: &[Tensor]| -> Result<Tensor> {
+            Ok(Tensor::new(plain_normal_loss(&meshes, &[rows(&xs[0]), rows(&xs[1])], &at), &Device::Cpu)?)
         };
         let ours = normal(&[x1.clone(), x2.clone()], &[&m, &m2]).unwrap().to_scalar::<f64>().unwrap();
-        let theirs = omega_free(&[x1.clone(), x2.clone()]).unwrap().to_scalar::<f64>().unwrap();
+        let theirs = frozen(&[x1.clone(), x2.clone()]).unwrap().to_scalar::<f64>().unwrap();
         assert!((ours - theirs).abs() < 1e-12, "{ours} {theirs}");
-        // gradient of ours (omega detached) against finite differences of the frozen-omega loss
-        check_gradient(&[x1.clone(), x2.clone()], |xs| normal(xs, &[&m, &m2]), omega_free, 1e-6);
+        check_gradient(&[x1, x2], |xs| normal(xs, &[&m, &m2]), frozen, 1e-6);
+    }
+
+    #[test]
+    fn degenerate_deformed_face_has_the_clamped_cosine() {
+        // the face flattened onto a line: n_def = 0, the clamp makes cos 0 (loss 1, omega 1 for
+        // one face) and the gradient that of 1 - s . n / eps, as PyTorch's: with s = (0, 0, 1),
+        // e1 = (1, 0, 0), e2 = (2, 0, 0), d n_z / d e1 = (0, -2, 0), d n_z / d e2 = (0, 1, 0)
+        let v = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
+        let m = MeshTerms::new(&v, &[[0, 1, 2]], &Device::Cpu).unwrap();
+        let x = candle_core::Var::from_tensor(&tensor(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0]])).unwrap();
+        let l = normal(&[x.as_tensor().clone()], &[&m]).unwrap();
+        assert_eq!(l.to_scalar::<f64>().unwrap(), 1.0);
+        let g = l.backward().unwrap().get(x.as_tensor()).unwrap().to_vec2::<f64>().unwrap();
+        let e = [[0.0, -1e18, 0.0], [0.0, 2e18, 0.0], [0.0, -1e18, 0.0]];
+        for (a, b) in g.iter().flatten().zip(e.iter().flatten()) {
+            assert!((a - b).abs() <= 1e-12 * b.abs(), "{g:?}");
+        }
     }
 
     #[test]

@@ -2,20 +2,9 @@
 //! of the authors' formulas (laplacian.py with L += L^T on a dense matrix, losses.py
 //! normal_loss with the packed batch), f32 against f64, and gradients by finite differences.
 
-use super::test_util::{finite_difference_sample, noise, real_mesh};
+use super::test_util::{cross, finite_difference_sample, noise, norm, plain_normal_loss, real_mesh, rows, sub, F, V};
 use super::{laplacian, normal, MeshTerms};
 use candle_core::{DType, Device, Tensor};
-
-type V = Vec<[f64; 3]>;
-type F = Vec<[usize; 3]>;
-
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-
-fn norm(a: [f64; 3]) -> f64 {
-    (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
-}
 
 /// laplacian.py "cot", dense: sides A (opposite v0), B, C; Heron area clamped; cot / 4 placed at
 /// L[v1, v2], L[v2, v0], L[v0, v1]; L += L^T; norm_w = 1 / row sum where positive.
@@ -52,38 +41,6 @@ fn dense_laplacian_loss(meshes: &[(&V, &F)], deformed: &[V]) -> f64 {
         total += sum / n as f64;
     }
     total / meshes.len() as f64
-}
-
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-}
-
-/// losses.py normal_loss: packed faces, omega's mean over the packed batch, weight 1 / F_i, / N;
-/// omega (no gradient there) from the deformed vertices `omega_at`.
-fn plain_normal_loss(meshes: &[(&V, &F)], deformed: &[V], omega_at: &[V]) -> f64 {
-    let mut faces = Vec::new();
-    let mut weight = Vec::new();
-    for (k, (((v, f), dv), ov)) in meshes.iter().zip(deformed).zip(omega_at).enumerate() {
-        for t in f.iter() {
-            let ns = cross(sub(v[t[1]], v[t[0]]), sub(v[t[2]], v[t[0]]));
-            let nd = cross(sub(dv[t[1]], dv[t[0]]), sub(dv[t[2]], dv[t[0]]));
-            let no = cross(sub(ov[t[1]], ov[t[0]]), sub(ov[t[2]], ov[t[0]]));
-            faces.push((k, ns, nd));
-            weight.push(norm(ns) + norm(no));
-        }
-    }
-    let mean = weight.iter().sum::<f64>() / weight.len() as f64;
-    let mut loss = 0.0;
-    for ((k, s, d), w) in faces.iter().zip(&weight) {
-        let w12 = s[0] * d[0] + s[1] * d[1] + s[2] * d[2];
-        let cos = w12 / (norm(*s).powi(2) * norm(*d).powi(2)).max(1e-36).sqrt();
-        loss += (1.0 - cos) * ((w / mean + 1.0) / 2.0) / meshes[*k].1.len() as f64;
-    }
-    loss / meshes.len() as f64
-}
-
-fn rows(t: &Tensor) -> V {
-    t.to_dtype(DType::F64).unwrap().to_vec2::<f64>().unwrap().iter().map(|r| [r[0], r[1], r[2]]).collect()
 }
 
 #[test]

@@ -104,3 +104,46 @@ fn check_gradient_on(
         assert!(worst.is_finite());
     }
 }
+
+pub type V = Vec<[f64; 3]>;
+pub type F = Vec<[usize; 3]>;
+
+pub fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+pub fn norm(a: [f64; 3]) -> f64 {
+    (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
+}
+
+pub fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+
+pub fn rows(t: &Tensor) -> V {
+    t.to_dtype(DType::F64).unwrap().to_vec2::<f64>().unwrap().iter().map(|r| [r[0], r[1], r[2]]).collect()
+}
+
+/// losses.py normal_loss written plainly: packed faces, omega's mean over the packed batch,
+/// weight 1 / F_i, / N; omega (no gradient there) from the deformed vertices `omega_at`.
+pub fn plain_normal_loss(meshes: &[(&V, &F)], deformed: &[V], omega_at: &[V]) -> f64 {
+    let mut faces = Vec::new();
+    let mut weight = Vec::new();
+    for (k, (((v, f), dv), ov)) in meshes.iter().zip(deformed).zip(omega_at).enumerate() {
+        for t in f.iter() {
+            let ns = cross(sub(v[t[1]], v[t[0]]), sub(v[t[2]], v[t[0]]));
+            let nd = cross(sub(dv[t[1]], dv[t[0]]), sub(dv[t[2]], dv[t[0]]));
+            let no = cross(sub(ov[t[1]], ov[t[0]]), sub(ov[t[2]], ov[t[0]]));
+            faces.push((k, ns, nd));
+            weight.push(norm(ns) + norm(no));
+        }
+    }
+    let mean = weight.iter().sum::<f64>() / weight.len() as f64;
+    let mut loss = 0.0;
+    for ((k, s, d), w) in faces.iter().zip(&weight) {
+        let w12 = s[0] * d[0] + s[1] * d[1] + s[2] * d[2];
+        let cos = w12 / (norm(*s).powi(2) * norm(*d).powi(2)).max(1e-36).sqrt();
+        loss += (1.0 - cos) * ((w / mean + 1.0) / 2.0) / meshes[*k].1.len() as f64;
+    }
+    loss / meshes.len() as f64
+}
