@@ -124,4 +124,53 @@ mod tests {
         assert!(deform_meshes(std::slice::from_ref(&w1), &controls).is_err());
         assert!(deform_meshes(&[w1.clone(), Tensor::zeros((1, 3), DType::F32, &d).unwrap()], &controls).is_err());
     }
+
+    #[test]
+    fn every_loss_on_the_generator_outputs_backpropagates_to_its_parameters() {
+        use crate::nets::metahandle_net::combine;
+        use crate::nets::{Generator, GeneratorConfig, Mode};
+        use test_util::{grid_mesh, noise};
+        let d = Device::Cpu;
+        let (b, n, k, m) = (2, 64, 8, 3);
+        let g = Generator::new(GeneratorConfig { control_points: k, handles: m }, 0, &d).unwrap();
+        let f32s = |t: Tensor| t.to_dtype(DType::F32).unwrap();
+        let (src, tar) = (f32s(noise(&[b, n, 3], 0.5, 51)), f32s(noise(&[b, n, 3], 0.5, 52)));
+        let key = src.narrow(1, 0, k).unwrap().contiguous().unwrap();
+        let w = candle_nn::ops::softmax_last_dim(&f32s(noise(&[b, n, k], 3.0, 53))).unwrap();
+        let out = g.forward(&src, &tar, &key, &w, Mode::Train).unwrap();
+        let (v1, f1) = grid_mesh(4, 4);
+        let (v2, f2) = grid_mesh(3, 5);
+        let terms = [MeshTerms::new(&v1, &f1, &d).unwrap(), MeshTerms::new(&v2, &f2, &d).unwrap()];
+        let mesh_w: Vec<Tensor> =
+            terms.iter().enumerate().map(|(i, t)| candle_nn::ops::softmax_last_dim(&f32s(noise(&[t.vertex_count(), k], 3.0, 60 + i as u64))).unwrap()).collect();
+        let controls = (&key + combine(&out.coefficients, &out.meta.handles).unwrap()).unwrap();
+        let deformed = deform_meshes(&mesh_w, &controls).unwrap();
+        let refs: Vec<&MeshTerms> = terms.iter().collect();
+        let h = &out.meta.handles;
+        let all = [
+            fitting(&out.deformed_points, &tar).unwrap(),
+            symmetry(&out.deformed_points).unwrap(),
+            laplacian(&deformed, &refs).unwrap(),
+            normal(&deformed, &refs).unwrap(),
+            sparsity(h, &out.coefficients).unwrap(),
+            covariance(&out.coefficients).unwrap(),
+            orthogonality(h).unwrap(),
+            svd(h).unwrap(),
+        ];
+        let mut total = bce_with_logits(&out.coefficients, &Tensor::ones((b, m), DType::F32, &d).unwrap()).unwrap();
+        for l in &all {
+            assert_eq!(l.dims(), &[] as &[usize]);
+            assert!(l.to_scalar::<f32>().unwrap().is_finite());
+            total = (total + l).unwrap();
+        }
+        let grads = total.backward().unwrap();
+        let params = g.store.parameters();
+        let with_grad = params.iter().filter(|p| grads.get(p.as_tensor()).is_some()).count();
+        assert!(with_grad > params.len() / 2, "{with_grad} of {} parameters get a gradient", params.len());
+        for p in &params {
+            if let Some(gr) = grads.get(p.as_tensor()) {
+                assert!(gr.flatten_all().unwrap().to_vec1::<f32>().unwrap().iter().all(|x| x.is_finite()));
+            }
+        }
+    }
 }
