@@ -53,6 +53,7 @@ struct ScreenFace {
     cols: (usize, usize),
     rows: (usize, usize),
     area: f64,
+    zmin: f64,
     /// Squared lengths of the edges v1v2, v2v0, v0v1 (opposite v0, v1, v2).
     opposite_l2: [f64; 3],
 }
@@ -80,6 +81,9 @@ pub(crate) fn rasterize(
             }
         }
     }
+    // nearest faces first, so that pixels holding k faces turn the farther ones away at once
+    let zmin = |fi: &u32| screen[*fi as usize].as_ref().map_or(f64::INFINITY, |sf| sf.zmin);
+    bins.par_iter_mut().for_each(|b| b.sort_by(|a, c| zmin(a).total_cmp(&zmin(c)).then(a.cmp(c))));
 
     let k = settings.faces_per_pixel;
     // per tile: (pixel, alpha) and its gradient pairs
@@ -97,6 +101,10 @@ pub(crate) fn rasterize(
                     for col in sf.cols.0.max(cols.0)..=sf.cols.1.min(cols.1 - 1) {
                         let p = [pixel_ndc(col, s), pixel_ndc(row, s)];
                         let here = &mut kept[(row - rows.0) * TILE + col - cols.0];
+                        // the face's depth at p is at least its nearest vertex's
+                        if here.len() == k && sf.zmin > here[0].z {
+                            continue;
+                        }
                         let Some((inside, z)) = candidate(sf, p, settings.blur_radius) else { continue };
                         // a full pixel only takes faces nearer than its farthest: test that
                         // before the distances
@@ -154,7 +162,8 @@ fn screen_face(q: [Projected; 3], size: usize, reach: f64) -> Option<ScreenFace>
     let rows = pixel_range(ymin - reach, ymax + reach, size)?;
     let l2 = |a: [f64; 2], b: [f64; 2]| (b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2);
     let opposite_l2 = [l2(v[1], v[2]), l2(v[2], v[0]), l2(v[0], v[1])];
-    Some(ScreenFace { v, z: q.map(|v| v.z), cols, rows, area, opposite_l2 })
+    let z = q.map(|v| v.z);
+    Some(ScreenFace { v, z, cols, rows, area, zmin: z[0].min(z[1]).min(z[2]), opposite_l2 })
 }
 
 /// Pixel indices whose centres lie in the NDC interval [lo, hi], or None when none do.
