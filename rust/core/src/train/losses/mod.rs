@@ -5,7 +5,8 @@
 //! term. Their weights default to the authors' code.
 //!
 //! Where autograd would be slow or give NaN, a custom op with a hand-written backward does the
-//! work: the sparse Laplacian, row norms (zero rows), BCE on logits.
+//! work: the sparse Laplacian, the normal loss, row norms (zero rows), BCE on logits. The ops
+//! compute in f64 for f32 and f64 tensors alike, so the tests check gradients in f64.
 
 mod bce;
 mod cpu;
