@@ -58,7 +58,9 @@ fn the_package_has_the_expected_furniture_with_creators_and_licenses() {
         models.extend(sweethome3d::read_catalog(&file).unwrap());
     }
     assert!(models.len() > 800, "{} models", models.len());
-    for (category, at_least) in [(Category::Chair, 55), (Category::Table, 40), (Category::Sofa, 15), (Category::Car, 10)] {
+    for (category, at_least) in
+        [(Category::Chair, 55), (Category::Table, 40), (Category::Sofa, 15), (Category::Car, 10)]
+    {
         let picked: Vec<_> = models.iter().filter(|m| category.matches(m)).collect();
         assert!(picked.len() >= at_least, "{} {:?}", picked.len(), category);
         assert!(picked.iter().all(|m| !m.creator.is_empty() && !m.license.is_empty()), "{category:?}");
@@ -93,7 +95,8 @@ fn catalog_size_in_cm_becomes_the_bounding_box_in_the_dataset_frame() {
     let (nlo, nhi) = bounds(&prepared.mesh.vertices).unwrap();
     let n: Vec<f64> = (0..3).map(|k| nhi[k] - nlo[k]).collect();
     assert!((n[0] / n[2] - 42.0 / 88.0).abs() < 1e-9 && (n[1] / n[2] - 47.4 / 88.0).abs() < 1e-9, "{n:?}");
-    let radius = prepared.mesh.vertices.iter().map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()).fold(0.0, f64::max);
+    let radius =
+        prepared.mesh.vertices.iter().map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()).fold(0.0, f64::max);
     assert!((radius - 1.0).abs() < 1e-12);
 }
 
@@ -108,7 +111,9 @@ fn every_imported_chair_faces_minus_y_and_is_centred_in_x() {
         let raw = mesh::read(&out.join(&s.mesh)).unwrap();
         let [w, d, h] = s.size.unwrap();
         let (lo, hi) = bounds(&raw.positions).unwrap();
-        assert!((hi[2] - lo[2] - h).abs() < 1e-6 && (hi[1] - lo[1] - d).abs() < 1e-6 && (hi[0] - lo[0] - w).abs() < 1e-6);
+        assert!(
+            (hi[2] - lo[2] - h).abs() < 1e-6 && (hi[1] - lo[1] - d).abs() < 1e-6 && (hi[0] - lo[0] - w).abs() < 1e-6
+        );
         // The top 30% of a chair is its back (or the seat of a stool): behind or over the middle.
         let top: Vec<_> = raw.positions.iter().filter(|p| p[2] > 0.7 * h).collect();
         let y = top.iter().map(|p| p[1]).sum::<f64>() / top.len() as f64 / d;
@@ -177,7 +182,12 @@ fn procedural_shapes_keep_their_geometry_and_parameters() {
         let (c, s) = (entry.normalization_center.unwrap(), entry.normalization_scale.unwrap());
         let cm: Vec<[f64; 3]> = shape.vertices.iter().map(|v| std::array::from_fn(|k| v[k] * s + c[k])).collect();
         for v in &cm {
-            let d = made.mesh.positions.iter().map(|p| (0..3).map(|k| (p[k] - v[k]).abs()).fold(0.0, f64::max)).fold(f64::MAX, f64::min);
+            let d = made
+                .mesh
+                .positions
+                .iter()
+                .map(|p| (0..3).map(|k| (p[k] - v[k]).abs()).fold(0.0, f64::max))
+                .fold(f64::MAX, f64::min);
             assert!(d < 1e-9, "{name}: vertex {v:?} is not the generator's");
         }
         let p = &made.params;
@@ -366,8 +376,13 @@ fn bad_input_is_a_clear_error() {
     let failed = Manifest::read(&two.0).unwrap().shapes.into_iter().find(|s| s.status == Status::Failed).unwrap();
     assert!(failed.error.unwrap().contains("a vertex needs 3 coordinates"));
     // Bad settings and an empty furniture folder.
-    assert!(matches!(preprocess(&two.0, &Settings { train_fraction: 1.5, ..quick() }, &silent), Err(Error::InvalidArgument(_))));
-    assert!(matches!(sweethome3d::catalog_files(&empty.0), Err(Error::InvalidArgument(m)) if m.contains("apt-get install")));
+    assert!(matches!(
+        preprocess(&two.0, &Settings { train_fraction: 1.5, ..quick() }, &silent),
+        Err(Error::InvalidArgument(_))
+    ));
+    assert!(
+        matches!(sweethome3d::catalog_files(&empty.0), Err(Error::InvalidArgument(m)) if m.contains("apt-get install"))
+    );
 }
 
 #[test]
@@ -380,7 +395,8 @@ fn the_dataset_command_imports_preprocesses_and_resumes() {
     };
     let small = ["--control-points", "20", "--resolution", "16", "--points", "256"];
     let d = dir.to_str().unwrap();
-    let (ok, err) = run(&[&["dataset", "synth", "--kind", "table", "--count", "3", "--seed", "5", "-o", d][..], &small].concat());
+    let (ok, err) =
+        run(&[&["dataset", "synth", "--kind", "table", "--count", "3", "--seed", "5", "-o", d][..], &small].concat());
     assert!(ok, "{err}");
     assert!(err.contains("3 ready") && err.contains("3 computed"), "{err}");
     let (ok, err) = run(&[&["dataset", "preprocess", d][..], &small].concat());

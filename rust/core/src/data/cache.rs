@@ -153,12 +153,20 @@ pub fn read(path: &Path) -> Result<(Shape, CacheInfo)> {
             None => shape.len() == 1,
         };
         if view.dtype() != dtype || !ok_shape {
-            return Err(bad(format!("array {name} is {:?} {:?}, expected {dtype:?} with {cols:?} columns", view.dtype(), shape)));
+            return Err(bad(format!(
+                "array {name} is {:?} {:?}, expected {dtype:?} with {cols:?} columns",
+                view.dtype(),
+                shape
+            )));
         }
         Ok((view.data().to_vec(), shape[0]))
     };
-    let f64_values = |b: &[u8]| -> Vec<f64> { b.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().unwrap_or([0; 8]))).collect() };
-    let i64_values = |b: &[u8]| -> Vec<i64> { b.chunks_exact(8).map(|c| i64::from_le_bytes(c.try_into().unwrap_or([0; 8]))).collect() };
+    let f64_values = |b: &[u8]| -> Vec<f64> {
+        b.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().unwrap_or([0; 8]))).collect()
+    };
+    let i64_values = |b: &[u8]| -> Vec<i64> {
+        b.chunks_exact(8).map(|c| i64::from_le_bytes(c.try_into().unwrap_or([0; 8]))).collect()
+    };
     let points3 = |name: &str| -> Result<Vec<[f64; 3]>> {
         let (b, _) = tensor(name, Dtype::F64, Some(3))?;
         Ok(f64_values(&b).chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect())
@@ -166,7 +174,10 @@ pub fn read(path: &Path) -> Result<(Shape, CacheInfo)> {
     let vertices = points3("vertices")?;
     let n = vertices.len();
     let index = |x: i64, limit: usize, what: &str| -> Result<usize> {
-        usize::try_from(x).ok().filter(|&i| i < limit).ok_or_else(|| bad(format!("{what} index {x} out of range ({limit})")))
+        usize::try_from(x)
+            .ok()
+            .filter(|&i| i < limit)
+            .ok_or_else(|| bad(format!("{what} index {x} out of range ({limit})")))
     };
     let (fb, _) = tensor("faces", Dtype::I64, Some(3))?;
     let faces = i64_values(&fb)
@@ -174,7 +185,8 @@ pub fn read(path: &Path) -> Result<(Shape, CacheInfo)> {
         .map(|t| Ok([index(t[0], n, "face")?, index(t[1], n, "face")?, index(t[2], n, "face")?]))
         .collect::<Result<Vec<_>>>()?;
     let (cb, _) = tensor("control_points", Dtype::I64, None)?;
-    let control_points = i64_values(&cb).into_iter().map(|x| index(x, n, "control point")).collect::<Result<Vec<_>>>()?;
+    let control_points =
+        i64_values(&cb).into_iter().map(|x| index(x, n, "control point")).collect::<Result<Vec<_>>>()?;
     let c = control_points.len();
     let control_positions = points3("control_positions")?;
     let points = points3("points")?;
@@ -192,10 +204,14 @@ pub fn read(path: &Path) -> Result<(Shape, CacheInfo)> {
     }
     let params: BTreeMap<String, f64> = meta
         .get("params")
-        .map(|p| serde_json::from_str(p).map_err(|e| bad(format!("metadata \"params\" is not a JSON object of numbers ({e})"))))
+        .map(|p| {
+            serde_json::from_str(p)
+                .map_err(|e| bad(format!("metadata \"params\" is not a JSON object of numbers ({e})")))
+        })
         .transpose()?
         .unwrap_or_default();
     let name = meta.get("name").cloned().unwrap_or_default();
-    let shape = Shape { name, vertices, faces, control_points, control_positions, weights, points, point_weights, params };
+    let shape =
+        Shape { name, vertices, faces, control_points, control_positions, weights, points, point_weights, params };
     Ok((shape, info))
 }

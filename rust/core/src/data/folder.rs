@@ -14,10 +14,8 @@ const SHAPENET_MODEL: &str = "models/model_normalized.obj";
 
 /// The meshes of the folder, with their shape names, sorted by name.
 pub fn find_meshes(dir: &Path) -> Result<Vec<(String, PathBuf)>> {
-    let entries: Vec<PathBuf> = std::fs::read_dir(dir)
-        .map_err(|e| Error::io(dir, e))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .collect();
+    let entries: Vec<PathBuf> =
+        std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))?.filter_map(|e| e.ok().map(|e| e.path())).collect();
     let shapenet: Vec<(String, PathBuf)> = entries
         .iter()
         .filter(|p| p.join(SHAPENET_MODEL).is_file())
@@ -81,7 +79,8 @@ pub fn import(dir: &Path, frame: Frame, category: &str, out: &Path, command: &st
         }
         let mesh_rel = format!("{MESH_DIR}/{name}.obj");
         write_obj(&out.join(&mesh_rel), &raw, &[], &format!("From {} (frame {frame_name}), Z up.", path.display()))?;
-        let entry = ShapeEntry::new(name, mesh_rel, path.display().to_string(), raw.positions.len(), raw.polygons.len());
+        let entry =
+            ShapeEntry::new(name, mesh_rel, path.display().to_string(), raw.positions.len(), raw.polygons.len());
         manifest.shapes.push(entry);
     }
     manifest.write(out)?;

@@ -93,7 +93,8 @@ impl Settings {
                 self.control_points, self.points, self.resolution
             ));
         }
-        if self.prune_weight_limit.is_some_and(|l| !(l > 0.0)) || self.max_asymmetry.is_some_and(|a| !(a > 0.0)) {
+        let not_positive = |x: f64| x.is_nan() || x <= 0.0;
+        if self.prune_weight_limit.is_some_and(not_positive) || self.max_asymmetry.is_some_and(not_positive) {
             return bad("the pruning limit and the asymmetry bound must be positive".into());
         }
         Ok(())
@@ -218,12 +219,15 @@ impl Manifest {
     pub fn read(dir: &Path) -> Result<Manifest> {
         let path = dir.join(MANIFEST_FILE);
         let bytes = std::fs::read(&path).map_err(|e| Error::io(&path, e))?;
-        let manifest: Manifest = serde_json::from_slice(&bytes)
-            .map_err(|e| Error::parse(&path, format!("not a dataset manifest ({e})")))?;
+        let manifest: Manifest =
+            serde_json::from_slice(&bytes).map_err(|e| Error::parse(&path, format!("not a dataset manifest ({e})")))?;
         if manifest.format != FORMAT || manifest.version != VERSION {
             return Err(Error::parse(
                 &path,
-                format!("format {:?} version {}, expected {FORMAT:?} version {VERSION}", manifest.format, manifest.version),
+                format!(
+                    "format {:?} version {}, expected {FORMAT:?} version {VERSION}",
+                    manifest.format, manifest.version
+                ),
             ));
         }
         let mut seen = std::collections::HashSet::new();

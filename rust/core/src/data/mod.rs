@@ -120,7 +120,9 @@ impl Dataset {
             .shapes
             .iter()
             .filter(|s| s.status == Status::Ready)
-            .filter(|s| split::is_train(&s.name, settings.split_seed, settings.train_fraction) == (split == Split::Train))
+            .filter(|s| {
+                split::is_train(&s.name, settings.split_seed, settings.train_fraction) == (split == Split::Train)
+            })
             .map(|s| s.name.clone())
             .collect();
         names.sort();
@@ -129,10 +131,8 @@ impl Dataset {
 
     /// A shape from the cache.
     pub fn load(&self, name: &str) -> Result<Shape> {
-        let &(d, i) = self
-            .index
-            .get(name)
-            .ok_or_else(|| Error::InvalidArgument(format!("no shape {name:?} in this dataset")))?;
+        let &(d, i) =
+            self.index.get(name).ok_or_else(|| Error::InvalidArgument(format!("no shape {name:?} in this dataset")))?;
         let entry = &self.manifest.shapes[i];
         let rel = entry.cache.as_ref().ok_or_else(|| {
             Error::InvalidArgument(format!("shape {name:?} has no cached arrays (status {:?})", entry.status))

@@ -6,8 +6,8 @@
 
 use super::cache::{self, CacheInfo};
 use super::manifest::{Manifest, Settings, ShapeEntry, Status};
-use super::split::stable_hash;
 use super::refine::refine_until;
+use super::split::stable_hash;
 use super::symmetry::asymmetry;
 use super::Shape;
 use crate::mesh;
@@ -36,7 +36,11 @@ pub struct PreprocessReport {
 
 /// Preprocesses every shape of the folder with these settings and rewrites its manifest.
 /// `on_shape` is called as each shape is done (from worker threads).
-pub fn preprocess(dir: &Path, settings: &Settings, on_shape: &(dyn Fn(&ShapeEntry) + Sync)) -> Result<PreprocessReport> {
+pub fn preprocess(
+    dir: &Path,
+    settings: &Settings,
+    on_shape: &(dyn Fn(&ShapeEntry) + Sync),
+) -> Result<PreprocessReport> {
     settings.check()?;
     let mut manifest = Manifest::read(dir)?;
     let cache_dir = dir.join(CACHE_DIR);
@@ -123,7 +127,8 @@ fn process_or_fail(dir: &Path, settings: &Settings, entry: &mut ShapeEntry) -> R
                 seed: settings.sample_seed,
             };
             let w = compute_weights(&refined, &options)?;
-            let (weight_min, weight_max) = w.weights.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &x| (lo.min(x), hi.max(x)));
+            let (weight_min, weight_max) =
+                w.weights.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &x| (lo.min(x), hi.max(x)));
             let info = CacheInfo {
                 key,
                 mesh_hash,
@@ -163,7 +168,7 @@ fn process_or_fail(dir: &Path, settings: &Settings, entry: &mut ShapeEntry) -> R
     entry.cache = Some(cache_rel);
     entry.status = if settings.max_faces.is_some_and(|m| info.faces > m) {
         Status::TooLarge
-    } else if settings.max_asymmetry.is_some_and(|a| !(info.asymmetry <= a)) {
+    } else if settings.max_asymmetry.is_some_and(|a| info.asymmetry.is_nan() || info.asymmetry > a) {
         Status::Asymmetric
     } else if settings.prune_weight_limit.is_some_and(|l| info.weight_min < -l || info.weight_max > l) {
         Status::Pruned

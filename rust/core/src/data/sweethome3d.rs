@@ -93,8 +93,17 @@ impl Category {
             Category::Car => {
                 model.category == "Vehicles"
                     && !any(&[
-                        "truck", "bus", "van", "bike", "bicycle", "scooter", "stroller", "tricycle", "skateboard",
-                        "lift", "yamaha",
+                        "truck",
+                        "bus",
+                        "van",
+                        "bike",
+                        "bicycle",
+                        "scooter",
+                        "stroller",
+                        "tricycle",
+                        "skateboard",
+                        "lift",
+                        "yamaha",
                     ])
             }
         }
@@ -180,7 +189,11 @@ fn parse_catalog(map: &HashMap<String, String>, catalog: &str) -> std::result::R
             let required = |key: &str| text(key).ok_or_else(|| format!("model {i} has no {key}#{i}"));
             let size = |key: &str| -> std::result::Result<f64, String> {
                 let v = required(key)?;
-                v.trim().parse::<f64>().ok().filter(|x| x.is_finite() && *x > 0.0).ok_or_else(|| format!("{key}#{i} = {v:?} is not a size"))
+                v.trim()
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|x| x.is_finite() && *x > 0.0)
+                    .ok_or_else(|| format!("{key}#{i} = {v:?} is not a size"))
             };
             let rotation = match text("modelRotation") {
                 None => None,
@@ -230,10 +243,14 @@ pub fn to_dataset_frame(raw: &mut RawMesh, model: &CatalogModel) {
 }
 
 /// Reads one model in the dataset frame.
-pub fn load_model(archive: &mut zip::ZipArchive<std::fs::File>, zip_path: &Path, model: &CatalogModel) -> Result<RawMesh> {
+pub fn load_model(
+    archive: &mut zip::ZipArchive<std::fs::File>,
+    zip_path: &Path,
+    model: &CatalogModel,
+) -> Result<RawMesh> {
     let bytes = without_line_faces(&read_entry(archive, zip_path, &model.model)?);
-    let mut raw = read_bytes(&bytes, Format::Obj)
-        .map_err(|e| Error::parse(zip_path, format!("{}: {e}", model.model)))?;
+    let mut raw =
+        read_bytes(&bytes, Format::Obj).map_err(|e| Error::parse(zip_path, format!("{}: {e}", model.model)))?;
     to_dataset_frame(&mut raw, model);
     Ok(raw)
 }
@@ -353,7 +370,9 @@ mod tests {
         let chair = |n: &str| Category::Chair.matches(&model(n, "Living room"));
         assert!(chair("Chair") && chair("Armchair") && chair("Bar stool") && chair("Chair with cushion"));
         assert!(!chair("Class seat") && chair("Rattan armchair"));
-        assert!(!chair("Deck chair") && !chair("Wheelchair") && !chair("Armchair ottoman") && !chair("Baby high chair"));
+        assert!(
+            !chair("Deck chair") && !chair("Wheelchair") && !chair("Armchair ottoman") && !chair("Baby high chair")
+        );
         assert!(!chair("Seat Leon") && !chair("Bench"));
         let table = |n: &str| Category::Table.matches(&model(n, "Living room"));
         assert!(table("Table") && table("Coffee table") && table("Desk") && table("Wooden desk"));
@@ -361,7 +380,9 @@ mod tests {
         let sofa = |n: &str| Category::Sofa.matches(&model(n, "Living room"));
         assert!(sofa("Sofa 3 seats") && sofa("Couch") && !sofa("Corner sofa"));
         assert!(Category::Car.matches(&model("Seat Leon", "Vehicles")));
-        assert!(!Category::Car.matches(&model("City bus", "Vehicles")) && !Category::Car.matches(&model("Car", "Toys")));
+        assert!(
+            !Category::Car.matches(&model("City bus", "Vehicles")) && !Category::Car.matches(&model("Car", "Toys"))
+        );
         assert!(Selection::Names(vec!["osaka".into()]).matches(&model("Osaka chair", "Living room")));
     }
 
@@ -392,7 +413,9 @@ mod tests {
         // A box 2 x 1 x 4 (x, y, z) in model units, rotated by x' = -z, z' = x: 4 wide, 1 high,
         // 2 deep; stretched to 40 x 90 x 50 cm; then Z up with the front at -Y.
         let mut raw = RawMesh {
-            positions: (0..8).map(|i| [2.0 * (i & 1) as f64, ((i >> 1) & 1) as f64, 4.0 * (i >> 2) as f64 + 10.0]).collect(),
+            positions: (0..8)
+                .map(|i| [2.0 * (i & 1) as f64, ((i >> 1) & 1) as f64, 4.0 * (i >> 2) as f64 + 10.0])
+                .collect(),
             polygons: vec![],
         };
         let mut m = model("Chair", "x");

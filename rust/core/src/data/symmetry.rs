@@ -40,7 +40,8 @@ mod tests {
         let grid: Vec<[f64; 3]> = (0..100).map(|i| [0.0, (i % 10) as f64 * 0.1, (i / 10) as f64 * 0.1]).collect();
         assert_eq!(asymmetry(&grid), 0.0, "mirror images are the points themselves");
         // Symmetric pairs 0.1 apart along Y on each side: mirrored points land on samples.
-        let pairs: Vec<[f64; 3]> = (0..20).flat_map(|i| [[0.5, i as f64 * 0.1, 0.0], [-0.5, i as f64 * 0.1, 0.0]]).collect();
+        let pairs: Vec<[f64; 3]> =
+            (0..20).flat_map(|i| [[0.5, i as f64 * 0.1, 0.0], [-0.5, i as f64 * 0.1, 0.0]]).collect();
         assert!(asymmetry(&pairs) < 1e-12);
         // Moved by 0.25 in X: each mirror image is 0.5 from the nearest sample, five times the
         // spacing.

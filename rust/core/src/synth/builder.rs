@@ -191,7 +191,10 @@ mod tests {
         let half = b.mesh.positions.len() / 2;
         let (r, l) = b.mesh.positions.split_at(half);
         for p in r {
-            let best = l.iter().map(|q| (q[0] + p[0]).abs() + (q[1] - p[1]).abs() + (q[2] - p[2]).abs()).fold(f64::MAX, f64::min);
+            let best = l
+                .iter()
+                .map(|q| (q[0] + p[0]).abs() + (q[1] - p[1]).abs() + (q[2] - p[2]).abs())
+                .fold(f64::MAX, f64::min);
             assert!(best < 1e-12, "no mirror image of {p:?}");
         }
     }

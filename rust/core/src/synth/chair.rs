@@ -36,7 +36,10 @@ pub fn sample(rng: &mut ChaCha8Rng) -> Params {
     set("back_height", if stool { 0.0 } else { uniform(rng, 20.0, 55.0) });
     set("back_tilt", if stool { 0.0 } else { uniform(rng, 0.0, 20.0) });
     set("back_thickness", uniform(rng, 2.0, 5.0));
-    set("back_slats", if stool || rng.random::<f64>() < 0.4 { 0.0 } else { (2 + (rng.random::<f64>() * 5.0) as usize).min(6) as f64 });
+    set(
+        "back_slats",
+        if stool || rng.random::<f64>() < 0.4 { 0.0 } else { (2 + (rng.random::<f64>() * 5.0) as usize).min(6) as f64 },
+    );
     let arms = !stool && rng.random::<f64>() < 0.3;
     set("arms", if arms { 1.0 } else { 0.0 });
     set("arm_height", if arms { uniform(rng, 16.0, 28.0) } else { 0.0 });
@@ -86,9 +89,17 @@ pub fn build(p: &Params, b: &mut MeshBuilder) {
         let (ah, at) = (p["arm_height"], p["arm_thickness"]);
         for (side, s) in [("right", 1.0), ("left", -1.0)] {
             let xc = s * (w / 2.0 - at / 2.0);
-            b.aligned_box(&format!("armrest_{side}"), [xc - at / 2.0, -d / 2.0 + 2.0, top + ah - at], [xc + at / 2.0, d / 2.0, top + ah]);
+            b.aligned_box(
+                &format!("armrest_{side}"),
+                [xc - at / 2.0, -d / 2.0 + 2.0, top + ah - at],
+                [xc + at / 2.0, d / 2.0, top + ah],
+            );
             let yf = -d / 2.0 + 2.0;
-            b.aligned_box(&format!("arm_post_{side}"), [xc - at / 2.0, yf, top], [xc + at / 2.0, yf + at, top + ah - at]);
+            b.aligned_box(
+                &format!("arm_post_{side}"),
+                [xc - at / 2.0, yf, top],
+                [xc + at / 2.0, yf + at, top + ah - at],
+            );
         }
     }
 }

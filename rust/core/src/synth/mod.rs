@@ -94,7 +94,8 @@ pub fn import(kind: Kind, count: usize, seed: u64, out: &Path, command: &str) ->
         let name = shape_name(kind, seed, index);
         let mesh_rel = format!("{MESH_DIR}/{name}.obj");
         let params = serde_json::to_string(&shape.params).unwrap_or_default();
-        let comment = format!("metahandles procedural {} {index} of seed {seed}, cm, Z up, front -Y.\n{params}", kind.name());
+        let comment =
+            format!("metahandles procedural {} {index} of seed {seed}, cm, Z up, front -Y.\n{params}", kind.name());
         write_obj(&out.join(&mesh_rel), &shape.mesh, &shape.parts, &comment)?;
         let mut entry = ShapeEntry::new(
             name,

@@ -51,7 +51,13 @@ pub fn build(p: &Params, b: &mut MeshBuilder) {
     let bottom = length * splay.cos();
     let round = p["top_round"] == 1.0;
     if round {
-        b.elliptic_cylinder("top", [0.0, 0.0, bottom], [0.0, 0.0, bottom + t], [w / 2.0, 0.0, 0.0], [0.0, d / 2.0, 0.0]);
+        b.elliptic_cylinder(
+            "top",
+            [0.0, 0.0, bottom],
+            [0.0, 0.0, bottom + t],
+            [w / 2.0, 0.0, 0.0],
+            [0.0, d / 2.0, 0.0],
+        );
     } else {
         b.aligned_box("top", [-w / 2.0, -d / 2.0, bottom], [w / 2.0, d / 2.0, bottom + t]);
     }

@@ -50,7 +50,8 @@ fn assert_close(measured: f64, claimed: f64, what: &str) {
 fn assert_mirror_symmetric(shape: &SynthShape) {
     let v = &shape.mesh.positions;
     for p in v {
-        let best = v.iter().map(|q| (q[0] + p[0]).abs() + (q[1] - p[1]).abs() + (q[2] - p[2]).abs()).fold(f64::MAX, f64::min);
+        let best =
+            v.iter().map(|q| (q[0] + p[0]).abs() + (q[1] - p[1]).abs() + (q[2] - p[2]).abs()).fold(f64::MAX, f64::min);
         assert!(best < 1e-9, "the mirror image of {p:?} is not a vertex");
     }
 }
