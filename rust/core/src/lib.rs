@@ -4,6 +4,7 @@
 pub mod bihar;
 pub mod data;
 pub mod embed;
+pub mod eval;
 pub mod error;
 pub mod geometry;
 pub mod mesh;
@@ -11,6 +12,7 @@ pub mod nets;
 pub mod render;
 pub mod sampling;
 pub mod synth;
+pub mod train;
 pub mod weights;
 
 pub use error::{Error, Result};

@@ -1,2 +1,52 @@
 //! Contact sheets: each meta-handle of a shape at three values (L, 0, R), shaded renders in a
-//! grid, so a person can see and name what each handle does.
+//! grid, so a person can see and name what each handle does. Vertices are tinted by how far
+//! the handle moves them, so small moves still show.
+
+use crate::data::Shape;
+use crate::nets::inference::{control_offsets, deform};
+use crate::nets::{Model, ShapeInput};
+use crate::render::{contact_sheet as grid, write_png, Colouring, Preview};
+use crate::render::preview::DEFAULT_COLOUR;
+use crate::Result;
+use ndarray::Array1;
+use std::path::Path;
+
+const MOVED_COLOUR: [f64; 3] = [0.95, 0.45, 0.1];
+
+/// Handle names recorded in a model file (metadata "handle_names", a JSON list), if any.
+pub fn handle_names(model: &Model) -> Option<Vec<String>> {
+    let names: Vec<String> = serde_json::from_str(model.metadata.extra.get("handle_names")?).ok()?;
+    (names.len() == model.metadata.handles).then_some(names)
+}
+
+pub fn contact_sheet(model: &Model, shape: &Shape, path: &Path) -> Result<()> {
+    let input = ShapeInput { points: &shape.points, point_weights: shape.point_weights.view(), control_positions: &shape.control_positions };
+    let h = model.predict_handles(input)?;
+    let m = h.ranges.nrows();
+    let preview = Preview { size: 200, ..Preview::default() };
+    let names = handle_names(model);
+    let mut rows = Vec::with_capacity(m);
+    let mut labels = Vec::with_capacity(m);
+    for j in 0..m {
+        let (lo, hi) = (h.ranges[[j, 0]], h.ranges[[j, 1]]);
+        let moved = |a: f64| -> Result<Vec<[f64; 3]>> {
+            let mut coefficients = Array1::zeros(m);
+            coefficients[j] = a;
+            deform(&shape.vertices, shape.weights.view(), &control_offsets(&h.handles, &coefficients)?)
+        };
+        // tint by the displacement at the end of the range that moves most
+        let far = moved(if hi.abs() >= lo.abs() { hi } else { lo })?;
+        let shift: Vec<f64> = far.iter().zip(&shape.vertices).map(|(a, b)| crate::geometry::norm(crate::geometry::sub(*a, *b))).collect();
+        let top = shift.iter().copied().fold(0.0, f64::max).max(1e-12);
+        let colours: Vec<[f64; 3]> = shift.iter().map(|s| std::array::from_fn(|c| DEFAULT_COLOUR[c] + (MOVED_COLOUR[c] - DEFAULT_COLOUR[c]) * (s / top))).collect();
+        let mut tiles = Vec::with_capacity(3);
+        for a in [lo, 0.0, hi] {
+            tiles.push(preview.render(&moved(a)?, &shape.faces, Colouring::PerVertex(&colours))?);
+        }
+        rows.push(tiles);
+        let name = names.as_ref().map_or(format!("handle {j}"), |n| format!("{j}: {}", n[j]));
+        labels.push(format!("{name} [{lo:.3}, {hi:.3}]"));
+    }
+    let columns = ["L".to_string(), "0".to_string(), "R".to_string()];
+    write_png(path, &grid(&rows, Some(&labels), Some(&columns))?)
+}

@@ -1,8 +1,10 @@
 //! The discriminator of the adversarial loss: rendered silhouettes (B, 128, 128, 4), NHWC as
 //! the renderer writes them, through three blocks of Conv2d(4x4, stride 2, pad 1, no bias) ->
-//! BatchNorm2d -> LeakyReLU(0.2), then Linear(8192 -> 1). Initialised as the authors':
+//! BatchNorm2d -> LeakyReLU(0.2), then Linear(8192 -> 1). The convolutions run channel-last
+//! as im2col + matmul (im2col.rs). Initialised as the authors':
 //! convs N(0, 0.02), BN scales N(1, 0.02), shifts 0, the Linear PyTorch's default.
 
+use super::im2col::{conv2d_rows, Window};
 use super::layers::{BatchNorm, Linear, Mode};
 use super::params::ParamStore;
 use crate::{Error, Result};
@@ -47,16 +49,16 @@ impl Discriminator {
                 images.dims()
             )));
         }
-        let mut x = images.permute((0, 3, 1, 2))?.contiguous()?;
+        let window = Window { kernel: 4, stride: 2, padding: 1 };
+        let mut x = images.clone();
         for (conv, bn) in self.convs.iter().zip(&self.bns) {
-            let y = x.conv2d(conv.as_tensor(), 1, 2, 1, 1)?;
-            let (_, c, hh, ww) = y.dims4()?;
-            let rows = y.permute((0, 2, 3, 1))?.reshape((b * hh * ww, c))?;
-            let z = bn.forward(&rows, mode)?.reshape((b, hh, ww, c))?.permute((0, 3, 1, 2))?;
-            x = candle_nn::ops::leaky_relu(&z, 0.2)?;
+            let (rows, (hh, ww)) = conv2d_rows(&x, conv.as_tensor(), window)?;
+            let c = rows.dim(1)?;
+            let z = bn.forward(&rows, mode)?;
+            x = candle_nn::ops::leaky_relu(&z, 0.2)?.reshape((b, hh, ww, c))?;
         }
         // PyTorch flattens NCHW: feature c * 256 + h * 16 + w.
-        self.fc.forward(&x.contiguous()?.flatten_from(1)?)
+        self.fc.forward(&x.permute((0, 3, 1, 2))?.contiguous()?.flatten_from(1)?)
     }
 
     pub fn forward(&self, images: &Tensor, mode: Mode) -> Result<Tensor> {

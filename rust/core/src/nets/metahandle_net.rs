@@ -8,11 +8,14 @@ use super::params::ParamStore;
 use crate::Result;
 use candle_core::Tensor;
 
-/// The authors scale the range head's output by 0.01.
+/// The authors scale the range head's output by 0.01; a model may record another scale
+/// (ModelMetadata::range_scale), which sets how fast ranges move in training.
 pub const RANGE_SCALE: f64 = 0.01;
 
 pub struct MetaHandleNet {
     pub handles: usize,
+    /// f64 bits of the range scale; atomic so that a network can be shared across threads.
+    range_scale: std::sync::atomic::AtomicU64,
     pub point_mlp: Mlp,
     pub pair: PairBlock,
     pub basis_mlp: Mlp,
@@ -33,6 +36,7 @@ impl MetaHandleNet {
         let f = PAIR_FEATURES;
         Ok(MetaHandleNet {
             handles,
+            range_scale: std::sync::atomic::AtomicU64::new(RANGE_SCALE.to_bits()),
             point_mlp: Mlp::new(
                 store,
                 &[
@@ -98,6 +102,14 @@ impl MetaHandleNet {
     }
 
     /// The basis and range heads on the per control point features (B, K, 64).
+    pub fn range_scale(&self) -> f64 {
+        f64::from_bits(self.range_scale.load(std::sync::atomic::Ordering::Relaxed))
+    }
+
+    pub fn set_range_scale(&self, scale: f64) {
+        self.range_scale.store(scale.to_bits(), std::sync::atomic::Ordering::Relaxed);
+    }
+
     pub fn heads(&self, features: &Tensor, key: &Tensor, mode: Mode) -> Result<MetaHandles> {
         let (b, k, f) = features.dims3()?;
         let m = self.handles;
@@ -107,7 +119,7 @@ impl MetaHandleNet {
         let raw = self.basis_mlp.forward(&x, mode)?.reshape((b, k, 3, m))?.permute((0, 3, 1, 2))?;
         let handles = l2_normalize_last(&raw.reshape((b, m, k * 3))?)?.reshape((b, m, k, 3))?;
         let r_in = Tensor::cat(&[&over_handles(features, m)?, &over_handles(key, m)?, &handles], 3)?.reshape((b * m * k, f + 6))?;
-        let r = (self.range_mlp.forward(&r_in, mode)?.reshape((b, m, k, 2))?.max(2)? * RANGE_SCALE)?;
+        let r = (self.range_mlp.forward(&r_in, mode)?.reshape((b, m, k, 2))?.max(2)? * self.range_scale())?;
         let ranges = Tensor::cat(&[&r.narrow(2, 0, 1)?.neg()?, &r.narrow(2, 1, 1)?], 2)?;
         Ok(MetaHandles { features: features.clone(), handles, ranges })
     }

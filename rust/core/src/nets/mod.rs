@@ -14,6 +14,7 @@ pub mod discriminator;
 pub mod fast;
 pub mod fast_encoder;
 pub mod generator;
+pub mod im2col;
 pub mod inference;
 pub mod layers;
 pub mod metahandle_net;

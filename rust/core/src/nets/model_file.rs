@@ -27,6 +27,8 @@ pub struct ModelMetadata {
     /// Surface samples per shape in training (p).
     pub points: usize,
     pub frame: String,
+    /// Scale of the range head's output (the authors' 0.01 when a file does not say).
+    pub range_scale: f64,
     pub training_data: String,
     pub training_command: String,
     /// Evaluation results, JSON.
@@ -44,6 +46,7 @@ impl Default for ModelMetadata {
             handles: 15,
             points: crate::weights::DEFAULT_SAMPLE_POINTS,
             frame: FRAME.into(),
+            range_scale: super::metahandle_net::RANGE_SCALE,
             training_data: String::new(),
             training_command: String::new(),
             metrics: "{}".into(),
@@ -53,7 +56,7 @@ impl Default for ModelMetadata {
     }
 }
 
-const KNOWN: [&str; 11] = [
+const KNOWN: [&str; 12] = [
     "format",
     "format_version",
     "category",
@@ -61,6 +64,7 @@ const KNOWN: [&str; 11] = [
     "handles",
     "points",
     "frame",
+    "range_scale",
     "training_data",
     "training_command",
     "metrics",
@@ -82,6 +86,7 @@ impl ModelMetadata {
             ("handles", self.handles.to_string()),
             ("points", self.points.to_string()),
             ("frame", self.frame.clone()),
+            ("range_scale", self.range_scale.to_string()),
             ("training_data", self.training_data.clone()),
             ("training_command", self.training_command.clone()),
             ("metrics", self.metrics.clone()),
@@ -117,6 +122,10 @@ impl ModelMetadata {
             handles: number("handles")?,
             points: number("points")?,
             frame: text("frame"),
+            range_scale: match m.get("range_scale") {
+                None => super::metahandle_net::RANGE_SCALE,
+                Some(v) => v.parse::<f64>().ok().filter(|x| x.is_finite() && *x > 0.0).ok_or_else(|| bad(format!("metadata \"range_scale\" is {v:?}, not a positive number")))?,
+            },
             training_data: text("training_data"),
             training_command: text("training_command"),
             metrics: text("metrics"),
@@ -162,6 +171,7 @@ pub fn load_bytes(bytes: &[u8], path: &Path, device: &Device) -> Result<(Generat
     let meta = ModelMetadata::from_map(&map, path)?;
     let st = SafeTensors::deserialize(bytes).map_err(|e| bad(format!("damaged or truncated ({e})")))?;
     let generator = Generator::new(meta.config(), 0, device)?;
+    generator.meta.set_range_scale(meta.range_scale);
     let mut expected = std::collections::HashSet::new();
     for e in generator.store.entries() {
         expected.insert(e.name.as_str());

@@ -25,10 +25,18 @@ pub struct TrainConfig {
     pub min_momentum: f64,
     pub handles: usize,
     pub control_points: usize,
+    /// Scale of the range head's output: the authors' 0.01 needs their ~3e4 iterations for the
+    /// ranges to open up; a larger scale lets a short run move shapes visibly.
+    #[serde(default = "authors_range_scale")]
+    pub range_scale: f64,
     pub weights: LossWeights,
     /// Iterations between checkpoints (and the last one always).
     pub checkpoint_every: usize,
     pub seed: u64,
+}
+
+fn authors_range_scale() -> f64 {
+    crate::nets::metahandle_net::RANGE_SCALE
 }
 
 impl TrainConfig {
@@ -49,6 +57,7 @@ impl TrainConfig {
             min_momentum: 0.01,
             handles: 15,
             control_points: crate::weights::DEFAULT_CONTROL_POINTS,
+            range_scale: authors_range_scale(),
             weights: LossWeights::default(),
             checkpoint_every: 500,
             seed: 0,
@@ -63,10 +72,11 @@ impl TrainConfig {
         TrainConfig {
             preset: "cpu".into(),
             batch: 8,
-            points: 1024,
+            points: 512,
             iterations,
             epoch_iterations: iterations / 30,
-            lr: 3e-4,
+            lr: 1e-3,
+            range_scale: 0.1,
             checkpoint_every: 100,
             ..TrainConfig::paper(0)
         }
@@ -105,6 +115,9 @@ impl TrainConfig {
         }
         if self.points == 0 || self.iterations == 0 || self.handles == 0 || self.control_points == 0 {
             return bad("points, iterations, handles and control points must be positive");
+        }
+        if !(self.range_scale > 0.0 && self.range_scale.is_finite()) {
+            return bad("the range scale must be positive");
         }
         if !(self.lr > 0.0 && self.lr.is_finite()) {
             return bad("the learning rate must be positive");

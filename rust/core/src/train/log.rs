@@ -17,6 +17,9 @@ pub struct IterationLog {
     pub seconds: f64,
     /// Each loss term before weighting, the weighted total, and the discriminator's numbers.
     pub losses: BTreeMap<String, f64>,
+    /// Seconds per stage of the iteration (where the time goes).
+    #[serde(default)]
+    pub stages: BTreeMap<String, f64>,
 }
 
 pub struct TrainLog {
@@ -78,7 +81,7 @@ mod tests {
     use super::*;
 
     fn record(i: usize) -> IterationLog {
-        IterationLog { iteration: i, epoch: 0, lr: 1e-4, bn_momentum: 0.1, seconds: 1.0, losses: [("fit".to_string(), i as f64)].into() }
+        IterationLog { iteration: i, epoch: 0, lr: 1e-4, bn_momentum: 0.1, seconds: 1.0, losses: [("fit".to_string(), i as f64)].into(), stages: BTreeMap::new() }
     }
 
     #[test]

@@ -78,7 +78,7 @@ impl Trainer {
         }
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
         let gconfig = crate::nets::GeneratorConfig { control_points: config.control_points, handles: config.handles };
-        let metadata = ModelMetadata { points: config.points, ..metadata };
+        let metadata = ModelMetadata { points: config.points, range_scale: config.range_scale, ..metadata };
         let model = Model::init(gconfig, config.seed, metadata)?;
         let discriminator = Discriminator::new(config.seed ^ DISCRIMINATOR_SEED, &device)?;
         let g_adam = Adam::new(model.generator.store.parameters(), AdamConfig { lr: config.lr, ..AdamConfig::generator() })?;
@@ -153,7 +153,9 @@ impl Trainer {
         extra.insert("training_iterations".into(), iteration.to_string());
         extra.insert("training_config".into(), serde_json::to_string(&config).map_err(|e| Error::Network(e.to_string()))?);
         self.model.metadata.extra = extra;
-        self.model.save(&dir.join(MODEL_FILE))
+        self.model.save(&dir.join(MODEL_FILE))?;
+        let records = super::log::read(&dir.join(LOG_FILE))?;
+        crate::render::plot_losses(&dir.join(PLOT_FILE), &super::log::series(&records))
     }
 
     /// One iteration; returns its record (not yet logged).
@@ -169,9 +171,16 @@ impl Trainer {
         self.model.generator.set_momentum(momentum);
         self.discriminator.set_momentum(momentum);
 
+        let mut stages: BTreeMap<String, f64> = BTreeMap::new();
+        let mut clock = Instant::now();
+        let mut lap = |name: &str, stages: &mut BTreeMap<String, f64>| {
+            stages.insert(name.to_string(), clock.elapsed().as_secs_f64());
+            clock = Instant::now();
+        };
         let batch = Batch::draw(&self.shapes, c.batch, c.points, &mut rng, &self.device)?;
         let g = &self.model.generator;
         let out = g.forward(&batch.points, &batch.target_points, &batch.controls, &batch.point_weights, Mode::Train)?;
+        lap("forward", &mut stages);
         let mut terms: BTreeMap<&str, Tensor> = BTreeMap::new();
         terms.insert("fit", losses::fitting(&out.deformed_points, &batch.target_points)?);
 
@@ -201,11 +210,15 @@ impl Trainer {
         terms.insert("svd", losses::svd(&out.meta.handles)?);
 
         let mut logged: BTreeMap<String, f64> = BTreeMap::new();
+        // how far the predicted ranges let shapes move: they start near 0 and must grow
+        logged.insert("range_width".into(), scalar(&(&hi - &lo)?.mean_all()?)?);
+        lap("losses", &mut stages);
         if c.weights.adversarial > 0.0 {
             let fake = self.render(&deformed, &sources, &mut rng)?;
             let reals: Vec<&TrainShape> = batch.reals.iter().map(|&i| &self.shapes[i]).collect();
             let real_vertices: Vec<Tensor> = reals.iter().map(|s| s.vertices.clone()).collect();
             let real = self.render(&real_vertices, &reals, &mut rng)?;
+            lap("render", &mut stages);
             // discriminator step on detached renders, soft labels U[0.9, 1] and U[0, 0.1]
             let real_labels: Vec<f32> = (0..b).map(|_| 0.9 + 0.1 * rng.random::<f32>()).collect();
             let fake_labels: Vec<f32> = (0..b).map(|_| 0.1 * rng.random::<f32>()).collect();
@@ -223,6 +236,7 @@ impl Trainer {
             // the generator is judged by the updated discriminator
             let logits = self.discriminator.logits(&fake, Mode::Train)?;
             terms.insert("adversarial", losses::bce_with_logits(&logits, &Tensor::ones((b, 1), candle_core::DType::F32, &self.device)?)?);
+            lap("discriminator", &mut stages);
         }
 
         let w = &c.weights;
@@ -259,7 +273,10 @@ impl Trainer {
             )));
         }
         logged.insert("total".into(), total_value);
-        self.g_adam.step(&total.backward()?)?;
+        let grads = total.backward()?;
+        lap("backward", &mut stages);
+        self.g_adam.step(&grads)?;
+        lap("adam", &mut stages);
         self.iteration += 1;
         Ok(IterationLog {
             iteration: self.iteration,
@@ -268,6 +285,7 @@ impl Trainer {
             bn_momentum: momentum,
             seconds: start.elapsed().as_secs_f64(),
             losses: logged,
+            stages,
         })
     }
 

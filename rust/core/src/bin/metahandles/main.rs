@@ -2,15 +2,19 @@
 //! only parses arguments and reports errors.
 
 mod bench;
+mod bench_losses;
 mod bench_nets;
 mod bench_render;
 mod dataset_cmd;
+mod eval_cmd;
 mod fit_cmd;
 mod handles_cmd;
 mod memory;
 mod npz;
 mod preview_cmd;
 mod progress;
+mod splits;
+mod train_cmd;
 mod weights_cmd;
 
 use clap::{Parser, Subcommand};
@@ -39,8 +43,14 @@ enum Command {
     BenchRender(bench_render::Args),
     /// A contact sheet PNG of shaded previews of meshes from several azimuths.
     Preview(preview_cmd::Args),
+    /// Time of each training loss, forward and backward, at the authors' sizes.
+    BenchLosses(bench_losses::Args),
     /// Import and preprocess training shapes (Sweet Home 3D furniture, procedural, a folder).
     Dataset(dataset_cmd::Args),
+    /// Train the networks on preprocessed datasets (checkpoints; the same command resumes).
+    Train(train_cmd::Args),
+    /// Evaluate a model on held-out shapes: the paper's metrics, a markdown table, contact sheets.
+    Eval(eval_cmd::Args),
 }
 
 fn main() -> ExitCode {
@@ -53,7 +63,10 @@ fn main() -> ExitCode {
         Command::BenchNets(args) => bench_nets::run(args),
         Command::BenchRender(args) => bench_render::run(args),
         Command::Preview(args) => preview_cmd::run(args),
+        Command::BenchLosses(args) => bench_losses::run(args),
         Command::Dataset(args) => dataset_cmd::run(args),
+        Command::Train(args) => train_cmd::run(args),
+        Command::Eval(args) => eval_cmd::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

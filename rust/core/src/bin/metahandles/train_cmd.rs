@@ -35,11 +35,19 @@ pub struct Args {
     lr: Option<f64>,
     #[arg(long)]
     checkpoint_every: Option<usize>,
+    /// Scale of the range head's output (the authors': 0.01).
+    #[arg(long)]
+    range_scale: Option<f64>,
     #[arg(long, default_value_t = 0)]
     seed: u64,
 }
 
 pub fn run(args: Args) -> Result<()> {
+    // candle's elementwise ops run on their own spinning thread pool; on 2 shared cores it costs
+    // more than it gains (2.1 vs 2.8 s per batch-8 iteration measured). gemm keeps rayon's threads.
+    if std::env::var_os("CANDLE_NUM_THREADS").is_none() {
+        std::env::set_var("CANDLE_NUM_THREADS", "1");
+    }
     let (shapes, sources) = load_shapes(&args.data, Split::Train)?;
     let mut config = TrainConfig::preset(&args.preset, shapes.len())?;
     config.seed = args.seed;
@@ -54,6 +62,9 @@ pub fn run(args: Args) -> Result<()> {
     }
     if let Some(v) = args.lr {
         config.lr = v;
+    }
+    if let Some(v) = args.range_scale {
+        config.range_scale = v;
     }
     if let Some(v) = args.checkpoint_every {
         config.checkpoint_every = v;
@@ -94,6 +105,8 @@ pub fn run(args: Args) -> Result<()> {
         }
     })?;
     bar.finish_and_clear();
+    // a finished run opened again still gets its model file and plot redrawn
+    trainer.checkpoint()?;
     for f in [MODEL_FILE, CHECKPOINT_FILE, LOG_FILE, PLOT_FILE] {
         eprintln!("wrote {}", args.out.join(f).display());
     }

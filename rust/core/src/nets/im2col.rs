@@ -1,0 +1,190 @@
+//! 2-D convolution as im2col + matmul, channel-last, for the discriminator: candle's CPU
+//! conv2d backward computes the kernel gradient as a dilated convolution with the whole output
+//! gradient as kernel, which takes seconds per step at 128x128. Here the patches are gathered
+//! by a custom op whose backward scatters them back (col2im), and the rest is one matmul.
+
+use crate::{Error, Result};
+use candle_core::{CpuStorage, CustomOp1, Layout, Shape, Tensor};
+use rayon::prelude::*;
+
+/// Square kernel, stride and zero padding of a convolution.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Window {
+    pub kernel: usize,
+    pub stride: usize,
+    pub padding: usize,
+}
+
+impl Window {
+    pub fn output(&self, input: usize) -> usize {
+        (input + 2 * self.padding - self.kernel) / self.stride + 1
+    }
+}
+
+/// (B, H, W, C) -> (B * Ho * Wo, k * k * C): row (b, oy, ox), column (ky, kx, c).
+struct Im2Col {
+    window: Window,
+    dims: (usize, usize, usize, usize),
+}
+
+/// The adjoint: (B * Ho * Wo, k * k * C) -> (B, H, W, C), overlapping patches summed.
+struct Col2Im {
+    window: Window,
+    dims: (usize, usize, usize, usize),
+}
+
+/// For each patch row and kernel position, the input pixel it reads (None in the padding).
+fn source_pixel(w: Window, (_, h, wd, _): (usize, usize, usize, usize), oy: usize, ox: usize, ky: usize, kx: usize) -> Option<(usize, usize)> {
+    let y = (oy * w.stride + ky).checked_sub(w.padding)?;
+    let x = (ox * w.stride + kx).checked_sub(w.padding)?;
+    (y < h && x < wd).then_some((y, x))
+}
+
+fn contiguous_f32<'a>(storage: &'a CpuStorage, layout: &Layout) -> candle_core::Result<&'a [f32]> {
+    let CpuStorage::F32(data) = storage else { candle_core::bail!("im2col: f32 only") };
+    match layout.contiguous_offsets() {
+        Some((start, end)) => Ok(&data[start..end]),
+        None => candle_core::bail!("im2col: the input must be contiguous"),
+    }
+}
+
+impl CustomOp1 for Im2Col {
+    fn name(&self) -> &'static str {
+        "im2col"
+    }
+
+    fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> candle_core::Result<(CpuStorage, Shape)> {
+        let x = contiguous_f32(storage, layout)?;
+        let (b, h, wd, c) = self.dims;
+        let w = self.window;
+        let (ho, wo, k) = (w.output(h), w.output(wd), w.kernel);
+        let cols = k * k * c;
+        let mut out = vec![0.0f32; b * ho * wo * cols];
+        out.par_chunks_mut(cols).enumerate().for_each(|(row, dst)| {
+            let (bb, oy, ox) = (row / (ho * wo), (row / wo) % ho, row % wo);
+            for ky in 0..k {
+                for kx in 0..k {
+                    if let Some((y, xx)) = source_pixel(w, self.dims, oy, ox, ky, kx) {
+                        let src = ((bb * h + y) * wd + xx) * c;
+                        dst[(ky * k + kx) * c..(ky * k + kx + 1) * c].copy_from_slice(&x[src..src + c]);
+                    }
+                }
+            }
+        });
+        Ok((CpuStorage::F32(out), Shape::from((b * ho * wo, cols))))
+    }
+
+    fn bwd(&self, _arg: &Tensor, _res: &Tensor, grad: &Tensor) -> candle_core::Result<Option<Tensor>> {
+        let op = Col2Im { window: self.window, dims: self.dims };
+        Ok(Some(grad.contiguous()?.apply_op1_no_bwd(&op)?))
+    }
+}
+
+impl CustomOp1 for Col2Im {
+    fn name(&self) -> &'static str {
+        "col2im"
+    }
+
+    fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> candle_core::Result<(CpuStorage, Shape)> {
+        let g = contiguous_f32(storage, layout)?;
+        let (b, h, wd, c) = self.dims;
+        let w = self.window;
+        let (ho, wo, k) = (w.output(h), w.output(wd), w.kernel);
+        let cols = k * k * c;
+        let mut out = vec![0.0f32; b * h * wd * c];
+        // one image per task: patches of different images never overlap
+        out.par_chunks_mut(h * wd * c).enumerate().for_each(|(bb, img)| {
+            for oy in 0..ho {
+                for ox in 0..wo {
+                    let row = &g[((bb * ho + oy) * wo + ox) * cols..][..cols];
+                    for ky in 0..k {
+                        for kx in 0..k {
+                            if let Some((y, xx)) = source_pixel(w, self.dims, oy, ox, ky, kx) {
+                                let dst = &mut img[(y * wd + xx) * c..(y * wd + xx + 1) * c];
+                                for (d, s) in dst.iter_mut().zip(&row[(ky * k + kx) * c..(ky * k + kx + 1) * c]) {
+                                    *d += s;
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        });
+        Ok((CpuStorage::F32(out), Shape::from((b, h, wd, c))))
+    }
+}
+
+/// Convolution of channel-last images x (B, H, W, Cin) by a PyTorch-layout kernel
+/// (Cout, Cin, k, k), no bias: (B * Ho * Wo, Cout) rows, with the output size.
+pub fn conv2d_rows(x: &Tensor, kernel: &Tensor, window: Window) -> Result<(Tensor, (usize, usize))> {
+    let (b, h, wd, c) = x.dims4()?;
+    let (cout, cin, kh, kw) = kernel.dims4()?;
+    if cin != c || kh != window.kernel || kw != window.kernel || h + 2 * window.padding < kh || wd + 2 * window.padding < kw {
+        return Err(Error::InvalidArgument(format!("conv2d of {:?} by a kernel {:?} with {window:?}", x.dims(), kernel.dims())));
+    }
+    let cols = x.contiguous()?.apply_op1(Im2Col { window, dims: (b, h, wd, c) })?;
+    // column (ky, kx, c) of the patches meets kernel[o, c, ky, kx]
+    let w = kernel.permute((2, 3, 1, 0))?.reshape((kh * kw * cin, cout))?;
+    Ok((cols.matmul(&w)?, (window.output(h), window.output(wd))))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use candle_core::{Device, Var};
+
+    fn pseudo_random(n: usize, seed: u32) -> Vec<f32> {
+        (0..n).map(|i| (((i as u32).wrapping_mul(2654435761).wrapping_add(seed) >> 8) % 1000) as f32 / 500.0 - 1.0).collect()
+    }
+
+    /// Same values and gradients as candle's own conv2d (NCHW), which is slow but correct for
+    /// square images (its backward fails on others).
+    #[test]
+    fn matches_candle_conv2d_forward_and_backward() {
+        let dev = Device::Cpu;
+        let (b, h, w, c, cout) = (2, 10, 10, 3, 5);
+        let window = Window { kernel: 4, stride: 2, padding: 1 };
+        let x = Var::from_vec(pseudo_random(b * h * w * c, 1), (b, h, w, c), &dev).unwrap();
+        let k = Var::from_vec(pseudo_random(cout * c * 16, 2), (cout, c, 4, 4), &dev).unwrap();
+        let (rows, (ho, wo)) = conv2d_rows(x.as_tensor(), k.as_tensor(), window).unwrap();
+        let ours = rows.reshape((b, ho, wo, cout)).unwrap();
+        let reference = x.as_tensor().permute((0, 3, 1, 2)).unwrap().conv2d(k.as_tensor(), 1, 2, 1, 1).unwrap().permute((0, 2, 3, 1)).unwrap();
+        assert_eq!(reference.dims(), ours.dims());
+        let diff = (&ours - &reference).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
+        assert!(diff < 1e-5, "forward differs by {diff}");
+
+        // a loss that weighs every output differently, so every gradient entry is tested
+        let weights = Tensor::from_vec(pseudo_random(b * ho * wo * cout, 3), (b, ho, wo, cout), &dev).unwrap();
+        let g_ours = (&ours * &weights).unwrap().sum_all().unwrap().backward().unwrap();
+        let g_ref = (&reference * &weights).unwrap().sum_all().unwrap().backward().unwrap();
+        for v in [&x, &k] {
+            let (a, r) = (g_ours.get(v.as_tensor()).unwrap(), g_ref.get(v.as_tensor()).unwrap());
+            let diff = (a - r).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
+            assert!(diff < 1e-4, "gradient differs by {diff}");
+        }
+    }
+
+    /// col2im is the adjoint of im2col: <im2col(x), y> = <x, col2im(y)>, on a non-square image.
+    #[test]
+    fn col2im_is_the_adjoint_of_im2col() {
+        let dev = Device::Cpu;
+        let dims = (2, 9, 7, 3);
+        let window = Window { kernel: 4, stride: 2, padding: 1 };
+        let x = Tensor::from_vec(pseudo_random(2 * 9 * 7 * 3, 5), dims, &dev).unwrap();
+        let cols = x.apply_op1_no_bwd(&Im2Col { window, dims }).unwrap();
+        let y = Tensor::from_vec(pseudo_random(cols.elem_count(), 6), cols.dims(), &dev).unwrap();
+        let back = y.apply_op1_no_bwd(&Col2Im { window, dims }).unwrap();
+        let lhs = (&cols * &y).unwrap().sum_all().unwrap().to_scalar::<f32>().unwrap();
+        let rhs = (&x * &back).unwrap().sum_all().unwrap().to_scalar::<f32>().unwrap();
+        assert!((lhs - rhs).abs() < 1e-3 * lhs.abs().max(1.0), "{lhs} vs {rhs}");
+        assert_eq!(cols.dims(), &[2 * 4 * 3, 48]);
+    }
+
+    #[test]
+    fn a_kernel_larger_than_the_padded_input_is_refused() {
+        let dev = Device::Cpu;
+        let x = Tensor::zeros((1, 1, 1, 1), candle_core::DType::F32, &dev).unwrap();
+        let k = Tensor::zeros((1, 1, 4, 4), candle_core::DType::F32, &dev).unwrap();
+        assert!(conv2d_rows(&x, &k, Window { kernel: 4, stride: 2, padding: 1 }).is_err());
+    }
+}
