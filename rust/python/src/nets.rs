@@ -105,7 +105,7 @@ impl Model {
                 "training_command" => meta.training_command = v,
                 "metrics" => meta.metrics = v,
                 "created" => meta.created = v,
-                "format" | "format_version" | "control_points" | "handles" | "points" | "frame" => {
+                "format" | "format_version" | "control_points" | "handles" | "points" | "frame" | "range_scale" => {
                     return Err(PyValueError::new_err(format!("metadata {k:?} is set by the model, not by save()")))
                 }
                 _ => {

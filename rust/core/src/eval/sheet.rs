@@ -1,6 +1,7 @@
 //! Contact sheets: each meta-handle of a shape at three values (L, 0, R), shaded renders in a
 //! grid, so a person can see and name what each handle does. Vertices are tinted by how far
-//! the handle moves them, so small moves still show.
+//! the handle moves them (full tint at FULL_TINT of the unit sphere), so small moves still show
+//! and a handle that moves nothing stays grey.
 
 use crate::data::Shape;
 use crate::nets::inference::{control_offsets, deform};
@@ -12,6 +13,8 @@ use ndarray::Array1;
 use std::path::Path;
 
 const MOVED_COLOUR: [f64; 3] = [0.95, 0.45, 0.1];
+/// Displacement (normalized frame) that gets the full tint.
+const FULL_TINT: f64 = 0.05;
 
 /// Handle names recorded in a model file (metadata "handle_names", a JSON list), if any.
 pub fn handle_names(model: &Model) -> Option<Vec<String>> {
@@ -37,8 +40,13 @@ pub fn contact_sheet(model: &Model, shape: &Shape, path: &Path) -> Result<()> {
         // tint by the displacement at the end of the range that moves most
         let far = moved(if hi.abs() >= lo.abs() { hi } else { lo })?;
         let shift: Vec<f64> = far.iter().zip(&shape.vertices).map(|(a, b)| crate::geometry::norm(crate::geometry::sub(*a, *b))).collect();
-        let top = shift.iter().copied().fold(0.0, f64::max).max(1e-12);
-        let colours: Vec<[f64; 3]> = shift.iter().map(|s| std::array::from_fn(|c| DEFAULT_COLOUR[c] + (MOVED_COLOUR[c] - DEFAULT_COLOUR[c]) * (s / top))).collect();
+        let colours: Vec<[f64; 3]> = shift
+            .iter()
+            .map(|s| {
+                let t = (s / FULL_TINT).min(1.0);
+                std::array::from_fn(|c| DEFAULT_COLOUR[c] + (MOVED_COLOUR[c] - DEFAULT_COLOUR[c]) * t)
+            })
+            .collect();
         let mut tiles = Vec::with_capacity(3);
         for a in [lo, 0.0, hi] {
             tiles.push(preview.render(&moved(a)?, &shape.faces, Colouring::PerVertex(&colours))?);
