@@ -1,0 +1,139 @@
+//! Training end to end on procedural chairs: a short run lowers the target-driven fitting
+//! error, a resumed run continues bit for bit, and a checkpoint refuses a different config.
+
+use metahandles::data::{preprocess, Dataset, Settings, Shape, Split};
+use metahandles::eval::distance::{chamfer, Cloud};
+use metahandles::nets::{GeneratorConfig, Model, ModelMetadata, ShapeInput};
+use metahandles::synth::{self, Kind};
+use metahandles::train::trainer::{LOG_FILE, MODEL_FILE};
+use metahandles::train::{log, TrainConfig, Trainer};
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+const SHAPES: usize = 6;
+
+/// Six procedural chairs, preprocessed once per target dir (the cache makes reruns free).
+fn chairs() -> &'static [Shape] {
+    static SHAPES_CELL: OnceLock<Vec<Shape>> = OnceLock::new();
+    SHAPES_CELL.get_or_init(|| {
+        let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("training-chairs");
+        if !dir.join("manifest.json").exists() {
+            synth::import(Kind::Chair, SHAPES, 7, &dir, "tests/training.rs").unwrap();
+        }
+        let settings = Settings { points: 512, resolution: 16, ..Settings::default() };
+        preprocess(&dir, &settings, &|_| {}).unwrap();
+        let data = Dataset::open(&dir).unwrap();
+        let mut names = data.names(Split::Train);
+        names.extend(data.names(Split::Test));
+        names.sort();
+        names.iter().map(|n| data.load(n).unwrap()).collect()
+    })
+}
+
+fn small_config(iterations: usize) -> TrainConfig {
+    TrainConfig {
+        batch: 4,
+        points: 256,
+        iterations,
+        epoch_iterations: 1000,
+        checkpoint_every: 3,
+        ..TrainConfig::cpu()
+    }
+}
+
+fn run_dir(name: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+fn input(s: &Shape) -> ShapeInput<'_> {
+    ShapeInput { points: &s.points, point_weights: s.point_weights.view(), control_positions: &s.control_positions }
+}
+
+/// Mean target-driven Chamfer distance over every ordered pair of the shapes.
+fn mean_fit_error(model: &Model, shapes: &[Shape]) -> f64 {
+    let mut total = 0.0;
+    let mut n = 0;
+    for (i, s) in shapes.iter().enumerate() {
+        for (j, t) in shapes.iter().enumerate() {
+            if i != j {
+                let fit = model.fit(input(s), &t.points).unwrap();
+                total += chamfer(&Cloud::new(&fit.deformed_points).unwrap(), &Cloud::new(&t.points).unwrap());
+                n += 1;
+            }
+        }
+    }
+    total / n as f64
+}
+
+#[test]
+fn a_short_run_lowers_the_target_driven_fitting_error() {
+    let shapes = chairs();
+    let config = TrainConfig { iterations: 60, checkpoint_every: 60, ..small_config(60) };
+    let g = GeneratorConfig { control_points: config.control_points, handles: config.handles };
+    let untrained = Model::init(g, config.seed, ModelMetadata::default()).unwrap();
+    let before = mean_fit_error(&untrained, shapes);
+    let dir = run_dir("run-short");
+    let mut trainer = Trainer::open(config, shapes, ModelMetadata { category: "chair".into(), ..Default::default() }, &dir).unwrap();
+    trainer.run(&mut |_| {}).unwrap();
+    let trained = Model::load(&dir.join(MODEL_FILE)).unwrap();
+    let after = mean_fit_error(&trained, shapes);
+    eprintln!("mean target-driven CD: untrained {before:.5}, after 60 iterations {after:.5}");
+    // measured: 0.03818 -> 0.03621 (-5.2%); the untrained network's own coefficients move
+    // nothing (ranges about 0.06 wide), so any drop is learned
+    assert!(after < 0.97 * before, "training did not lower the fitting error: {before} -> {after}");
+    let records = log::read(&dir.join(LOG_FILE)).unwrap();
+    assert_eq!(records.len(), 60);
+    for key in ["fit", "symmetry", "laplacian", "normal", "adversarial", "svd", "sparsity", "orthogonality", "covariance", "d_loss", "total"] {
+        assert!(records.iter().all(|r| r.losses[key].is_finite()), "{key} missing or not finite");
+    }
+}
+
+fn model_tensors(path: &Path) -> Vec<(String, Vec<u8>)> {
+    let bytes = std::fs::read(path).unwrap();
+    let st = safetensors::SafeTensors::deserialize(&bytes).unwrap();
+    let mut out: Vec<(String, Vec<u8>)> = st.tensors().into_iter().map(|(n, v)| (n, v.data().to_vec())).collect();
+    out.sort();
+    out
+}
+
+fn losses_of(dir: &Path) -> Vec<(usize, Vec<(String, u64)>)> {
+    log::read(&dir.join(LOG_FILE))
+        .unwrap()
+        .into_iter()
+        .map(|r| (r.iteration, r.losses.into_iter().map(|(k, v)| (k, v.to_bits())).collect()))
+        .collect()
+}
+
+#[test]
+fn a_resumed_run_continues_bit_for_bit() {
+    let shapes = chairs();
+    let meta = ModelMetadata { category: "chair".into(), ..Default::default() };
+    let straight = run_dir("run-straight");
+    Trainer::open(small_config(6), shapes, meta.clone(), &straight).unwrap().run(&mut |_| {}).unwrap();
+
+    let resumed = run_dir("run-resumed");
+    Trainer::open(small_config(3), shapes, meta.clone(), &resumed).unwrap().run(&mut |_| {}).unwrap();
+    let mut again = Trainer::open(small_config(6), shapes, meta, &resumed).unwrap();
+    assert_eq!(again.iteration, 3);
+    again.run(&mut |_| {}).unwrap();
+
+    assert_eq!(losses_of(&straight), losses_of(&resumed));
+    assert_eq!(model_tensors(&straight.join(MODEL_FILE)), model_tensors(&resumed.join(MODEL_FILE)));
+}
+
+#[test]
+fn a_checkpoint_refuses_another_config_and_bad_data_is_refused() {
+    let shapes = chairs();
+    let meta = ModelMetadata::default();
+    let dir = run_dir("run-mismatch");
+    Trainer::open(small_config(1), shapes, meta.clone(), &dir).unwrap().run(&mut |_| {}).unwrap();
+    let err = Trainer::open(TrainConfig { batch: 2, ..small_config(2) }, shapes, meta.clone(), &dir).err().unwrap();
+    assert!(err.to_string().contains("another config"), "{err}");
+
+    let err = Trainer::open(TrainConfig { points: 100_000, ..small_config(1) }, shapes, meta.clone(), &run_dir("run-points")).err().unwrap();
+    assert!(err.to_string().contains("cached surface samples"), "{err}");
+    let err = Trainer::open(small_config(1), &shapes[..1], meta, &run_dir("run-one")).err().unwrap();
+    assert!(err.to_string().contains("at least 2 shapes"), "{err}");
+}
