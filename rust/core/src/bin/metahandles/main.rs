@@ -10,6 +10,7 @@ mod eval_cmd;
 mod fit_cmd;
 mod handles_cmd;
 mod memory;
+mod model_cmd;
 mod npz;
 mod preview_cmd;
 mod progress;
@@ -51,6 +52,8 @@ enum Command {
     Train(train_cmd::Args),
     /// Evaluate a model on held-out shapes: the paper's metrics, a markdown table, contact sheets.
     Eval(eval_cmd::Args),
+    /// Show a model file's metadata; name its handles.
+    Model(model_cmd::Args),
 }
 
 fn main() -> ExitCode {
@@ -67,6 +70,7 @@ fn main() -> ExitCode {
         Command::Dataset(args) => dataset_cmd::run(args),
         Command::Train(args) => train_cmd::run(args),
         Command::Eval(args) => eval_cmd::run(args),
+        Command::Model(args) => model_cmd::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
