@@ -106,3 +106,18 @@ fn a_missing_or_bad_model_is_a_clear_error() {
     assert!(!r.status.success());
     assert!(String::from_utf8_lossy(&r.stderr).contains("not a usable metahandles model"));
 }
+
+#[test]
+fn model_names_its_handles_and_refuses_a_wrong_count() {
+    let dir = scratch().join("names");
+    std::fs::create_dir_all(&dir).unwrap();
+    let model = small_model(&dir);
+    let r = cli(&["model".as_ref(), model.as_os_str(), "--handle-names".as_ref(), "a,b".as_ref()], &dir);
+    assert!(!r.status.success());
+    assert!(String::from_utf8_lossy(&r.stderr).contains("2 names for 4 handles"), "{}", String::from_utf8_lossy(&r.stderr));
+    let r = cli(&["model".as_ref(), model.as_os_str(), "--handle-names".as_ref(), "legs longer, back taller,unused,seat".as_ref()], &dir);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let names: Vec<String> = serde_json::from_str(&Model::load(&model).unwrap().metadata.extra["handle_names"]).unwrap();
+    assert_eq!(names, ["legs longer", "back taller", "unused", "seat"]);
+    assert!(String::from_utf8_lossy(&r.stdout).contains("category: test"));
+}
