@@ -58,13 +58,16 @@ impl Adam {
         let (bias1, bias2) = (1.0 - c.beta1.powi(t), 1.0 - c.beta2.powi(t));
         for (p, (m, v)) in self.params.iter().zip(self.moments.iter_mut()) {
             let Some(g) = grads.get(p.as_tensor()) else { continue };
-            let g = if c.weight_decay != 0.0 { (g + (p.as_tensor() * c.weight_decay)?)? } else { g.clone() };
-            *m = ((&*m * c.beta1)? + (&g * (1.0 - c.beta1))?)?;
-            *v = ((&*v * c.beta2)? + (g.sqr()? * (1.0 - c.beta2))?)?;
+            // Gradients carry the graph of the step that made them; moments built on them would
+            // keep every step's graph alive through the chain m_t -> m_{t-1}: detach all of it.
+            let (g, theta) = (g.detach(), p.as_tensor().detach());
+            let g = if c.weight_decay != 0.0 { (g + (&theta * c.weight_decay)?)? } else { g };
+            *m = ((&*m * c.beta1)? + (&g * (1.0 - c.beta1))?)?.detach();
+            *v = ((&*v * c.beta2)? + (g.sqr()? * (1.0 - c.beta2))?)?.detach();
             // PyTorch: denom = sqrt(v) / sqrt(bias2) + eps; step = lr / bias1
             let denom = ((v.sqrt()? / bias2.sqrt())? + c.eps)?;
             let update = ((&*m / denom)? * (c.lr / bias1))?;
-            p.set(&(p.as_tensor() - update)?)?;
+            p.set(&(theta - update)?)?;
         }
         Ok(())
     }
