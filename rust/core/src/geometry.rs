@@ -1,5 +1,5 @@
-//! Small 3-D helpers shared by the modules: vector arithmetic, 3x3 symmetric eigenvalues and
-//! the affine rank of a point set.
+//! Small 3-D helpers shared by the modules: vector arithmetic, 3x3 symmetric eigenvalues, the
+//! affine rank of a point set, and a numerically stable logistic sigmoid.
 
 pub type Vec3 = [f64; 3];
 
@@ -87,6 +87,16 @@ pub fn affine_rank(points: &[Vec3]) -> usize {
         return 0;
     }
     e.iter().filter(|&&x| x > 1e-12 * largest).count()
+}
+
+/// 1 / (1 + e^-x) without overflow for large |x| (the rasterizer's blend and BCE's gradient).
+pub fn sigmoid(x: f64) -> f64 {
+    if x >= 0.0 {
+        1.0 / (1.0 + (-x).exp())
+    } else {
+        let e = x.exp();
+        e / (1.0 + e)
+    }
 }
 
 #[cfg(test)]

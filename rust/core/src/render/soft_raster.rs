@@ -8,6 +8,7 @@
 //! inside; f is kept when inside or d < blur; the `faces_per_pixel` nearest in depth (depth at p
 //! from clipped barycentric weights) are kept; alpha = 1 - prod_k sigmoid(d_k / sigma).
 
+use crate::geometry::sigmoid;
 use super::camera::{Camera, Projected};
 use rayon::prelude::*;
 
@@ -267,15 +268,6 @@ fn blend(kept: &[Kept], sigma: f64, pixel: u32, pairs: &mut Vec<PixelFace>) -> f
         }
     }
     1.0 - transmittance
-}
-
-fn sigmoid(x: f64) -> f64 {
-    if x >= 0.0 {
-        1.0 / (1.0 + (-x).exp())
-    } else {
-        let e = x.exp();
-        e / (1.0 + e)
-    }
 }
 
 /// Gradient of the signed squared distance of face `v` at pixel p with respect to its three

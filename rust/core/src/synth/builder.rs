@@ -97,6 +97,22 @@ impl MeshBuilder {
     }
 
     /// A closed cylinder from `a` to `b`: rings of quads and two n-gon caps.
+    /// Legs from seat or top height `bottom` to the floor, one per attachment point (x, y),
+    /// leaning outwards by `splay` radians, each its own part "leg<i>".
+    pub fn splayed_legs(&mut self, attach: &[[f64; 2]], bottom: f64, length: f64, splay: f64, thickness: f64, round: bool) {
+        for (i, a) in attach.iter().enumerate() {
+            let out = unit([a[0], a[1], 0.0]);
+            let from = [a[0], a[1], bottom];
+            let to = [a[0] + length * splay.sin() * out[0], a[1] + length * splay.sin() * out[1], 0.0];
+            let name = format!("leg{i}");
+            if round {
+                self.cylinder(&name, from, to, thickness / 2.0);
+            } else {
+                self.square_bar(&name, from, to, thickness);
+            }
+        }
+    }
+
     pub fn cylinder(&mut self, name: &str, a: Vec3, b: Vec3, radius: f64) {
         let (e1, e2) = ring_frame(unit([b[0] - a[0], b[1] - a[1], b[2] - a[2]]));
         self.elliptic_cylinder(name, a, b, scale(e1, radius), scale(e2, radius));

@@ -10,7 +10,7 @@
 //!   `back_slats` (0: a solid panel; else posts, a top rail and that many vertical slats);
 //! - arms: `arms` (0/1), `arm_height` (armrest top above the seat top), `arm_thickness`.
 
-use super::builder::{unit, MeshBuilder};
+use super::builder::MeshBuilder;
 use super::Params;
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
@@ -69,17 +69,7 @@ pub fn build(p: &Params, b: &mut MeshBuilder) {
     } else {
         vec![[x, -y], [-x, -y], [x, y], [-x, y]]
     };
-    for (i, a) in attach.iter().enumerate() {
-        let out = unit([a[0], a[1], 0.0]);
-        let from = [a[0], a[1], bottom];
-        let to = [a[0] + length * splay.sin() * out[0], a[1] + length * splay.sin() * out[1], 0.0];
-        let name = format!("leg{i}");
-        if p["leg_round"] == 1.0 {
-            b.cylinder(&name, from, to, lt / 2.0);
-        } else {
-            b.square_bar(&name, from, to, lt);
-        }
-    }
+    b.splayed_legs(&attach, bottom, length, splay, lt, p["leg_round"] == 1.0);
 
     let height = p["back_height"];
     if height > 0.0 {

@@ -6,7 +6,7 @@
 //!   (from the top's edge, for rectangles; round tops set the legs at 45 degrees), `leg_round`;
 //! - `apron` (0/1): rails of height `apron_height` under a rectangular top, between the legs.
 
-use super::builder::{unit, MeshBuilder};
+use super::builder::MeshBuilder;
 use super::Params;
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
@@ -72,17 +72,7 @@ pub fn build(p: &Params, b: &mut MeshBuilder) {
     if p["leg_count"] == 6.0 {
         attach.extend([[0.0, -y], [0.0, y]]);
     }
-    for (i, a) in attach.iter().enumerate() {
-        let out = unit([a[0], a[1], 0.0]);
-        let from = [a[0], a[1], bottom];
-        let to = [a[0] + length * splay.sin() * out[0], a[1] + length * splay.sin() * out[1], 0.0];
-        let name = format!("leg{i}");
-        if p["leg_round"] == 1.0 {
-            b.cylinder(&name, from, to, lt / 2.0);
-        } else {
-            b.square_bar(&name, from, to, lt);
-        }
-    }
+    b.splayed_legs(&attach, bottom, length, splay, lt, p["leg_round"] == 1.0);
     if p["apron"] == 1.0 && !round {
         let (ah, at) = (p["apron_height"], APRON_THICKNESS);
         let (xi, yi) = (x - lt / 2.0, y - lt / 2.0);

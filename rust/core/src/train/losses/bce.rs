@@ -2,20 +2,12 @@
 //! discriminator's sigmoid, without its log clamp at -100 and stable for any logit:
 //! per element softplus(x) - x t = max(x, 0) - x t + ln(1 + e^-|x|), gradient sigmoid(x) - t.
 
+use crate::geometry::sigmoid;
 use super::cpu;
 use crate::{Error, Result};
 use candle_core::{CpuStorage, CustomOp2, Layout, Shape, Tensor};
 
 struct Bce;
-
-fn sigmoid(x: f64) -> f64 {
-    if x >= 0.0 {
-        1.0 / (1.0 + (-x).exp())
-    } else {
-        let e = x.exp();
-        e / (1.0 + e)
-    }
-}
 
 impl CustomOp2 for Bce {
     fn name(&self) -> &'static str {
