@@ -137,3 +137,52 @@ fn a_checkpoint_refuses_another_config_and_bad_data_is_refused() {
     let err = Trainer::open(small_config(1), &shapes[..1], meta, &run_dir("run-one")).err().unwrap();
     assert!(err.to_string().contains("at least 2 shapes"), "{err}");
 }
+
+fn cli(args: &[&str]) -> std::process::Output {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_metahandles")).args(args).output().unwrap();
+    assert!(out.status.success(), "metahandles {args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    out
+}
+
+#[test]
+fn train_then_eval_through_the_cli_is_deterministic_and_records_metrics() {
+    let data = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("eval-chairs");
+    if !data.join("manifest.json").exists() {
+        synth::import(Kind::Chair, 12, 11, &data, "tests/training.rs").unwrap();
+    }
+    preprocess(&data, &Settings { points: 512, resolution: 16, ..Settings::default() }, &|_| {}).unwrap();
+    let held_out = Dataset::open(&data).unwrap().names(Split::Test).len();
+    assert!(held_out >= 2, "the split holds out {held_out} of 12");
+    let run = run_dir("run-cli");
+    let (data_s, run_s) = (data.to_str().unwrap(), run.to_str().unwrap());
+    cli(&["train", "--data", data_s, "-o", run_s, "--category", "chair", "--iterations", "2", "--batch", "2", "--points", "128"]);
+    let model = run.join(MODEL_FILE);
+    let model_s = model.to_str().unwrap();
+
+    let eval = |out: &Path, record: bool| {
+        let mut args = vec!["eval", model_s, "--data", data_s, "-o", out.to_str().unwrap(), "--pairs", "6", "--variants", "2", "--sources", "3", "--sheets", "2"];
+        if record {
+            args.push("--record");
+        }
+        cli(&args);
+        std::fs::read_to_string(out.join("report.json")).unwrap()
+    };
+    let (first, second) = (run_dir("eval-first"), run_dir("eval-second"));
+    let report = eval(&first, false);
+    assert_eq!(report.replace(first.to_str().unwrap(), ""), eval(&second, true).replace(second.to_str().unwrap(), ""), "same model, data and seed, same report");
+
+    let json: serde_json::Value = serde_json::from_str(&report).unwrap();
+    assert_eq!(json["test_shapes"], held_out);
+    let td = &json["target_driven"];
+    assert_eq!(td["pairs"], 6);
+    for key in ["cd_x100", "cd_undeformed_x100", "cotlap_x10"] {
+        assert!(td[key].as_f64().unwrap().is_finite() && td[key].as_f64().unwrap() >= 0.0, "{key}: {td}");
+    }
+    assert!(td["cd_undeformed_x100"].as_f64().unwrap() > 0.0, "distinct chairs are apart");
+    let markdown = std::fs::read_to_string(first.join("report.md")).unwrap();
+    assert!(markdown.contains("6.28"), "the paper's chair CD is the comparison column:\n{markdown}");
+    let sheets: Vec<_> = std::fs::read_dir(&first).unwrap().filter_map(|e| e.ok()).filter(|e| e.file_name().to_string_lossy().starts_with("sheet-")).collect();
+    assert_eq!(sheets.len(), 2);
+    let recorded = Model::load(&model).unwrap().metadata.metrics;
+    assert_eq!(serde_json::from_str::<serde_json::Value>(&recorded).unwrap()["target_driven"], *td);
+}

@@ -26,7 +26,8 @@ pub struct Args {
     variants: usize,
     #[arg(long, default_value_t = 50)]
     sources: usize,
-    /// Held-out shapes drawn on the contact sheet (one sheet each).
+    /// Held-out shapes drawn on contact sheets (one sheet each), spread evenly over the split so
+    /// that every dataset folder gets some.
     #[arg(long, default_value_t = 3)]
     sheets: usize,
     #[arg(long, default_value_t = 0)]
@@ -55,7 +56,9 @@ pub fn run(args: Args) -> Result<()> {
     let (md_path, json_path) = (args.out.join("report.md"), args.out.join("report.json"));
     std::fs::write(&md_path, &markdown).map_err(|e| Error::io(&md_path, e))?;
     std::fs::write(&json_path, &json).map_err(|e| Error::io(&json_path, e))?;
-    for (i, shape) in test.iter().take(args.sheets).enumerate() {
+    let sheets = args.sheets.min(test.len());
+    for i in 0..sheets {
+        let shape = &test[i * test.len() / sheets];
         let path = args.out.join(format!("sheet-{i}-{}.png", sanitize(&shape.name)));
         eval::sheet::contact_sheet(&model, shape, &path)?;
         eprintln!("wrote {}", path.display());
