@@ -72,7 +72,8 @@ pub fn run(args: Args) -> Result<()> {
     let metadata = ModelMetadata {
         category: args.category.clone(),
         training_data: sources,
-        training_command: std::env::args().collect::<Vec<_>>().join(" "),
+        // the program by its name, not by the path it happened to run from
+        training_command: std::iter::once("metahandles".to_string()).chain(std::env::args().skip(1)).collect::<Vec<_>>().join(" "),
         created: humantime::format_rfc3339_seconds(std::time::SystemTime::now()).to_string(),
         ..ModelMetadata::default()
     };
