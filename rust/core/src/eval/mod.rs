@@ -5,6 +5,7 @@
 //! how well single meta-handles follow single generative parameters.
 
 pub mod distance;
+pub mod motion;
 pub mod params;
 pub mod report;
 pub mod sheet;
@@ -32,12 +33,14 @@ pub struct EvalOptions {
     pub variants: usize,
     /// Points per cloud for coverage and MMD (subsampled; Chamfer cost grows with it).
     pub generation_points: usize,
+    /// Held-out shapes (spread over the split) whose handle motions are averaged.
+    pub motion_shapes: usize,
     pub seed: u64,
 }
 
 impl Default for EvalOptions {
     fn default() -> Self {
-        EvalOptions { pairs: 100, generation_sources: 50, variants: 20, generation_points: 1024, seed: 0 }
+        EvalOptions { pairs: 100, generation_sources: 50, variants: 20, generation_points: 1024, motion_shapes: 16, seed: 0 }
     }
 }
 
@@ -84,6 +87,8 @@ pub struct EvalReport {
     pub parameters: Vec<params::ParamMatch>,
     /// Mean predicted range width R - L per handle (0 width: an unused handle).
     pub range_widths: Vec<f64>,
+    /// What each handle does, averaged over held-out shapes.
+    pub motions: Vec<motion::HandleMotion>,
 }
 
 /// One shape through the model: its meta-handles, ranges and input.
@@ -154,7 +159,11 @@ pub fn evaluate(model: &Model, name: &str, train: &[Shape], test: &[Shape], opts
         })
         .collect::<Result<_>>()?;
     let generation = generation(&sources, test, opts, &mut rng, progress)?;
-    Ok(EvalReport { model: name.to_string(), test_shapes: test.len(), target_driven, generation, disentanglement, parameters, range_widths: widths })
+    let count = opts.motion_shapes.clamp(1, test.len());
+    let spread: Vec<&Shape> = (0..count).map(|i| &test[i * test.len() / count]).collect();
+    progress("handle motions", 0, 1);
+    let motions = motion::handle_motions(model, &spread)?;
+    Ok(EvalReport { model: name.to_string(), test_shapes: test.len(), target_driven, generation, disentanglement, parameters, range_widths: widths, motions })
 }
 
 /// The authors' cot-Laplacian term between a source mesh and its deformation.

@@ -48,7 +48,23 @@ pub fn markdown(r: &EvalReport) -> String {
             let _ = writeln!(s, "| {} | {} | {:.2} | {:.2} | {} |", p.parameter, p.handle, p.correlation, p.second, p.pairs);
         }
     }
-    let widths: Vec<String> = r.range_widths.iter().map(|w| format!("{w:.3}")).collect();
-    let _ = writeln!(s, "\nMean range width R - L per handle: {}", widths.join(", "));
+    let _ = writeln!(s, "\nWhat each handle does at the R end of its range, over held-out shapes (x across, y front to back, z up):\n");
+    let _ = writeln!(s, "| handle | range width | reads as | centroid x, y, z | spread | share x / y / z | shift | stretch | moved % | max move |");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|");
+    for (m, w) in r.motions.iter().zip(&r.range_widths) {
+        let [x, y, z] = m.centroid;
+        let [sx, sy, sz] = m.axis_share;
+        let _ = writeln!(
+            s,
+            "| {} | {w:.3} | {} | {x:.2}, {y:.2}, {z:.2} | {:.2} | {sx:.2} / {sy:.2} / {sz:.2} | {:.2} | {:.2} | {:.0} | {:.3} |",
+            m.handle,
+            m.reads_as(),
+            m.centroid_spread,
+            m.shift,
+            m.stretch,
+            100.0 * m.moved_fraction,
+            m.max_move
+        );
+    }
     s
 }
