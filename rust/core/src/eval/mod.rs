@@ -74,6 +74,9 @@ pub struct Disentanglement {
     pub covariance: f64,
     pub orthogonality: f64,
     pub svd: f64,
+    /// Not in the paper: the mean |Pearson r| between two handles' coefficients over the pairs.
+    /// Near 1 when the fits move all handles together, as one.
+    pub coefficient_correlation: f64,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -187,7 +190,20 @@ fn disentanglement(handles: &[Array3<f64>], coefficients: &[Array1<f64>], device
         covariance: if b > 1 { value(losses::covariance(&a)?)? } else { 0.0 },
         orthogonality: value(losses::orthogonality(&h)?)?,
         svd: value(losses::svd(&h)?)?,
+        coefficient_correlation: mean_cross_correlation(coefficients),
     })
+}
+
+fn mean_cross_correlation(coefficients: &[Array1<f64>]) -> f64 {
+    let m = coefficients.first().map_or(0, |a| a.len());
+    let series: Vec<Vec<f64>> = (0..m).map(|j| coefficients.iter().map(|a| a[j]).collect()).collect();
+    let pairs = (0..m).flat_map(|i| (i + 1..m).map(move |j| (i, j)));
+    let rs: Vec<f64> = pairs.filter_map(|(i, j)| params::pearson(&series[i], &series[j])).map(f64::abs).collect();
+    if rs.is_empty() {
+        0.0
+    } else {
+        rs.iter().sum::<f64>() / rs.len() as f64
+    }
 }
 
 /// A random variant within the ranges: a = rho L + (1 - rho) R, points P + W_pc sum_j a_j M_j.
@@ -229,4 +245,19 @@ fn generation(sources: &[Source<'_>], test: &[Shape], opts: &EvalOptions, rng: &
         cov_undeformed: 100.0 * without.coverage,
         mmd_undeformed_x100: 100.0 * without.mmd,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn coefficients_that_move_together_correlate_fully() {
+        let together: Vec<Array1<f64>> = (0..5).map(|i| Array1::from(vec![i as f64, -2.0 * i as f64])).collect();
+        assert!((mean_cross_correlation(&together) - 1.0).abs() < 1e-12);
+        // (1, 0), (-1, 0), (0, 1), (0, -1): uncorrelated; a third, constant handle has no r
+        let rows = [[1.0, 0.0, 3.0], [-1.0, 0.0, 3.0], [0.0, 1.0, 3.0], [0.0, -1.0, 3.0]];
+        let apart: Vec<Array1<f64>> = rows.iter().map(|a| Array1::from(a.to_vec())).collect();
+        assert!(mean_cross_correlation(&apart).abs() < 1e-12);
+    }
 }

@@ -41,6 +41,7 @@ pub fn markdown(r: &EvalReport) -> String {
     let _ = writeln!(s, "| covariance (S1) | {:.3} | | {} |", d.covariance, paper("covariance"));
     let _ = writeln!(s, "| orthogonality (S1) | {:.3} | | {} |", d.orthogonality, paper("orthogonality"));
     let _ = writeln!(s, "| SVD (S1) | {:.5} | | {} |", d.svd, paper("svd"));
+    let _ = writeln!(s, "| mean abs(r) between handles' coefficients | {:.2} | | |", d.coefficient_correlation);
     if !r.parameters.is_empty() {
         let _ = writeln!(s, "\n| generative parameter | best handle | correlation | runner-up abs(r) | pairs |");
         let _ = writeln!(s, "|---|---|---|---|---|");
