@@ -1,5 +1,7 @@
-//! The training loss plot: one line per loss over the iterations, log-scale y, legend. Drawn by
-//! plotters into an RGB buffer with the bundled font, then written with the PNG helper.
+//! The training loss plot: one line per loss over the iterations, log-scale y, legend. Each
+//! iteration's value is drawn faint and a centred moving mean over it bold, since per-batch
+//! losses are too noisy to read a trend from. Drawn by plotters into an RGB buffer with the
+//! bundled font, then written with the PNG helper.
 
 use super::image::{write_png, Channels, Image};
 use super::text::register_plot_font;
@@ -56,10 +58,14 @@ fn draw(series: &[(&str, Vec<(usize, f64)>)]) -> Result<Image> {
             .light_line_style(RGBColor(235, 235, 235))
             .draw()
             .map_err(plot_error)?;
+        for (i, (_, s)) in series.iter().enumerate() {
+            let faint = Palette99::pick(i).mix(0.18);
+            chart.draw_series(LineSeries::new(s.iter().map(|&(x, y)| (x as f64, y)), faint.stroke_width(1))).map_err(plot_error)?;
+        }
         for (i, (name, s)) in series.iter().enumerate() {
             let colour = Palette99::pick(i).to_rgba();
             chart
-                .draw_series(LineSeries::new(s.iter().map(|&(x, y)| (x as f64, y)), colour.stroke_width(2)))
+                .draw_series(LineSeries::new(moving_mean(s).into_iter().map(|(x, y)| (x as f64, y)), colour.stroke_width(2)))
                 .map_err(plot_error)?
                 .label(if s.is_empty() { format!("{name} (no value > 0)") } else { name.to_string() })
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], colour.stroke_width(3)));
@@ -77,6 +83,21 @@ fn draw(series: &[(&str, Vec<(usize, f64)>)]) -> Result<Image> {
         root.present().map_err(plot_error)?;
     }
     Ok(Image { width: WIDTH as usize, height: HEIGHT as usize, channels: Channels::Rgb, data: buf })
+}
+
+/// The mean over a centred window of about a fiftieth of the series (at least 1 point).
+fn moving_mean(s: &[(usize, f64)]) -> Vec<(usize, f64)> {
+    let half = s.len() / 100;
+    let mut prefix = vec![0.0];
+    for &(_, v) in s {
+        prefix.push(prefix.last().unwrap_or(&0.0) + v);
+    }
+    (0..s.len())
+        .map(|i| {
+            let (lo, hi) = (i.saturating_sub(half), (i + half + 1).min(s.len()));
+            (s[i].0, (prefix[hi] - prefix[lo]) / (hi - lo) as f64)
+        })
+        .collect()
 }
 
 fn plot_error<E: std::fmt::Display>(e: E) -> Error {
@@ -108,6 +129,17 @@ mod tests {
         plot_losses(&dir.join("losses_slice.png"), slice.iter().map(|(n, v)| (n, v))).unwrap();
         // nothing logged yet: an empty frame, not an error
         plot_losses(&dir.join("losses_empty.png"), &BTreeMap::<String, Vec<(usize, f64)>>::new()).unwrap();
+    }
+
+    #[test]
+    fn the_moving_mean_smooths_over_a_centred_window() {
+        let alternating: Vec<(usize, f64)> = (0..1000).map(|i| (i, if i % 2 == 0 { 1.0 } else { 3.0 })).collect();
+        let smooth = moving_mean(&alternating);
+        assert_eq!(smooth.len(), 1000);
+        assert_eq!(smooth[500].0, 500);
+        // a window of 21 points: 11 of one value and 10 of the other
+        assert!(smooth[10..990].iter().all(|&(_, v)| (v - 2.0).abs() <= 1.0 / 21.0 + 1e-12));
+        assert_eq!(moving_mean(&[(3, 5.0)]), vec![(3, 5.0)]);
     }
 
     use std::path::PathBuf;
