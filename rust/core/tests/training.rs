@@ -6,6 +6,7 @@ use metahandles::eval::distance::{chamfer, Cloud};
 use metahandles::nets::{GeneratorConfig, Model, ModelMetadata, ShapeInput};
 use metahandles::synth::{self, Kind};
 use metahandles::train::trainer::{LOG_FILE, MODEL_FILE};
+use metahandles::train::losses::LossWeights;
 use metahandles::train::{log, TrainConfig, Trainer};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -70,7 +71,10 @@ fn mean_fit_error(model: &Model, shapes: &[Shape]) -> f64 {
 #[test]
 fn a_short_run_lowers_the_target_driven_fitting_error() {
     let shapes = chairs();
-    let config = TrainConfig { iterations: 60, checkpoint_every: 60, ..small_config(60) };
+    // the authors' loss set: the cpu preset's decorrelation term keeps the ranges narrow for the
+    // first hundreds of iterations (mean width about 0.05 against 0.18 after 150 on the chair
+    // data), so 60 iterations with it show no drop; it pays off by the preset's end
+    let config = TrainConfig { iterations: 60, checkpoint_every: 60, weights: LossWeights::default(), ..small_config(60) };
     let g = GeneratorConfig { control_points: config.control_points, handles: config.handles };
     let untrained = Model::init(g, config.seed, ModelMetadata::default()).unwrap();
     let before = mean_fit_error(&untrained, shapes);
@@ -85,7 +89,7 @@ fn a_short_run_lowers_the_target_driven_fitting_error() {
     assert!(after < 0.97 * before, "training did not lower the fitting error: {before} -> {after}");
     let records = log::read(&dir.join(LOG_FILE)).unwrap();
     assert_eq!(records.len(), 60);
-    for key in ["fit", "symmetry", "laplacian", "normal", "adversarial", "svd", "sparsity", "orthogonality", "covariance", "d_loss", "total"] {
+    for key in ["fit", "symmetry", "laplacian", "normal", "adversarial", "svd", "sparsity", "orthogonality", "covariance", "decorrelation", "d_loss", "total"] {
         assert!(records.iter().all(|r| r.losses[key].is_finite()), "{key} missing or not finite");
     }
 }

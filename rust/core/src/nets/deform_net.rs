@@ -52,8 +52,8 @@ impl DeformNet {
         self.coef_mlp.set_momentum(m);
     }
 
-    /// Coefficients (B, m). global_src, global_tar (B, 1024), key (B, K, 3).
-    pub fn forward(&self, mh: &MetaHandles, global_src: &Tensor, global_tar: &Tensor, key: &Tensor, mode: Mode) -> Result<Tensor> {
+    /// The ratios r and the coefficients a, both (B, m). global_src, global_tar (B, 1024), key (B, K, 3).
+    pub fn forward(&self, mh: &MetaHandles, global_src: &Tensor, global_tar: &Tensor, key: &Tensor, mode: Mode) -> Result<(Tensor, Tensor)> {
         let (b, m, k, _) = mh.handles.dims4()?;
         let f = mh.features.dim(2)?;
         // conv41 sees [f_k, g_src, g_tar, c_k]: the global piece is one matmul per shape, broadcast
@@ -74,6 +74,7 @@ impl DeformNet {
         let r = candle_nn::ops::sigmoid(&self.coef_mlp.forward(&z, mode)?)?.reshape((b, m))?;
         let lo = mh.ranges.narrow(2, 0, 1)?.squeeze(2)?;
         let hi = mh.ranges.narrow(2, 1, 1)?.squeeze(2)?;
-        Ok(((&r * &lo)? + ((1.0 - &r)? * &hi)?)?)
+        let a = ((&r * &lo)? + ((1.0 - &r)? * &hi)?)?;
+        Ok((r, a))
     }
 }

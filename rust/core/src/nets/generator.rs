@@ -33,6 +33,8 @@ pub struct Generator {
 
 pub struct GeneratorOutput {
     pub meta: MetaHandles,
+    /// Where each coefficient sits in its range, a = r L + (1 - r) R (B, m).
+    pub ratios: Tensor,
     /// (B, m).
     pub coefficients: Tensor,
     /// C0 + sum_j a_j M_j (B, K, 3).
@@ -77,10 +79,10 @@ impl Generator {
             return Err(Error::InvalidArgument(format!("target points {:?} do not match the source's batch {b}", target.dims())));
         }
         let global_tar = self.encoder.forward(target, mode)?.global;
-        let coefficients = self.deform.forward(&meta, &global_src, &global_tar, key, mode)?;
+        let (ratios, coefficients) = self.deform.forward(&meta, &global_src, &global_tar, key, mode)?;
         let deformed_controls = (key + combine(&coefficients, &meta.handles)?)?;
         let deformed_points = w.matmul(&deformed_controls)?;
-        Ok(GeneratorOutput { meta, coefficients, deformed_controls, deformed_points })
+        Ok(GeneratorOutput { meta, ratios, coefficients, deformed_controls, deformed_points })
     }
 }
 

@@ -118,7 +118,7 @@ impl Model {
         let encoder = self.encoder()?;
         let (meta, global_src) = self.meta_handles(&encoder, &points, &w, &key)?;
         let global_tar = Tensor::from_vec(encoder.global(&flat(target_points))?, (1, GLOBAL_FEATURES), &Device::Cpu)?;
-        let a = self.generator.deform.forward(&meta, &global_src, &global_tar, &key, Mode::Eval)?;
+        let (_, a) = self.generator.deform.forward(&meta, &global_src, &global_tar, &key, Mode::Eval)?;
         let handles = handles_array(&meta.handles)?;
         let coefficients = Array1::from(a.flatten_all()?.to_vec1::<f32>()?.iter().map(|&x| x as f64).collect::<Vec<_>>());
         let offsets = control_offsets(&handles, &coefficients)?;

@@ -66,7 +66,9 @@ impl TrainConfig {
 
     /// Sized by measurement to give a good model within 90 minutes on a 2-core CPU (see the
     /// README, "Training"): fewer points and a smaller batch; the schedule keeps the authors'
-    /// shape (30 epochs, halving every 5) over the shorter run.
+    /// shape (30 epochs, halving every 5) over the shorter run. It adds our decorrelation term:
+    /// without it DeformNet moves all handles as one (mean |r| 0.99 between two handles'
+    /// coefficients on held-out chairs), with 0.02 they part (0.32) and the fits get closer.
     pub fn cpu() -> TrainConfig {
         let iterations = 2_400;
         TrainConfig {
@@ -77,6 +79,7 @@ impl TrainConfig {
             epoch_iterations: iterations / 30,
             lr: 1e-3,
             range_scale: 0.1,
+            weights: LossWeights { decorrelation: 0.02, ..LossWeights::default() },
             checkpoint_every: 100,
             ..TrainConfig::paper(0)
         }
@@ -158,6 +161,20 @@ mod tests {
         let c = TrainConfig::cpu();
         assert!(TrainConfig { iterations: 10_000, ..c.clone() }.resumable_from(&c));
         assert!(!TrainConfig { batch: 4, ..c.clone() }.resumable_from(&c));
+    }
+
+    #[test]
+    fn only_the_cpu_preset_adds_decorrelation() {
+        assert_eq!(TrainConfig::paper(10).weights, LossWeights::default());
+        assert_eq!(TrainConfig::cpu().weights, LossWeights { decorrelation: 0.02, ..LossWeights::default() });
+    }
+
+    #[test]
+    fn a_config_saved_before_decorrelation_reads_as_without_it() {
+        let mut json: serde_json::Value = serde_json::to_value(TrainConfig::paper(10)).unwrap();
+        json["weights"].as_object_mut().unwrap().remove("decorrelation");
+        let back: TrainConfig = serde_json::from_value(json).unwrap();
+        assert_eq!(back.weights.decorrelation, 0.0);
     }
 
     #[test]

@@ -206,6 +206,7 @@ impl Trainer {
         terms.insert("normal", losses::normal(&deformed, &mesh_terms)?);
         terms.insert("sparsity", losses::sparsity(&out.meta.handles, &out.coefficients)?);
         terms.insert("covariance", losses::covariance(&out.coefficients)?);
+        terms.insert("decorrelation", losses::decorrelation(&out.ratios)?);
         terms.insert("orthogonality", losses::orthogonality(&out.meta.handles)?);
         terms.insert("svd", losses::svd(&out.meta.handles)?);
 
@@ -250,6 +251,7 @@ impl Trainer {
             "sparsity" => w.sparsity,
             "orthogonality" => w.orthogonality,
             "covariance" => w.covariance,
+            "decorrelation" => w.decorrelation,
             _ => 0.0,
         };
         let mut total: Option<Tensor> = None;

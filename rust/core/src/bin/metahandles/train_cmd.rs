@@ -38,6 +38,9 @@ pub struct Args {
     /// Scale of the range head's output (the authors': 0.01).
     #[arg(long)]
     range_scale: Option<f64>,
+    /// Weight of our decorrelation loss on the ratios r of distinct handles (cpu preset 0.02, paper 0).
+    #[arg(long)]
+    decorrelation: Option<f64>,
     #[arg(long, default_value_t = 0)]
     seed: u64,
 }
@@ -65,6 +68,9 @@ pub fn run(args: Args) -> Result<()> {
     }
     if let Some(v) = args.range_scale {
         config.range_scale = v;
+    }
+    if let Some(v) = args.decorrelation {
+        config.weights.decorrelation = v;
     }
     if let Some(v) = args.checkpoint_every {
         config.checkpoint_every = v;

@@ -1,6 +1,6 @@
 //! The disentanglement losses of the authors' train.py on the meta-handles M (B, m, K, 3), read
 //! as their (B, m, 3K) basis (entry [j, 3k + d], the same order) and the target-driven
-//! coefficients a (B, m).
+//! coefficients a (B, m); and one of ours on where the coefficients sit in their ranges.
 
 use super::row_norm::row_norm;
 use crate::{Error, Result};
@@ -46,6 +46,30 @@ pub fn covariance(coefficients: &Tensor) -> Result<Tensor> {
     Ok(abs(&sigma)?.sum_all()?)
 }
 
+/// Variance floor of the decorrelation loss, only against 0 / 0: a floor near real variances
+/// (1e-4) lets training dodge the loss by holding r still, and the ranges then close (measured:
+/// mean width 0.007 after 250 iterations).
+const DECORRELATION_VARIANCE_FLOOR: f64 = 1e-8;
+
+/// Mean squared Pearson correlation, over the batch, between the ratios r (B, m) of distinct
+/// handles: 0 when DeformNet sets each handle on its own, 1 when it moves them all as one.
+/// Not in the paper: its covariance term acts on raw coefficients, tiny at small ranges.
+pub fn decorrelation(ratios: &Tensor) -> Result<Tensor> {
+    let (b, m) = coefficients_of(ratios, "decorrelation")?;
+    if b < 2 {
+        return Err(Error::InvalidArgument(format!("decorrelation needs a batch of at least 2, not {b}")));
+    }
+    if m < 2 {
+        return Ok(Tensor::zeros((), ratios.dtype(), ratios.device())?);
+    }
+    let centred = ratios.broadcast_sub(&ratios.mean_keepdim(0)?)?;
+    let variance = (centred.sqr()?.sum_keepdim(0)? / (b - 1) as f64)?;
+    let scaled = centred.broadcast_div(&(variance + DECORRELATION_VARIANCE_FLOOR)?.sqrt()?)?;
+    let correlation = (scaled.t()?.matmul(&scaled)? / (b - 1) as f64)?;
+    let off = (Tensor::ones((m, m), ratios.dtype(), ratios.device())? - Tensor::eye(m, ratios.dtype(), ratios.device())?)?;
+    Ok((correlation.sqr()?.mul(&off)?.sum_all()? / (m * (m - 1)) as f64)?)
+}
+
 /// Batch mean of the Frobenius norm of |M| |M|^T (B, m, m) with its diagonal zeroed.
 pub fn orthogonality(handles: &Tensor) -> Result<Tensor> {
     let (b, m, basis) = basis(handles, "orthogonality")?;
@@ -86,6 +110,40 @@ mod tests {
     }
 
     #[test]
+    fn decorrelation_by_hand() {
+        // r = [[0, 1], [1, 0], [0.5, 0.5]]: centred columns opposite, variance 0.25 each, so
+        // the correlation is -0.25 / (0.25 + floor) and the loss its square
+        let r = t(vec![0.0, 1.0, 1.0, 0.0, 0.5, 0.5], &[3, 2]);
+        let l = decorrelation(&r).unwrap().to_scalar::<f64>().unwrap();
+        let c = 0.25 / (0.25 + DECORRELATION_VARIANCE_FLOOR);
+        assert!((l - c * c).abs() < 1e-12, "{l}");
+        // columns (1, -1, 1, -1) and (1, 1, -1, -1): uncorrelated, loss 0
+        let r = t(vec![1.0, 1.0, -1.0, 1.0, 1.0, -1.0, -1.0, -1.0], &[4, 2]);
+        assert!(decorrelation(&r).unwrap().to_scalar::<f64>().unwrap().abs() < 1e-15);
+        // one handle has no pairs; one shape has no correlation
+        assert_eq!(decorrelation(&t(vec![0.1, 0.7], &[2, 1])).unwrap().to_scalar::<f64>().unwrap(), 0.0);
+        assert!(decorrelation(&t(vec![1.0, 2.0], &[1, 2])).is_err());
+    }
+
+    #[test]
+    fn decorrelation_is_blind_to_each_handles_scale_and_offset() {
+        let r = noise(&[6, 3], 1.0, 7);
+        let stretched = (r.broadcast_mul(&t(vec![10.0, 1.0, 0.5], &[1, 3])).unwrap() + 3.0).unwrap();
+        let floorless = |x: &Tensor| decorrelation(&(x * 1e3).unwrap()).unwrap().to_scalar::<f64>().unwrap();
+        assert!((floorless(&r) - floorless(&stretched)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn holding_the_ratios_still_does_not_dodge_decorrelation() {
+        // two handles moving as one, with a spread of 0.01 and of 0.002: the loss stays near 1
+        for spread in [1e-2, 2e-3] {
+            let r = t(vec![0.5 - spread, 0.5 - spread, 0.5, 0.5, 0.5 + spread, 0.5 + spread], &[3, 2]);
+            let l = decorrelation(&r).unwrap().to_scalar::<f64>().unwrap();
+            assert!(l > 0.99, "spread {spread}: {l}");
+        }
+    }
+
+    #[test]
     fn orthogonality_disjoint_against_overlapping() {
         // disjoint supports: |M_1| . |M_2| = 0, loss 0
         let h = t(vec![1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0], &[1, 2, 2, 3]);
@@ -114,6 +172,8 @@ mod tests {
     fn gradients_match_finite_differences() {
         let a = noise(&[5, 4], 1.0, 3);
         finite_difference_check(&[a], |x| covariance(&x[0]), 1e-6);
+        let r = noise(&[6, 4], 0.3, 6);
+        finite_difference_check(&[r], |x| decorrelation(&x[0]), 1e-6);
         let h = noise(&[2, 3, 4, 3], 1.0, 4);
         finite_difference_check(std::slice::from_ref(&h), |x| orthogonality(&x[0]), 1e-6);
         let a = noise(&[2, 3], 1.0, 5);

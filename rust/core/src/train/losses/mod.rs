@@ -23,7 +23,7 @@ mod svd;
 mod test_util;
 
 pub use bce::bce_with_logits;
-pub use handles::{covariance, orthogonality, sparsity};
+pub use handles::{covariance, decorrelation, orthogonality, sparsity};
 pub use laplacian::{laplacian, laplacian_offsets};
 pub use mesh_terms::{face_cotangents, CotLaplacian, MeshTerms};
 pub use normal::normal;
@@ -46,6 +46,9 @@ pub struct LossWeights {
     pub sparsity: f64,
     pub orthogonality: f64,
     pub covariance: f64,
+    /// Ours, not the authors' (0 by default; configs saved before it read as 0).
+    #[serde(default)]
+    pub decorrelation: f64,
 }
 
 impl Default for LossWeights {
@@ -61,6 +64,7 @@ impl Default for LossWeights {
             sparsity: 0.001,
             orthogonality: 0.001,
             covariance: 0.001,
+            decorrelation: 0.0,
         }
     }
 }
@@ -111,6 +115,7 @@ mod tests {
         let w = LossWeights::default();
         assert_eq!((w.fit, w.symmetry, w.laplacian, w.normal, w.adversarial), (1.0, 1.0, 3.0, 0.1, 0.006));
         assert_eq!((w.svd, w.sparsity, w.orthogonality, w.covariance), (0.4, 0.001, 0.001, 0.001));
+        assert_eq!(w.decorrelation, 0.0);
     }
 
     #[test]
@@ -155,6 +160,7 @@ mod tests {
             normal(&deformed, &refs).unwrap(),
             sparsity(h, &out.coefficients).unwrap(),
             covariance(&out.coefficients).unwrap(),
+            decorrelation(&out.ratios).unwrap(),
             orthogonality(h).unwrap(),
             svd(h).unwrap(),
         ];
