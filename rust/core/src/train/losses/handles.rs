@@ -21,6 +21,11 @@ fn basis(handles: &Tensor, what: &str) -> Result<(usize, usize, Tensor)> {
     Ok((b, m, handles.reshape((b, m, k * 3))?))
 }
 
+/// 1 off the diagonal, 0 on it (m, m), in `like`'s dtype and device.
+fn off_diagonal(m: usize, like: &Tensor) -> Result<Tensor> {
+    Ok((Tensor::ones((m, m), like.dtype(), like.device())? - Tensor::eye(m, like.dtype(), like.device())?)?)
+}
+
 fn coefficients_of(a: &Tensor, what: &str) -> Result<(usize, usize)> {
     a.dims2().map_err(|_| Error::InvalidArgument(format!("{what}: coefficients {:?} must be (B, m)", a.dims())))
 }
@@ -66,8 +71,7 @@ pub fn decorrelation(ratios: &Tensor) -> Result<Tensor> {
     let variance = (centred.sqr()?.sum_keepdim(0)? / (b - 1) as f64)?;
     let scaled = centred.broadcast_div(&(variance + DECORRELATION_VARIANCE_FLOOR)?.sqrt()?)?;
     let correlation = (scaled.t()?.matmul(&scaled)? / (b - 1) as f64)?;
-    let off = (Tensor::ones((m, m), ratios.dtype(), ratios.device())? - Tensor::eye(m, ratios.dtype(), ratios.device())?)?;
-    Ok((correlation.sqr()?.mul(&off)?.sum_all()? / (m * (m - 1)) as f64)?)
+    Ok((correlation.sqr()?.mul(&off_diagonal(m, ratios)?)?.sum_all()? / (m * (m - 1)) as f64)?)
 }
 
 /// Batch mean of the Frobenius norm of |M| |M|^T (B, m, m) with its diagonal zeroed.
@@ -75,8 +79,7 @@ pub fn orthogonality(handles: &Tensor) -> Result<Tensor> {
     let (b, m, basis) = basis(handles, "orthogonality")?;
     let a = abs(&basis)?;
     let gram = a.matmul(&a.transpose(1, 2)?)?;
-    let off = (Tensor::ones((m, m), gram.dtype(), gram.device())? - Tensor::eye(m, gram.dtype(), gram.device())?)?;
-    Ok(row_norm(&gram.broadcast_mul(&off)?.reshape((b, m * m))?)?.mean_all()?)
+    Ok(row_norm(&gram.broadcast_mul(&off_diagonal(m, &gram)?)?.reshape((b, m * m))?)?.mean_all()?)
 }
 
 #[cfg(test)]
