@@ -4,8 +4,8 @@
 pub mod bihar;
 pub mod data;
 pub mod embed;
-pub mod eval;
 pub mod error;
+pub mod eval;
 pub mod geometry;
 pub mod mesh;
 pub mod nets;

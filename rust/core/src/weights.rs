@@ -157,7 +157,8 @@ fn check_mesh(mesh: &Mesh) -> Result<()> {
     if let Some(i) = mesh.vertices.iter().position(|v| !v.iter().all(|x| x.is_finite())) {
         return Err(Error::InvalidMesh(format!("vertex {i} has a non-finite coordinate")));
     }
-    if let Some((f, v)) = mesh.faces.iter().enumerate().find_map(|(f, t)| t.iter().find(|&&v| v >= n).map(|&v| (f, v))) {
+    if let Some((f, v)) = mesh.faces.iter().enumerate().find_map(|(f, t)| t.iter().find(|&&v| v >= n).map(|&v| (f, v)))
+    {
         return Err(Error::InvalidMesh(format!("face {f} uses vertex {v}, out of range ({n} vertices)")));
     }
     Ok(())
@@ -167,7 +168,9 @@ fn checked_control_vertices(v: &[usize], n: usize) -> Result<Vec<usize>> {
     let mut seen = std::collections::HashSet::new();
     for (j, &x) in v.iter().enumerate() {
         if x >= n {
-            return Err(Error::InvalidArgument(format!("control point {j} is vertex {x}, out of range ({n} vertices)")));
+            return Err(Error::InvalidArgument(format!(
+                "control point {j} is vertex {x}, out of range ({n} vertices)"
+            )));
         }
         if !seen.insert(x) {
             return Err(Error::InvalidArgument(format!("vertex {x} is given as a control point twice")));

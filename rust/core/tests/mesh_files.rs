@@ -1,9 +1,7 @@
 //! Every real mesh under tests/data/meshes loads, or fails with a clear error, and what loads
 //! agrees with independent counts and with the other encodings of the same model.
 
-use metahandles::mesh::{
-    load, prepare, read, read_bytes, read_medit, write_medit, Format, PreparedMesh, RawMesh,
-};
+use metahandles::mesh::{load, prepare, read, read_bytes, read_medit, write_medit, Format, PreparedMesh, RawMesh};
 use std::path::{Path, PathBuf};
 
 fn data() -> PathBuf {
@@ -26,24 +24,15 @@ fn mesh_files() -> Vec<PathBuf> {
 }
 
 fn name(path: &Path) -> String {
-    path.strip_prefix(data())
-        .unwrap_or(path)
-        .display()
-        .to_string()
+    path.strip_prefix(data()).unwrap_or(path).display().to_string()
 }
 
 /// The files that must fail, and a piece of their message.
 const EXPECTED_ERRORS: [(&str, &str); 2] = [
     // A face of 0 vertices, then one of 2 vertices with index 20 of 3.
-    (
-        "bad/invalid.off",
-        "line 6: a face needs at least 3 vertices, this one has 0",
-    ),
+    ("bad/invalid.off", "line 6: a face needs at least 3 vertices, this one has 0"),
     // `3.1+e2` is no number.
-    (
-        "bad/number_formats.obj",
-        "line 11: '3.1+e2' is not a number",
-    ),
+    ("bad/number_formats.obj", "line 11: '3.1+e2' is not a number"),
 ];
 
 #[test]
@@ -52,20 +41,12 @@ fn every_file_loads_or_fails_clearly() {
     assert!(files.len() >= 40, "found only {} mesh files", files.len());
     for path in &files {
         let name = name(path);
-        match (
-            load(path),
-            EXPECTED_ERRORS.iter().find(|(file, _)| *file == name),
-        ) {
-            (Ok(prepared), None) => {
-                check_prepared(&name, &read(path).expect("read after load"), &prepared)
-            }
+        match (load(path), EXPECTED_ERRORS.iter().find(|(file, _)| *file == name)) {
+            (Ok(prepared), None) => check_prepared(&name, &read(path).expect("read after load"), &prepared),
             (Err(error), Some((_, expected))) => {
                 let message = error.to_string();
                 assert!(message.contains(expected), "{name}: {message}");
-                assert!(
-                    message.contains(&name),
-                    "{name}: the message should name the file: {message}"
-                );
+                assert!(message.contains(&name), "{name}: the message should name the file: {message}");
             }
             (Ok(_), Some(_)) => panic!("{name} should fail"),
             (Err(error), None) => panic!("{name}: {error}"),
@@ -83,54 +64,27 @@ fn check_prepared(name: &str, raw: &RawMesh, prepared: &PreparedMesh) {
     }
     for k in 0..3 {
         let lo = vertices.iter().map(|p| p[k]).fold(f64::INFINITY, f64::min);
-        let hi = vertices
-            .iter()
-            .map(|p| p[k])
-            .fold(f64::NEG_INFINITY, f64::max);
-        assert!(
-            (lo + hi).abs() < 1e-12,
-            "{name}: bounding box centre {} on axis {k}",
-            (lo + hi) / 2.0
-        );
+        let hi = vertices.iter().map(|p| p[k]).fold(f64::NEG_INFINITY, f64::max);
+        assert!((lo + hi).abs() < 1e-12, "{name}: bounding box centre {} on axis {k}", (lo + hi) / 2.0);
     }
     assert_eq!(prepared.vertex_map.len(), raw.positions.len(), "{name}");
     for (i, &p) in raw.positions.iter().enumerate() {
         let q = vertices[prepared.vertex_map[i]];
         let moved = norm(sub(prepared.normalization.apply(p), q));
         // The tolerance is 1e-9 of the file's diagonal, at most 2 once normalized.
-        assert!(
-            moved < 2.1e-9,
-            "{name}: file vertex {i} is {moved} from its mesh vertex"
-        );
+        assert!(moved < 2.1e-9, "{name}: file vertex {i} is {moved} from its mesh vertex");
     }
     let report = prepared.report;
     assert_eq!(report.file_vertices, raw.positions.len(), "{name}");
-    assert_eq!(
-        report.welded,
-        raw.positions.len() - vertices.len(),
-        "{name}"
-    );
+    assert_eq!(report.welded, raw.positions.len() - vertices.len(), "{name}");
     assert_eq!(report.polygons, raw.polygons.len(), "{name}");
     assert_eq!(report.triangles, prepared.mesh.faces.len(), "{name}");
     if raw.polygons.iter().all(|p| p.len() == 3) {
-        assert_eq!(
-            report.triangles + report.degenerate_dropped,
-            raw.polygons.len(),
-            "{name}"
-        );
+        assert_eq!(report.triangles + report.degenerate_dropped, raw.polygons.len(), "{name}");
     }
     let mut used = vec![false; vertices.len()];
-    prepared
-        .mesh
-        .faces
-        .iter()
-        .flatten()
-        .for_each(|&i| used[i] = true);
-    assert_eq!(
-        report.loose_vertices,
-        used.iter().filter(|u| !**u).count(),
-        "{name}"
-    );
+    prepared.mesh.faces.iter().flatten().for_each(|&i| used[i] = true);
+    assert_eq!(report.loose_vertices, used.iter().filter(|u| !**u).count(), "{name}");
 }
 
 #[test]
@@ -144,21 +98,13 @@ fn counts_match_the_files_own() {
             _ => continue,
         };
         let raw = read(&path).unwrap_or_else(|e| panic!("{e}"));
-        assert_eq!(
-            (raw.positions.len(), raw.polygons.len()),
-            expected,
-            "{name}"
-        );
+        assert_eq!((raw.positions.len(), raw.polygons.len()), expected, "{name}");
     }
 }
 
 /// `v` and `f` lines.
 fn obj_counts(text: &str) -> (usize, usize) {
-    let count = |keyword: &str| {
-        text.lines()
-            .filter(|l| l.split_whitespace().next() == Some(keyword))
-            .count()
-    };
+    let count = |keyword: &str| text.lines().filter(|l| l.split_whitespace().next() == Some(keyword)).count();
     (count("v"), count("f"))
 }
 
@@ -170,10 +116,7 @@ fn off_counts(text: &str) -> (usize, usize) {
         .flat_map(str::split_whitespace)
         .skip_while(|t| t.ends_with("OFF"))
         .map(|t| t.parse::<usize>().expect("OFF count"));
-    (
-        numbers.next().expect("vertex count"),
-        numbers.next().expect("face count"),
-    )
+    (numbers.next().expect("vertex count"), numbers.next().expect("face count"))
 }
 
 #[test]
@@ -186,11 +129,7 @@ fn cubes_in_every_format_are_eight_vertices_and_twelve_triangles() {
         "hard/cube-shuffled.off",
     ] {
         let prepared = load(&data().join(file)).unwrap();
-        assert_eq!(
-            (prepared.mesh.vertices.len(), prepared.mesh.faces.len()),
-            (8, 12),
-            "{file}"
-        );
+        assert_eq!((prepared.mesh.vertices.len(), prepared.mesh.faces.len()), (8, 12), "{file}");
         assert_eq!(prepared.report.loose_vertices, 0, "{file}");
     }
     // The ASCII and binary PLY cubes have the same vertices in the same order.
@@ -208,12 +147,9 @@ fn utf16_box_equals_the_utf8_box() {
 
 #[test]
 fn points_and_lines_give_loose_vertices_only() {
-    for (file, vertices) in [
-        ("bad/point_cloud.obj", 3),
-        ("bad/testpoints.obj", 8),
-        ("bad/testline.obj", 8),
-        ("bad/points.ply", 4),
-    ] {
+    for (file, vertices) in
+        [("bad/point_cloud.obj", 3), ("bad/testpoints.obj", 8), ("bad/testline.obj", 8), ("bad/points.ply", 4)]
+    {
         let prepared = load(&data().join(file)).unwrap();
         assert!(prepared.mesh.faces.is_empty(), "{file}");
         assert_eq!(prepared.report.loose_vertices, vertices, "{file}");
@@ -224,10 +160,7 @@ fn points_and_lines_give_loose_vertices_only() {
 fn stl_files() {
     // One triangle, then an empty solid.
     let prepared = load(&data().join("bad/triangle_with_empty_solid.stl")).unwrap();
-    assert_eq!(
-        (prepared.mesh.vertices.len(), prepared.mesh.faces.len()),
-        (3, 1)
-    );
+    assert_eq!((prepared.mesh.vertices.len(), prepared.mesh.faces.len()), (3, 1));
     // `solid<TAB>name`: ASCII (stl_io would misread it as binary).
     let sphere = read(&data().join("bad/sphereWithHole.stl")).unwrap();
     assert_eq!(sphere.polygons.len(), 285);
@@ -251,16 +184,8 @@ fn binary_and_ascii_encodings_give_the_same_mesh() {
     // ASCII STL is read in double precision: the same numbers once rounded to f32.
     let from_ascii = read_bytes(ascii.as_bytes(), Format::Stl).unwrap();
     assert!(from_ascii.polygons == binary.polygons);
-    let as_f32 = |mesh: &RawMesh| {
-        mesh.positions
-            .iter()
-            .map(|p| p.map(|c| c as f32))
-            .collect::<Vec<_>>()
-    };
-    assert!(
-        as_f32(&from_ascii) == as_f32(&binary),
-        "ASCII and binary STL positions differ"
-    );
+    let as_f32 = |mesh: &RawMesh| mesh.positions.iter().map(|p| p.map(|c| c as f32)).collect::<Vec<_>>();
+    assert!(as_f32(&from_ascii) == as_f32(&binary), "ASCII and binary STL positions differ");
 
     // bunny.off rewritten as ASCII, little- and big-endian PLY (float32 vertices).
     let bunny = read(&data().join("clean/bunny.off")).unwrap();
@@ -294,14 +219,8 @@ fn binary_and_ascii_encodings_give_the_same_mesh() {
     }
     let from_ascii = read_bytes(&ascii, Format::Ply).unwrap();
     // Compared with assert! rather than assert_eq!: a failure would print thousands of vertices.
-    assert!(
-        read_bytes(&little, Format::Ply).unwrap() == from_ascii,
-        "little-endian PLY differs from ASCII"
-    );
-    assert!(
-        read_bytes(&big, Format::Ply).unwrap() == from_ascii,
-        "big-endian PLY differs from ASCII"
-    );
+    assert!(read_bytes(&little, Format::Ply).unwrap() == from_ascii, "little-endian PLY differs from ASCII");
+    assert!(read_bytes(&big, Format::Ply).unwrap() == from_ascii, "big-endian PLY differs from ASCII");
     assert!(from_ascii.polygons == bunny.polygons);
     // And the prepared meshes agree with the OFF file's up to the f32 rounding.
     let (off, ply) = (prepare(&bunny).unwrap(), prepare(&from_ascii).unwrap());
@@ -322,10 +241,7 @@ fn concave_polygon_is_triangulated_over_exactly_its_area() {
     // Newell's normal: twice the polygon's vector area.
     let mut normal = [0.0; 3];
     for (k, &i) in polygon.iter().enumerate() {
-        let (p, q) = (
-            v[prepared.vertex_map[i]],
-            v[prepared.vertex_map[polygon[(k + 1) % polygon.len()]]],
-        );
+        let (p, q) = (v[prepared.vertex_map[i]], v[prepared.vertex_map[polygon[(k + 1) % polygon.len()]]]);
         normal = add(normal, cross(p, q));
     }
     let polygon_area = norm(normal) / 2.0;
@@ -333,16 +249,10 @@ fn concave_polygon_is_triangulated_over_exactly_its_area() {
     let mut total = 0.0;
     for &[a, b, c] in &prepared.mesh.faces {
         let along = dot(cross(sub(v[b], v[a]), sub(v[c], v[a])), unit) / 2.0;
-        assert!(
-            along > 0.0,
-            "triangle {a} {b} {c} is turned against the polygon"
-        );
+        assert!(along > 0.0, "triangle {a} {b} {c} is turned against the polygon");
         total += along;
     }
-    assert!(
-        (total - polygon_area).abs() < 1e-12 * polygon_area,
-        "{total} vs {polygon_area}"
-    );
+    assert!((total - polygon_area).abs() < 1e-12 * polygon_area, "{total} vs {polygon_area}");
 }
 
 #[test]
@@ -365,18 +275,12 @@ fn gltf_node_transforms_are_applied() {
     for (got, want) in gltf.positions.iter().zip(expected) {
         assert!(norm(sub(*got, want)) < 1e-6, "{got:?} vs {want:?}");
     }
-    assert_eq!(
-        gltf.polygons,
-        vec![vec![0, 1, 2], vec![0, 2, 3], vec![4, 5, 6], vec![4, 6, 7]]
-    );
+    assert_eq!(gltf.polygons, vec![vec![0, 1, 2], vec![0, 2, 3], vec![4, 5, 6], vec![4, 6, 7]]);
     // From bytes, the GLB reads the same; the .gltf cannot find its external buffer.
     let bytes = std::fs::read(data().join("gltf/two_nodes.glb")).unwrap();
     assert_eq!(read_bytes(&bytes, Format::Glb).unwrap(), glb);
     let text = std::fs::read(data().join("gltf/two_nodes.gltf")).unwrap();
-    assert!(read_bytes(&text, Format::Gltf)
-        .unwrap_err()
-        .to_string()
-        .contains("two_nodes.bin"));
+    assert!(read_bytes(&text, Format::Gltf).unwrap_err().to_string().contains("two_nodes.bin"));
 }
 
 #[test]
@@ -395,10 +299,7 @@ fn ftetwild_medit_files_read_and_round_trip() {
         // The counts on the line after each section keyword.
         let lines: Vec<&str> = text.lines().collect();
         let count = |keyword: &str| {
-            let at = lines
-                .iter()
-                .position(|l| l.trim() == keyword)
-                .expect(keyword);
+            let at = lines.iter().position(|l| l.trim() == keyword).expect(keyword);
             lines[at + 1].trim().parse::<usize>().unwrap()
         };
         let mesh = read_medit(path).unwrap();
@@ -410,17 +311,11 @@ fn ftetwild_medit_files_read_and_round_trip() {
         );
     }
     let mesh = read_medit(&files[0]).unwrap();
-    let copy = std::env::temp_dir().join(format!(
-        "metahandles-round-trip-{}.mesh",
-        std::process::id()
-    ));
+    let copy = std::env::temp_dir().join(format!("metahandles-round-trip-{}.mesh", std::process::id()));
     write_medit(&copy, &mesh).unwrap();
     let again = read_medit(&copy);
     std::fs::remove_file(&copy).unwrap();
-    assert!(
-        again.unwrap() == mesh,
-        "write_medit then read_medit changed the mesh"
-    );
+    assert!(again.unwrap() == mesh, "write_medit then read_medit changed the mesh");
 }
 
 fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
@@ -436,11 +331,7 @@ fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
 }
 
 fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 }
 
 fn norm(a: [f64; 3]) -> f64 {

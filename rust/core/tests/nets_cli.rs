@@ -86,7 +86,12 @@ fn handles_and_fit_write_their_arrays() {
     let raw = mesh::read(&mesh_path).unwrap();
     assert_eq!(v.dim(), (raw.positions.len(), 3));
     // a small deformation of the file's own vertices, in the file's units
-    let moved = v.rows().into_iter().zip(&raw.positions).map(|(r, p)| (0..3).map(|d| (r[d] - p[d]).abs()).fold(0.0, f64::max)).fold(0.0, f64::max);
+    let moved = v
+        .rows()
+        .into_iter()
+        .zip(&raw.positions)
+        .map(|(r, p)| (0..3).map(|d| (r[d] - p[d]).abs()).fold(0.0, f64::max))
+        .fold(0.0, f64::max);
     let size = raw.positions.iter().flat_map(|p| p.iter()).fold(0.0f64, |m, x| m.max(x.abs()));
     assert!(moved.is_finite() && moved < size, "moved {moved}, size {size}");
 }
@@ -102,7 +107,17 @@ fn a_missing_or_bad_model_is_a_clear_error() {
     let msg = String::from_utf8_lossy(&r.stderr);
     assert!(msg.contains("addon/models/chair.safetensors") && msg.contains("--model"), "{msg}");
     // a mesh file given as a model
-    let r = cli(&["handles".as_ref(), mesh_path.as_os_str(), "--model".as_ref(), mesh_path.as_os_str(), "-o".as_ref(), out.as_os_str()], &dir);
+    let r = cli(
+        &[
+            "handles".as_ref(),
+            mesh_path.as_os_str(),
+            "--model".as_ref(),
+            mesh_path.as_os_str(),
+            "-o".as_ref(),
+            out.as_os_str(),
+        ],
+        &dir,
+    );
     assert!(!r.status.success());
     assert!(String::from_utf8_lossy(&r.stderr).contains("not a usable metahandles model"));
 }
@@ -114,10 +129,23 @@ fn model_names_its_handles_and_refuses_a_wrong_count() {
     let model = small_model(&dir);
     let r = cli(&["model".as_ref(), model.as_os_str(), "--handle-names".as_ref(), "a,b".as_ref()], &dir);
     assert!(!r.status.success());
-    assert!(String::from_utf8_lossy(&r.stderr).contains("2 names for 4 handles"), "{}", String::from_utf8_lossy(&r.stderr));
-    let r = cli(&["model".as_ref(), model.as_os_str(), "--handle-names".as_ref(), "legs longer, back taller,unused,seat".as_ref()], &dir);
+    assert!(
+        String::from_utf8_lossy(&r.stderr).contains("2 names for 4 handles"),
+        "{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    let r = cli(
+        &[
+            "model".as_ref(),
+            model.as_os_str(),
+            "--handle-names".as_ref(),
+            "legs longer, back taller,unused,seat".as_ref(),
+        ],
+        &dir,
+    );
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-    let names: Vec<String> = serde_json::from_str(&Model::load(&model).unwrap().metadata.extra["handle_names"]).unwrap();
+    let names: Vec<String> =
+        serde_json::from_str(&Model::load(&model).unwrap().metadata.extra["handle_names"]).unwrap();
     assert_eq!(names, ["legs longer", "back taller", "unused", "seat"]);
     assert!(String::from_utf8_lossy(&r.stdout).contains("category: test"));
 }

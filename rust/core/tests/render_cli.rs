@@ -48,7 +48,14 @@ fn preview_writes_a_sheet_of_meshes_by_azimuths() {
 #[test]
 fn bench_render_reports_each_mesh() {
     let m = mesh("clean/decimated-knight.off");
-    let r = cli(&["bench-render".as_ref(), m.as_os_str(), "--runs".as_ref(), "2".as_ref(), "--subdivide".as_ref(), "1".as_ref()]);
+    let r = cli(&[
+        "bench-render".as_ref(),
+        m.as_os_str(),
+        "--runs".as_ref(),
+        "2".as_ref(),
+        "--subdivide".as_ref(),
+        "1".as_ref(),
+    ]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     let text = String::from_utf8_lossy(&r.stdout);
     let row = text.lines().find(|l| l.starts_with("decimated-knight.off")).expect("a row for the mesh");

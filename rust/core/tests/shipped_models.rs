@@ -11,7 +11,11 @@ use std::process::Command;
 
 fn models() -> Vec<PathBuf> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../addon/models");
-    let mut found: Vec<PathBuf> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|e| e == "safetensors")).collect();
+    let mut found: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "safetensors"))
+        .collect();
     found.sort();
     found
 }
@@ -25,10 +29,23 @@ fn shipped_models_are_trained_scored_and_named() {
         let model = Model::load(path).unwrap();
         let m = &model.metadata;
         assert_eq!(&m.category, stem);
-        assert!(m.training_command.starts_with("metahandles train ") && m.training_command.contains(&format!("--category {stem}")), "{}", m.training_command);
-        assert!(m.training_data.contains(&format!("sh3d-{stem}")) && m.training_data.contains(&format!("synth-{stem}")), "{}", m.training_data);
+        assert!(
+            m.training_command.starts_with("metahandles train ")
+                && m.training_command.contains(&format!("--category {stem}")),
+            "{}",
+            m.training_command
+        );
+        assert!(
+            m.training_data.contains(&format!("sh3d-{stem}")) && m.training_data.contains(&format!("synth-{stem}")),
+            "{}",
+            m.training_data
+        );
         let config: serde_json::Value = serde_json::from_str(&m.extra["training_config"]).unwrap();
-        assert_eq!(m.extra["training_iterations"], config["iterations"].to_string(), "{stem} is trained to its preset's end");
+        assert_eq!(
+            m.extra["training_iterations"],
+            config["iterations"].to_string(),
+            "{stem} is trained to its preset's end"
+        );
 
         let metrics: serde_json::Value = serde_json::from_str(&m.metrics).unwrap();
         let td = &metrics["target_driven"];
@@ -50,15 +67,29 @@ fn shipped_models_give_every_named_handle_a_range_around_the_rest_shape() {
         let shapes = dir.join(name);
         let manifest = synth::import(kind, 3, 99, &shapes, "tests/shipped_models.rs").unwrap();
         let path = models().into_iter().find(|p| p.file_stem().is_some_and(|s| s == name)).unwrap();
-        let names: Vec<String> = serde_json::from_str(&Model::load(&path).unwrap().metadata.extra["handle_names"]).unwrap();
+        let names: Vec<String> =
+            serde_json::from_str(&Model::load(&path).unwrap().metadata.extra["handle_names"]).unwrap();
         for entry in &manifest.shapes {
             let out = dir.join(format!("{}.npz", entry.name));
-            let r = Command::new(env!("CARGO_BIN_EXE_metahandles")).arg("handles").arg(shapes.join(&entry.mesh)).arg("--model").arg(&path).arg("-o").arg(&out).output().unwrap();
+            let r = Command::new(env!("CARGO_BIN_EXE_metahandles"))
+                .arg("handles")
+                .arg(shapes.join(&entry.mesh))
+                .arg("--model")
+                .arg(&path)
+                .arg("-o")
+                .arg(&out)
+                .output()
+                .unwrap();
             assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-            let ranges: Array2<f64> = NpzReader::new(std::fs::File::open(&out).unwrap()).unwrap().by_name("ranges").unwrap();
+            let ranges: Array2<f64> =
+                NpzReader::new(std::fs::File::open(&out).unwrap()).unwrap().by_name("ranges").unwrap();
             for (row, handle) in ranges.rows().into_iter().zip(&names) {
                 if handle != "unused" {
-                    assert!(row[0] < 0.0 && row[1] > 0.0 && row[1] - row[0] > 0.02, "{name} {}: {handle} has range {row}", entry.name);
+                    assert!(
+                        row[0] < 0.0 && row[1] > 0.0 && row[1] - row[0] > 0.02,
+                        "{name} {}: {handle} has range {row}",
+                        entry.name
+                    );
                 }
             }
         }

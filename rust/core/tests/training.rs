@@ -5,8 +5,8 @@ use metahandles::data::{preprocess, Dataset, Settings, Shape, Split};
 use metahandles::eval::distance::{chamfer, Cloud};
 use metahandles::nets::{GeneratorConfig, Model, ModelMetadata, ShapeInput};
 use metahandles::synth::{self, Kind};
-use metahandles::train::trainer::{LOG_FILE, MODEL_FILE};
 use metahandles::train::losses::LossWeights;
+use metahandles::train::trainer::{LOG_FILE, MODEL_FILE};
 use metahandles::train::{log, TrainConfig, Trainer};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -32,14 +32,7 @@ fn chairs() -> &'static [Shape] {
 }
 
 fn small_config(iterations: usize) -> TrainConfig {
-    TrainConfig {
-        batch: 4,
-        points: 256,
-        iterations,
-        epoch_iterations: 1000,
-        checkpoint_every: 3,
-        ..TrainConfig::cpu()
-    }
+    TrainConfig { batch: 4, points: 256, iterations, epoch_iterations: 1000, checkpoint_every: 3, ..TrainConfig::cpu() }
 }
 
 fn run_dir(name: &str) -> PathBuf {
@@ -74,12 +67,14 @@ fn a_short_run_lowers_the_target_driven_fitting_error() {
     // the authors' loss set: the cpu preset's decorrelation term keeps the ranges narrow for the
     // first hundreds of iterations (mean width about 0.05 against 0.18 after 150 on the chair
     // data), so 60 iterations with it show no drop; it pays off by the preset's end
-    let config = TrainConfig { iterations: 60, checkpoint_every: 60, weights: LossWeights::default(), ..small_config(60) };
+    let config =
+        TrainConfig { iterations: 60, checkpoint_every: 60, weights: LossWeights::default(), ..small_config(60) };
     let g = GeneratorConfig { control_points: config.control_points, handles: config.handles };
     let untrained = Model::init(g, config.seed, ModelMetadata::default()).unwrap();
     let before = mean_fit_error(&untrained, shapes);
     let dir = run_dir("run-short");
-    let mut trainer = Trainer::open(config, shapes, ModelMetadata { category: "chair".into(), ..Default::default() }, &dir).unwrap();
+    let mut trainer =
+        Trainer::open(config, shapes, ModelMetadata { category: "chair".into(), ..Default::default() }, &dir).unwrap();
     trainer.run(&mut |_| {}).unwrap();
     let trained = Model::load(&dir.join(MODEL_FILE)).unwrap();
     let after = mean_fit_error(&trained, shapes);
@@ -89,7 +84,20 @@ fn a_short_run_lowers_the_target_driven_fitting_error() {
     assert!(after < 0.97 * before, "training did not lower the fitting error: {before} -> {after}");
     let records = log::read(&dir.join(LOG_FILE)).unwrap();
     assert_eq!(records.len(), 60);
-    for key in ["fit", "symmetry", "laplacian", "normal", "adversarial", "svd", "sparsity", "orthogonality", "covariance", "decorrelation", "d_loss", "total"] {
+    for key in [
+        "fit",
+        "symmetry",
+        "laplacian",
+        "normal",
+        "adversarial",
+        "svd",
+        "sparsity",
+        "orthogonality",
+        "covariance",
+        "decorrelation",
+        "d_loss",
+        "total",
+    ] {
         assert!(records.iter().all(|r| r.losses[key].is_finite()), "{key} missing or not finite");
     }
 }
@@ -136,7 +144,10 @@ fn a_checkpoint_refuses_another_config_and_bad_data_is_refused() {
     let err = Trainer::open(TrainConfig { batch: 2, ..small_config(2) }, shapes, meta.clone(), &dir).err().unwrap();
     assert!(err.to_string().contains("another config"), "{err}");
 
-    let err = Trainer::open(TrainConfig { points: 100_000, ..small_config(1) }, shapes, meta.clone(), &run_dir("run-points")).err().unwrap();
+    let err =
+        Trainer::open(TrainConfig { points: 100_000, ..small_config(1) }, shapes, meta.clone(), &run_dir("run-points"))
+            .err()
+            .unwrap();
     assert!(err.to_string().contains("cached surface samples"), "{err}");
     let err = Trainer::open(small_config(1), &shapes[..1], meta, &run_dir("run-one")).err().unwrap();
     assert!(err.to_string().contains("at least 2 shapes"), "{err}");
@@ -159,12 +170,41 @@ fn train_then_eval_through_the_cli_is_deterministic_and_records_metrics() {
     assert!(held_out >= 2, "the split holds out {held_out} of 12");
     let run = run_dir("run-cli");
     let (data_s, run_s) = (data.to_str().unwrap(), run.to_str().unwrap());
-    cli(&["train", "--data", data_s, "-o", run_s, "--category", "chair", "--iterations", "2", "--batch", "2", "--points", "128"]);
+    cli(&[
+        "train",
+        "--data",
+        data_s,
+        "-o",
+        run_s,
+        "--category",
+        "chair",
+        "--iterations",
+        "2",
+        "--batch",
+        "2",
+        "--points",
+        "128",
+    ]);
     let model = run.join(MODEL_FILE);
     let model_s = model.to_str().unwrap();
 
     let eval = |out: &Path, record: bool| {
-        let mut args = vec!["eval", model_s, "--data", data_s, "-o", out.to_str().unwrap(), "--pairs", "6", "--variants", "2", "--sources", "3", "--sheets", "2"];
+        let mut args = vec![
+            "eval",
+            model_s,
+            "--data",
+            data_s,
+            "-o",
+            out.to_str().unwrap(),
+            "--pairs",
+            "6",
+            "--variants",
+            "2",
+            "--sources",
+            "3",
+            "--sheets",
+            "2",
+        ];
         if record {
             args.push("--record");
         }
@@ -173,7 +213,11 @@ fn train_then_eval_through_the_cli_is_deterministic_and_records_metrics() {
     };
     let (first, second) = (run_dir("eval-first"), run_dir("eval-second"));
     let report = eval(&first, false);
-    assert_eq!(report.replace(first.to_str().unwrap(), ""), eval(&second, true).replace(second.to_str().unwrap(), ""), "same model, data and seed, same report");
+    assert_eq!(
+        report.replace(first.to_str().unwrap(), ""),
+        eval(&second, true).replace(second.to_str().unwrap(), ""),
+        "same model, data and seed, same report"
+    );
 
     let json: serde_json::Value = serde_json::from_str(&report).unwrap();
     assert_eq!(json["test_shapes"], held_out);
@@ -185,7 +229,11 @@ fn train_then_eval_through_the_cli_is_deterministic_and_records_metrics() {
     assert!(td["cd_undeformed_x100"].as_f64().unwrap() > 0.0, "distinct chairs are apart");
     let markdown = std::fs::read_to_string(first.join("report.md")).unwrap();
     assert!(markdown.contains("6.28"), "the paper's chair CD is the comparison column:\n{markdown}");
-    let sheets: Vec<_> = std::fs::read_dir(&first).unwrap().filter_map(|e| e.ok()).filter(|e| e.file_name().to_string_lossy().starts_with("sheet-")).collect();
+    let sheets: Vec<_> = std::fs::read_dir(&first)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().starts_with("sheet-"))
+        .collect();
     assert_eq!(sheets.len(), 2);
     let recorded = Model::load(&model).unwrap().metadata.metrics;
     assert_eq!(serde_json::from_str::<serde_json::Value>(&recorded).unwrap()["target_driven"], *td);

@@ -196,7 +196,8 @@ fn lattice_bridges_a_part_that_got_no_control_point() {
 fn a_flat_mesh_gets_lattice_weights() {
     // one planar quad grid: every nearest lattice corner would lie on one grid plane
     let n = 6;
-    let vertices: Vec<[f64; 3]> = (0..n * n).map(|i| [(i % n) as f64 / 5.0 - 0.5, (i / n) as f64 / 5.0 - 0.5, 0.0]).collect();
+    let vertices: Vec<[f64; 3]> =
+        (0..n * n).map(|i| [(i % n) as f64 / 5.0 - 0.5, (i / n) as f64 / 5.0 - 0.5, 0.0]).collect();
     let mut faces = Vec::new();
     for y in 0..n - 1 {
         for x in 0..n - 1 {
@@ -215,7 +216,8 @@ fn bad_meshes_give_weights_or_clear_errors() {
     for path in meshes_in("meshes/bad") {
         let name = path.display().to_string();
         let Ok(prepared) = mesh::load(&path) else { continue };
-        match compute_weights(&prepared.mesh, &WeightOptions { control_points: ControlPoints::Count(4), ..lattice(16) }) {
+        match compute_weights(&prepared.mesh, &WeightOptions { control_points: ControlPoints::Count(4), ..lattice(16) })
+        {
             Ok(w) => check_lattice_promises(&name, &prepared.mesh, &w),
             Err(e) => assert!(!e.to_string().is_empty(), "{name}"),
         }
@@ -230,7 +232,8 @@ fn arguments_are_checked() {
     assert!(matches!(compute_weights(&m, &lattice(1)), Err(Error::InvalidArgument(_))));
     let twice = WeightOptions { control_points: ControlPoints::Vertices(vec![1, 2, 3, 1]), ..WeightOptions::default() };
     assert!(compute_weights(&m, &twice).is_err());
-    let out_of_range = WeightOptions { control_points: ControlPoints::Vertices(vec![1, 2, 3, 1 << 40]), ..WeightOptions::default() };
+    let out_of_range =
+        WeightOptions { control_points: ControlPoints::Vertices(vec![1, 2, 3, 1 << 40]), ..WeightOptions::default() };
     assert!(matches!(compute_weights(&m, &out_of_range), Err(Error::InvalidArgument(_))));
     let nan = Mesh { vertices: vec![[f64::NAN, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], faces: vec![[0, 1, 2]] };
     assert!(matches!(compute_weights(&nan, &WeightOptions::default()), Err(Error::InvalidMesh(_))));

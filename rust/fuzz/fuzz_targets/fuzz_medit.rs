@@ -12,9 +12,6 @@ fuzz_target!(|data: &[u8]| {
             .iter()
             .flat_map(|&[a, b, c, d]| [vec![a, b, c], vec![a, c, d], vec![a, d, b], vec![b, d, c]])
             .collect();
-        let _ = prepare(&RawMesh {
-            positions: tets.vertices,
-            polygons,
-        });
+        let _ = prepare(&RawMesh { positions: tets.vertices, polygons });
     }
 });

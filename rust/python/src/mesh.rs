@@ -25,7 +25,11 @@ fn load_mesh<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyDict>
 /// Prepare a mesh given as arrays: positions (n, 3) and triangles (f, 3) or polygons (a list of
 /// index lists).
 #[pyfunction]
-fn prepare_mesh<'py>(py: Python<'py>, positions: Points<'py>, faces: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
+fn prepare_mesh<'py>(
+    py: Python<'py>,
+    positions: Points<'py>,
+    faces: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyDict>> {
     let positions = points("positions", &positions)?;
     let polygons: Vec<Vec<usize>> = match faces.extract::<IndexRows<'py>>() {
         Ok(a) if a.as_array().ncols() == 3 => index_rows::<3>("faces", &a)?.into_iter().map(|f| f.to_vec()).collect(),
@@ -57,7 +61,10 @@ fn prepared_dict<'py>(py: Python<'py>, p: &PreparedMesh) -> PyResult<Bound<'py, 
 
 /// Read a MEDIT .mesh tet mesh (fTetWild's output): (vertices (n, 3), tets (m, 4)).
 #[pyfunction]
-fn read_tet_mesh<'py>(py: Python<'py>, path: PathBuf) -> PyResult<(Bound<'py, numpy::PyArray2<f64>>, Bound<'py, numpy::PyArray2<i64>>)> {
+fn read_tet_mesh<'py>(
+    py: Python<'py>,
+    path: PathBuf,
+) -> PyResult<(Bound<'py, numpy::PyArray2<f64>>, Bound<'py, numpy::PyArray2<i64>>)> {
     let t = py.detach(|| mesh::read_medit(&path)).map_err(to_py)?;
     Ok((points_array(py, &t.vertices), rows_array(py, &t.tets)))
 }

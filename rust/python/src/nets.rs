@@ -40,7 +40,11 @@ struct Shape {
 
 impl Shape {
     fn new(p: &Points<'_>, w: &Weights<'_>, c: &Points<'_>) -> PyResult<Shape> {
-        Ok(Shape { points: points("points", p)?, weights: w.as_array().to_owned(), controls: points("control_positions", c)? })
+        Ok(Shape {
+            points: points("points", p)?,
+            weights: w.as_array().to_owned(),
+            controls: points("control_positions", c)?,
+        })
     }
 
     fn input(&self) -> ShapeInput<'_> {
@@ -74,7 +78,13 @@ impl Model {
 
     /// Meta-handles (m, c, 3) and ranges (m, 2: L, R) of a shape: surface points (p, 3), their
     /// weights (p, c), control positions (c, 3), in the normalized frame.
-    fn predict_handles<'py>(&self, py: Python<'py>, points: Points<'py>, point_weights: Weights<'py>, control_positions: Points<'py>) -> PyResult<Bound<'py, PyDict>> {
+    fn predict_handles<'py>(
+        &self,
+        py: Python<'py>,
+        points: Points<'py>,
+        point_weights: Weights<'py>,
+        control_positions: Points<'py>,
+    ) -> PyResult<Bound<'py, PyDict>> {
         let s = Shape::new(&points, &point_weights, &control_positions)?;
         let h = py.detach(|| self.inner.predict_handles(s.input())).map_err(to_py)?;
         handles_dict(py, h)
@@ -82,7 +92,14 @@ impl Model {
 
     /// Coefficients fitting the source shape to the target's surface points (q, 3), with the
     /// source's handles, ranges, deformed control points and deformed surface points.
-    fn fit<'py>(&self, py: Python<'py>, points: Points<'py>, point_weights: Weights<'py>, control_positions: Points<'py>, target_points: Points<'py>) -> PyResult<Bound<'py, PyDict>> {
+    fn fit<'py>(
+        &self,
+        py: Python<'py>,
+        points: Points<'py>,
+        point_weights: Weights<'py>,
+        control_positions: Points<'py>,
+        target_points: Points<'py>,
+    ) -> PyResult<Bound<'py, PyDict>> {
         let s = Shape::new(&points, &point_weights, &control_positions)?;
         let t = crate::convert::points("target_points", &target_points)?;
         let f: FitResult = py.detach(|| self.inner.fit(s.input(), &t)).map_err(to_py)?;

@@ -23,7 +23,12 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 
 /// `count` control points by farthest point sampling over the mesh's edge graph.
 #[pyfunction]
-fn control_points<'py>(py: Python<'py>, vertices: Points<'py>, faces: IndexRows<'py>, count: usize) -> PyResult<Bound<'py, numpy::PyArray1<i64>>> {
+fn control_points<'py>(
+    py: Python<'py>,
+    vertices: Points<'py>,
+    faces: IndexRows<'py>,
+    count: usize,
+) -> PyResult<Bound<'py, numpy::PyArray1<i64>>> {
     let (v, f) = (points("vertices", &vertices)?, index_rows::<3>("faces", &faces)?);
     check_faces(&f, v.len())?;
     let c = py.detach(|| sampling::farthest_point_sampling(&v, &f, count)).map_err(to_py)?;
@@ -33,7 +38,12 @@ fn control_points<'py>(py: Python<'py>, vertices: Points<'py>, faces: IndexRows<
 /// libigl's `biharmonic_coordinates(V, T, S, k=2)` for point handles: elements are tets (m, 4)
 /// or triangles (m, 3); returns W (n, len(handles)).
 #[pyfunction]
-fn biharmonic_coordinates<'py>(py: Python<'py>, vertices: Points<'py>, elements: IndexRows<'py>, handles: Indices<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+fn biharmonic_coordinates<'py>(
+    py: Python<'py>,
+    vertices: Points<'py>,
+    elements: IndexRows<'py>,
+    handles: Indices<'py>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let v = points("vertices", &vertices)?;
     let h = indices("handles", &handles)?;
     let w = match elements.as_array().ncols() {
@@ -45,7 +55,9 @@ fn biharmonic_coordinates<'py>(py: Python<'py>, vertices: Points<'py>, elements:
             let t = index_rows::<3>("elements", &elements)?;
             py.detach(|| bihar(&v, Elements::Triangles(&t), &h))
         }
-        k => return Err(PyValueError::new_err(format!("elements must have 4 (tets) or 3 (triangles) columns, got {k}"))),
+        k => {
+            return Err(PyValueError::new_err(format!("elements must have 4 (tets) or 3 (triangles) columns, got {k}")))
+        }
     }
     .map_err(to_py)?;
     Ok(w.into_pyarray(py))
@@ -54,7 +66,13 @@ fn biharmonic_coordinates<'py>(py: Python<'py>, vertices: Points<'py>, elements:
 /// `count` points uniformly by area on the surface: (points (p, 3), face (p,), barycentric (p, 3)).
 #[pyfunction]
 #[pyo3(signature = (vertices, faces, count, seed=0))]
-fn sample_surface<'py>(py: Python<'py>, vertices: Points<'py>, faces: IndexRows<'py>, count: usize, seed: u64) -> PyResult<Bound<'py, PyDict>> {
+fn sample_surface<'py>(
+    py: Python<'py>,
+    vertices: Points<'py>,
+    faces: IndexRows<'py>,
+    count: usize,
+    seed: u64,
+) -> PyResult<Bound<'py, PyDict>> {
     let (v, f) = (points("vertices", &vertices)?, index_rows::<3>("faces", &faces)?);
     check_faces(&f, v.len())?;
     let s = py.detach(|| sampling::sample_surface(&v, &f, count, seed)).map_err(to_py)?;
@@ -82,7 +100,8 @@ fn compute_weights<'py>(
     tet_vertices: Option<Points<'py>>,
     tets: Option<IndexRows<'py>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let mesh = Mesh { vertices: crate::convert::points("vertices", &vertices)?, faces: index_rows::<3>("faces", &faces)? };
+    let mesh =
+        Mesh { vertices: crate::convert::points("vertices", &vertices)?, faces: index_rows::<3>("faces", &faces)? };
     check_faces(&mesh.faces, mesh.vertices.len())?;
     let control = match control_points {
         Some(c) => ControlPoints::Vertices(indices("control_points", &c)?),

@@ -29,11 +29,7 @@ use ndarray::Array2;
 /// piece of the mesh (elements joined through shared facets) must hold enough affinely
 /// independent handles to determine its weights; otherwise this returns an error naming the
 /// piece instead of solving a singular system.
-pub fn biharmonic_coordinates(
-    vertices: &[[f64; 3]],
-    elements: Elements<'_>,
-    handles: &[usize],
-) -> Result<Array2<f64>> {
+pub fn biharmonic_coordinates(vertices: &[[f64; 3]], elements: Elements<'_>, handles: &[usize]) -> Result<Array2<f64>> {
     check_inputs(vertices, elements, handles)?;
     let op = operator::CrOperator::new(vertices, elements)?;
     wellposed::check(vertices, elements, &op, handles)?;
@@ -52,11 +48,7 @@ fn check_inputs(vertices: &[[f64; 3]], elements: Elements<'_>, handles: &[usize]
     for &v in elements.flat_indices() {
         match used.get_mut(v) {
             Some(u) => *u = true,
-            None => {
-                return Err(Error::InvalidMesh(format!(
-                    "element index {v} is out of range ({n} vertices)"
-                )))
-            }
+            None => return Err(Error::InvalidMesh(format!("element index {v} is out of range ({n} vertices)"))),
         }
     }
     if let Some(v) = used.iter().position(|u| !u) {

@@ -22,7 +22,14 @@ pub fn nested_dissection(points: &[Vec3], adjacency: &Adjacency) -> Vec<usize> {
     order
 }
 
-fn dissect(points: &[Vec3], adj: &Adjacency, nodes: &mut [usize], side: &mut [u32], label: &mut u32, order: &mut Vec<usize>) {
+fn dissect(
+    points: &[Vec3],
+    adj: &Adjacency,
+    nodes: &mut [usize],
+    side: &mut [u32],
+    label: &mut u32,
+    order: &mut Vec<usize>,
+) {
     if nodes.len() <= LEAF {
         order.extend_from_slice(nodes);
         return;

@@ -136,7 +136,8 @@ impl Symmetric {
     /// that every entry of A updates a contiguous run of values.
     fn subtract_product(&self, r: &mut Mat<f64>, x: &Mat<f64>) {
         let width = x.ncols().div_ceil(rayon::current_num_threads().max(1)).max(1);
-        let blocks: Vec<(usize, usize)> = (0..x.ncols()).step_by(width).map(|j| (j, width.min(x.ncols() - j))).collect();
+        let blocks: Vec<(usize, usize)> =
+            (0..x.ncols()).step_by(width).map(|j| (j, width.min(x.ncols() - j))).collect();
         let products: Vec<Vec<f64>> = blocks
             .par_iter()
             .map(|&(first, k)| {
@@ -185,7 +186,12 @@ fn negated(rows: usize, columns: &[Vec<(usize, f64)>]) -> Mat<f64> {
 }
 
 /// Solves A X = rhs in place; `original_rhs` gives rhs again should the solution need refining.
-fn factor_and_solve(a: &Symmetric, positions: &[Vec3], rhs: &mut Mat<f64>, original_rhs: impl Fn() -> Mat<f64>) -> Result<()> {
+fn factor_and_solve(
+    a: &Symmetric,
+    positions: &[Vec3],
+    rhs: &mut Mat<f64>,
+    original_rhs: impl Fn() -> Mat<f64>,
+) -> Result<()> {
     let n = a.n;
     let not_positive = |detail: String| {
         Error::Solve(format!(
@@ -198,7 +204,8 @@ fn factor_and_solve(a: &Symmetric, positions: &[Vec3], rhs: &mut Mat<f64>, origi
     // fill on fTetWild/TetGen output): the symbolic step is cheap, so try both (one per thread)
     // and keep the sparser factor.
     let symbolic_with = |ordering: SymmetricOrdering<'_, usize>| {
-        factorize_symbolic_cholesky(lower.symbolic(), Side::Lower, ordering, Default::default()).map_err(|e| not_positive(format!("{e:?}")))
+        factorize_symbolic_cholesky(lower.symbolic(), Side::Lower, ordering, Default::default())
+            .map_err(|e| not_positive(format!("{e:?}")))
     };
     let (nested, minimum_degree) = rayon::join(
         || {
@@ -218,7 +225,15 @@ fn factor_and_solve(a: &Symmetric, positions: &[Vec3], rhs: &mut Mat<f64>, origi
     let mut l_values = vec![0.0; factor.len_val()];
     let mut mem = MemBuffer::new(factor.factorize_numeric_llt_scratch::<f64>(par, Default::default()));
     let llt = factor
-        .factorize_numeric_llt(&mut l_values, lower, Side::Lower, LltRegularization::default(), par, MemStack::new(&mut mem), Default::default())
+        .factorize_numeric_llt(
+            &mut l_values,
+            lower,
+            Side::Lower,
+            LltRegularization::default(),
+            par,
+            MemStack::new(&mut mem),
+            Default::default(),
+        )
         .map_err(|e| not_positive(format!("{e:?}")))?;
     drop(mem);
     solve_split(&factor, llt, rhs.as_mut());

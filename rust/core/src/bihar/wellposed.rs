@@ -84,9 +84,8 @@ pub fn check(vertices: &[[f64; 3]], elements: Elements<'_>, op: &CrOperator, han
 
 /// The vertices of each piece (a vertex shared by two pieces belongs to both).
 fn vertices_by_piece(elements: Elements<'_>, comps: &Components) -> Vec<Vec<usize>> {
-    let mut pairs: Vec<(usize, usize)> = (0..elements.len())
-        .flat_map(|t| elements.element(t).iter().map(move |&v| (comps.element[t], v)))
-        .collect();
+    let mut pairs: Vec<(usize, usize)> =
+        (0..elements.len()).flat_map(|t| elements.element(t).iter().map(move |&v| (comps.element[t], v))).collect();
     pairs.sort_unstable();
     pairs.dedup();
     let mut out = vec![Vec::new(); comps.count];
@@ -96,7 +95,14 @@ fn vertices_by_piece(elements: Elements<'_>, comps: &Components) -> Vec<Vec<usiz
     out
 }
 
-fn underdetermined(vertices: &[[f64; 3]], elements: Elements<'_>, comps: &Components, c: usize, pts: &[[f64; 3]], needed: usize) -> Error {
+fn underdetermined(
+    vertices: &[[f64; 3]],
+    elements: Elements<'_>,
+    comps: &Components,
+    c: usize,
+    pts: &[[f64; 3]],
+    needed: usize,
+) -> Error {
     let verts = &vertices_by_piece(elements, comps)[c];
     let centre = centroid(verts.iter().map(|&v| vertices[v]));
     Error::Solve(format!(

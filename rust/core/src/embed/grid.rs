@@ -105,7 +105,11 @@ impl Grid {
         // local coordinates in the unreflected cell, clamped for points just outside
         let u: [f64; 3] = std::array::from_fn(|k| {
             let t = (g[k] - c[k] as f64).clamp(0.0, 1.0);
-            if flip >> k & 1 == 1 { 1.0 - t } else { t }
+            if flip >> k & 1 == 1 {
+                1.0 - t
+            } else {
+                t
+            }
         });
         // the Kuhn tet that holds u walks the axes in decreasing order of u
         let mut order = [0usize, 1, 2];

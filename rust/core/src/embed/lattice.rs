@@ -41,7 +41,12 @@ pub struct Lattice {
 }
 
 impl Lattice {
-    pub fn build(vertices: &[Vec3], faces: &[[usize; 3]], control_vertices: &[usize], resolution: usize) -> Result<Lattice> {
+    pub fn build(
+        vertices: &[Vec3],
+        faces: &[[usize; 3]],
+        control_vertices: &[usize],
+        resolution: usize,
+    ) -> Result<Lattice> {
         if !(2..=MAX_RESOLUTION).contains(&resolution) {
             return Err(Error::InvalidArgument(format!(
                 "lattice resolution {resolution} is out of range: use 2 to {MAX_RESOLUTION} (default {DEFAULT_RESOLUTION})"
@@ -150,10 +155,14 @@ impl Snapping {
         let mut choice = Vec::with_capacity(control_vertices.len());
         for (j, &v) in control_vertices.iter().enumerate() {
             let x = *vertices.get(v).ok_or_else(|| {
-                Error::InvalidArgument(format!("control point {j} is vertex {v}, out of range ({} vertices)", vertices.len()))
+                Error::InvalidArgument(format!(
+                    "control point {j} is vertex {v}, out of range ({} vertices)",
+                    vertices.len()
+                ))
             })?;
             let mut corners = grid.cell_corners(grid.cell_of(x));
-            corners.sort_by(|a, b| distance(grid.point_position(*a), x).total_cmp(&distance(grid.point_position(*b), x)));
+            corners
+                .sort_by(|a, b| distance(grid.point_position(*a), x).total_cmp(&distance(grid.point_position(*b), x)));
             let free = corners.into_iter().find(|p| !taken.contains(p)).ok_or_else(|| {
                 Error::InvalidArgument(format!(
                     "control point {j} (vertex {v}) is too close to other control points for lattice \
@@ -172,7 +181,8 @@ impl Snapping {
     /// span 3-D (a flat piece, such as a single plane, puts every nearest corner on one grid
     /// plane). Returns whether they do.
     fn lift(&mut self, grid: &Grid, members: &[usize]) -> bool {
-        let positions = |s: &Snapping| -> Vec<Vec3> { members.iter().map(|&j| grid.point_position(s.choice[j])).collect() };
+        let positions =
+            |s: &Snapping| -> Vec<Vec3> { members.iter().map(|&j| grid.point_position(s.choice[j])).collect() };
         let mut rank = affine_rank(&positions(self));
         for &j in members {
             for k in 0..8 {
@@ -213,7 +223,9 @@ fn join_underdetermined_pieces(grid: &Grid, keep: &mut [bool], snapping: &mut Sn
                 members[piece].push(j);
             }
         }
-        let spans = |m: &[usize], s: &Snapping| affine_rank(&m.iter().map(|&j| grid.point_position(s.choice[j])).collect::<Vec<_>>()) == 3;
+        let spans = |m: &[usize], s: &Snapping| {
+            affine_rank(&m.iter().map(|&j| grid.point_position(s.choice[j])).collect::<Vec<_>>()) == 3
+        };
         let Some(piece) = (0..count).find(|&i| !spans(&members[i], snapping)) else {
             return Ok(bridges);
         };

@@ -10,4 +10,3 @@ pub mod grid;
 pub mod lattice;
 pub mod tet;
 mod voxelize;
-

@@ -70,7 +70,10 @@ pub fn tet_weights(
         .iter()
         .map(|&v| {
             tet_vertex_of.get(v).copied().ok_or_else(|| {
-                Error::InvalidArgument(format!("control point vertex {v} is out of range ({} vertices)", vertices.len()))
+                Error::InvalidArgument(format!(
+                    "control point vertex {v} is out of range ({} vertices)",
+                    vertices.len()
+                ))
             })
         })
         .collect::<Result<_>>()?;

@@ -18,7 +18,8 @@ impl Cloud {
         if points.is_empty() || !points.iter().flatten().all(|x| x.is_finite()) {
             return Err(Error::InvalidArgument("a point cloud needs at least one point, all finite".into()));
         }
-        let tree = ImmutableKdTree::new_from_slice(points).map_err(|e| Error::InvalidArgument(format!("cannot index a point cloud: {e:?}")))?;
+        let tree = ImmutableKdTree::new_from_slice(points)
+            .map_err(|e| Error::InvalidArgument(format!("cannot index a point cloud: {e:?}")))?;
         Ok(Cloud { points: points.to_vec(), tree })
     }
 
@@ -28,7 +29,8 @@ impl Cloud {
 
     /// mean over `from` of the squared distance to the nearest point of this cloud.
     fn mean_nearest_squared(&self, from: &[Vec3]) -> f64 {
-        let sum: f64 = from.iter().map(|p| self.tree.query(p).nearest_one::<SquaredEuclidean<f64>>().execute().distance).sum();
+        let sum: f64 =
+            from.iter().map(|p| self.tree.query(p).nearest_one::<SquaredEuclidean<f64>>().execute().distance).sum();
         sum / from.len() as f64
     }
 }
@@ -51,14 +53,16 @@ pub fn coverage(generated: &[Cloud], reference: &[Cloud]) -> Result<Coverage> {
         return Err(Error::InvalidArgument("coverage needs generated and reference shapes".into()));
     }
     // distances[g][r]
-    let distances: Vec<Vec<f64>> = generated.par_iter().map(|g| reference.iter().map(|r| chamfer(g, r)).collect()).collect();
+    let distances: Vec<Vec<f64>> =
+        generated.par_iter().map(|g| reference.iter().map(|r| chamfer(g, r)).collect()).collect();
     let argmin = |row: &[f64]| row.iter().enumerate().min_by(|a, b| a.1.total_cmp(b.1)).map(|(i, _)| i).unwrap_or(0);
     let mut covered = vec![false; reference.len()];
     for row in &distances {
         covered[argmin(row)] = true;
     }
-    let mmd = (0..reference.len()).map(|r| distances.iter().map(|row| row[r]).fold(f64::INFINITY, f64::min)).sum::<f64>()
-        / reference.len() as f64;
+    let mmd =
+        (0..reference.len()).map(|r| distances.iter().map(|row| row[r]).fold(f64::INFINITY, f64::min)).sum::<f64>()
+            / reference.len() as f64;
     Ok(Coverage { coverage: covered.iter().filter(|&&c| c).count() as f64 / reference.len() as f64, mmd })
 }
 

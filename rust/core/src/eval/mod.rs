@@ -40,7 +40,14 @@ pub struct EvalOptions {
 
 impl Default for EvalOptions {
     fn default() -> Self {
-        EvalOptions { pairs: 100, generation_sources: 50, variants: 20, generation_points: 1024, motion_shapes: 16, seed: 0 }
+        EvalOptions {
+            pairs: 100,
+            generation_sources: 50,
+            variants: 20,
+            generation_points: 1024,
+            motion_shapes: 16,
+            seed: 0,
+        }
     }
 }
 
@@ -106,7 +113,14 @@ fn input(s: &Shape) -> ShapeInput<'_> {
 }
 
 /// Evaluates `model` with `train` shapes as sources of variants and `test` shapes held out.
-pub fn evaluate(model: &Model, name: &str, train: &[Shape], test: &[Shape], opts: &EvalOptions, progress: &mut dyn FnMut(&str, usize, usize)) -> Result<EvalReport> {
+pub fn evaluate(
+    model: &Model,
+    name: &str,
+    train: &[Shape],
+    test: &[Shape],
+    opts: &EvalOptions,
+    progress: &mut dyn FnMut(&str, usize, usize),
+) -> Result<EvalReport> {
     if test.len() < 2 || train.is_empty() {
         return Err(Error::InvalidArgument(format!(
             "evaluation needs at least 2 held-out shapes and 1 training shape (got {} and {})",
@@ -147,7 +161,12 @@ pub fn evaluate(model: &Model, name: &str, train: &[Shape], test: &[Shape], opts
         fits.push((s, t, fit.coefficients));
     }
     let n = pairs.len() as f64;
-    let target_driven = TargetDriven { pairs: pairs.len(), cd_x100: 100.0 * cd / n, cd_undeformed_x100: 100.0 * cd0 / n, cotlap_x10: 10.0 * lap / n };
+    let target_driven = TargetDriven {
+        pairs: pairs.len(),
+        cd_x100: 100.0 * cd / n,
+        cd_undeformed_x100: 100.0 * cd0 / n,
+        cotlap_x10: 10.0 * lap / n,
+    };
     let disentanglement = disentanglement(&handles_of_pairs, &coefficients, &device)?;
     let parameters = params::match_parameters(test, &fits);
 
@@ -166,7 +185,16 @@ pub fn evaluate(model: &Model, name: &str, train: &[Shape], test: &[Shape], opts
     let spread: Vec<&Shape> = (0..count).map(|i| &test[i * test.len() / count]).collect();
     progress("handle motions", 0, 1);
     let motions = motion::handle_motions(model, &spread)?;
-    Ok(EvalReport { model: name.to_string(), test_shapes: test.len(), target_driven, generation, disentanglement, parameters, range_widths: widths, motions })
+    Ok(EvalReport {
+        model: name.to_string(),
+        test_shapes: test.len(),
+        target_driven,
+        generation,
+        disentanglement,
+        parameters,
+        range_widths: widths,
+        motions,
+    })
 }
 
 /// The authors' cot-Laplacian term between a source mesh and its deformation.
@@ -207,11 +235,20 @@ fn mean_cross_correlation(coefficients: &[Array1<f64>]) -> f64 {
 }
 
 /// A random variant within the ranges: a = rho L + (1 - rho) R, points P + W_pc sum_j a_j M_j.
-pub fn variant_points(shape: &Shape, handles: &Array3<f64>, ranges: &ndarray::Array2<f64>, rng: &mut ChaCha8Rng) -> Result<Vec<Vec3>> {
-    let a: Array1<f64> = ranges.rows().into_iter().map(|r| {
-        let rho: f64 = rng.random();
-        rho * r[0] + (1.0 - rho) * r[1]
-    }).collect();
+pub fn variant_points(
+    shape: &Shape,
+    handles: &Array3<f64>,
+    ranges: &ndarray::Array2<f64>,
+    rng: &mut ChaCha8Rng,
+) -> Result<Vec<Vec3>> {
+    let a: Array1<f64> = ranges
+        .rows()
+        .into_iter()
+        .map(|r| {
+            let rho: f64 = rng.random();
+            rho * r[0] + (1.0 - rho) * r[1]
+        })
+        .collect();
     let offsets = control_offsets(handles, &a)?;
     deform(&shape.points, shape.point_weights.view(), &offsets)
 }
@@ -221,7 +258,13 @@ fn subsample(points: &[Vec3], count: usize) -> Vec<Vec3> {
     points.iter().step_by(step).take(count.max(1)).copied().collect()
 }
 
-fn generation(sources: &[Source<'_>], test: &[Shape], opts: &EvalOptions, rng: &mut ChaCha8Rng, progress: &mut dyn FnMut(&str, usize, usize)) -> Result<Generation> {
+fn generation(
+    sources: &[Source<'_>],
+    test: &[Shape],
+    opts: &EvalOptions,
+    rng: &mut ChaCha8Rng,
+    progress: &mut dyn FnMut(&str, usize, usize),
+) -> Result<Generation> {
     let p = opts.generation_points;
     let reference = test.iter().map(|s| Cloud::new(&subsample(&s.points, p))).collect::<Result<Vec<_>>>()?;
     let mut generated = Vec::with_capacity(sources.len() * opts.variants);

@@ -42,7 +42,13 @@ impl HandleMotion {
         }
         let [x, y, z] = self.centroid;
         let mut place: Vec<&str> = Vec::new();
-        place.push(if z > 0.25 { "top" } else if z < -0.25 { "bottom" } else { "middle" });
+        place.push(if z > 0.25 {
+            "top"
+        } else if z < -0.25 {
+            "bottom"
+        } else {
+            "middle"
+        });
         if y < -0.2 {
             place.push("front");
         } else if y > 0.2 {
@@ -71,13 +77,18 @@ pub fn handle_motions(model: &Model, shapes: &[&Shape]) -> Result<Vec<HandleMoti
     let m = model.metadata.handles;
     let mut per_shape: Vec<Vec<HandleMotion>> = vec![Vec::with_capacity(shapes.len()); m];
     for shape in shapes {
-        let input = ShapeInput { points: &shape.points, point_weights: shape.point_weights.view(), control_positions: &shape.control_positions };
+        let input = ShapeInput {
+            points: &shape.points,
+            point_weights: shape.point_weights.view(),
+            control_positions: &shape.control_positions,
+        };
         let h = model.predict_handles(input)?;
         for (j, motions) in per_shape.iter_mut().enumerate() {
             let mut coefficients = Array1::zeros(m);
             coefficients[j] = h.ranges[[j, 1]];
             let moved = deform(&shape.vertices, shape.weights.view(), &control_offsets(&h.handles, &coefficients)?)?;
-            let displacement: Vec<Vec3> = moved.iter().zip(&shape.vertices).map(|(a, b)| std::array::from_fn(|d| a[d] - b[d])).collect();
+            let displacement: Vec<Vec3> =
+                moved.iter().zip(&shape.vertices).map(|(a, b)| std::array::from_fn(|d| a[d] - b[d])).collect();
             motions.push(motion(j, &shape.vertices, &displacement));
         }
     }
@@ -94,16 +105,32 @@ pub fn motion(handle: usize, vertices: &[Vec3], displacement: &[Vec3]) -> Handle
     let total: f64 = moves.iter().sum();
     let max_move = moves.iter().cloned().fold(0.0, f64::max);
     if total <= 0.0 || vertices.is_empty() {
-        return HandleMotion { handle, centroid: [0.0; 3], centroid_spread: 0.0, axis_share: [0.0; 3], shift: 0.0, stretch: 0.0, moved_fraction: 0.0, max_move };
+        return HandleMotion {
+            handle,
+            centroid: [0.0; 3],
+            centroid_spread: 0.0,
+            axis_share: [0.0; 3],
+            shift: 0.0,
+            stretch: 0.0,
+            moved_fraction: 0.0,
+            max_move,
+        };
     }
-    let centroid: Vec3 = std::array::from_fn(|a| vertices.iter().zip(&moves).map(|(v, w)| v[a] * w).sum::<f64>() / total);
+    let centroid: Vec3 =
+        std::array::from_fn(|a| vertices.iter().zip(&moves).map(|(v, w)| v[a] * w).sum::<f64>() / total);
     let abs_along: Vec3 = std::array::from_fn(|a| displacement.iter().map(|d| d[a].abs()).sum());
     let abs_total: f64 = abs_along.iter().sum();
     let axis_share: Vec3 = std::array::from_fn(|a| abs_along[a] / abs_total);
     let a = main_axis(axis_share);
     let shift = displacement.iter().map(|d| d[a]).sum::<f64>() / abs_along[a];
     // positions and moves along the main axis, of the moved vertices only
-    let moved: Vec<(f64, f64)> = vertices.iter().zip(displacement).zip(&moves).filter(|(_, &w)| w > 0.25 * max_move).map(|((v, d), _)| (v[a], d[a])).collect();
+    let moved: Vec<(f64, f64)> = vertices
+        .iter()
+        .zip(displacement)
+        .zip(&moves)
+        .filter(|(_, &w)| w > 0.25 * max_move)
+        .map(|((v, d), _)| (v[a], d[a]))
+        .collect();
     let positions: Vec<f64> = moved.iter().map(|p| p.0).collect();
     let along: Vec<f64> = moved.iter().map(|p| p.1).collect();
     let stretch = super::params::pearson(&positions, &along).unwrap_or(0.0);
@@ -166,7 +193,9 @@ mod tests {
     #[test]
     fn the_average_reports_how_far_the_shapes_disagree() {
         let v = grid();
-        let up = |z0: f64| -> Vec<Vec3> { v.iter().map(|p| if (p[2] - z0).abs() < 0.1 { [0.0, 0.0, 0.1] } else { [0.0; 3] }).collect() };
+        let up = |z0: f64| -> Vec<Vec3> {
+            v.iter().map(|p| if (p[2] - z0).abs() < 0.1 { [0.0, 0.0, 0.1] } else { [0.0; 3] }).collect()
+        };
         let same = average(0, &[motion(0, &v, &up(1.0)), motion(0, &v, &up(1.0))]);
         assert!(same.centroid_spread < 1e-12);
         let apart = average(0, &[motion(0, &v, &up(1.0)), motion(0, &v, &up(-1.0))]);

@@ -22,7 +22,12 @@ pub struct ParamMatch {
 pub fn match_parameters(shapes: &[Shape], fits: &[(usize, usize, Array1<f64>)]) -> Vec<ParamMatch> {
     let Some((_, _, first)) = fits.first() else { return Vec::new() };
     let m = first.len();
-    let names: Vec<String> = shapes.iter().flat_map(|s| s.params.keys().cloned()).collect::<std::collections::BTreeSet<_>>().into_iter().collect();
+    let names: Vec<String> = shapes
+        .iter()
+        .flat_map(|s| s.params.keys().cloned())
+        .collect::<std::collections::BTreeSet<_>>()
+        .into_iter()
+        .collect();
     let mut out = Vec::new();
     for name in names {
         let rows: Vec<(f64, &Array1<f64>)> = fits
@@ -41,7 +46,13 @@ pub fn match_parameters(shapes: &[Shape], fits: &[(usize, usize, Array1<f64>)]) 
             .collect();
         scored.sort_by(|x, y| y.1.abs().total_cmp(&x.1.abs()));
         if let Some(&(handle, correlation)) = scored.first() {
-            out.push(ParamMatch { parameter: name, handle, correlation, second: scored.get(1).map_or(0.0, |s| s.1.abs()), pairs: rows.len() });
+            out.push(ParamMatch {
+                parameter: name,
+                handle,
+                correlation,
+                second: scored.get(1).map_or(0.0, |s| s.1.abs()),
+                pairs: rows.len(),
+            });
         }
     }
     out

@@ -28,13 +28,25 @@ pub fn markdown(r: &EvalReport) -> String {
     let _ = writeln!(s, "### {} ({} held-out shapes)\n", r.model, r.test_shapes);
     let _ = writeln!(s, "| metric | model | undeformed | paper (chair) |");
     let _ = writeln!(s, "|---|---|---|---|");
-    let _ = writeln!(s, "| target-driven CD x100 ({} pairs) | {:.3} | {:.3} | {} |", t.pairs, t.cd_x100, t.cd_undeformed_x100, paper("cd_x100"));
+    let _ = writeln!(
+        s,
+        "| target-driven CD x100 ({} pairs) | {:.3} | {:.3} | {} |",
+        t.pairs,
+        t.cd_x100,
+        t.cd_undeformed_x100,
+        paper("cd_x100")
+    );
     let _ = writeln!(s, "| CD ratio model / undeformed | {:.3} | 1 | |", t.cd_x100 / t.cd_undeformed_x100.max(1e-300));
     let _ = writeln!(s, "| CotLap x10 | {:.3} | 0 | {} |", t.cotlap_x10, paper("cotlap_x10"));
     let _ = writeln!(
         s,
         "| COV % ({} sources x {} variants vs {} shapes) | {:.1} | {:.1} | {} |",
-        g.sources, g.variants, g.references, g.cov, g.cov_undeformed, paper("cov")
+        g.sources,
+        g.variants,
+        g.references,
+        g.cov,
+        g.cov_undeformed,
+        paper("cov")
     );
     let _ = writeln!(s, "| MMD x100 | {:.3} | {:.3} | {} |", g.mmd_x100, g.mmd_undeformed_x100, paper("mmd_x100"));
     let _ = writeln!(s, "| sparsity (S1) | {:.3} | | {} |", d.sparsity, paper("sparsity"));
@@ -46,10 +58,17 @@ pub fn markdown(r: &EvalReport) -> String {
         let _ = writeln!(s, "\n| generative parameter | best handle | correlation | runner-up abs(r) | pairs |");
         let _ = writeln!(s, "|---|---|---|---|---|");
         for p in &r.parameters {
-            let _ = writeln!(s, "| {} | {} | {:.2} | {:.2} | {} |", p.parameter, p.handle, p.correlation, p.second, p.pairs);
+            let _ = writeln!(
+                s,
+                "| {} | {} | {:.2} | {:.2} | {} |",
+                p.parameter, p.handle, p.correlation, p.second, p.pairs
+            );
         }
     }
-    let _ = writeln!(s, "\nWhat each handle does at the R end of its range, over held-out shapes (x across, y front to back, z up):\n");
+    let _ = writeln!(
+        s,
+        "\nWhat each handle does at the R end of its range, over held-out shapes (x across, y front to back, z up):\n"
+    );
     let _ = writeln!(s, "| handle | range width | reads as | centroid x, y, z | spread | share x / y / z | shift | stretch | moved % | max move |");
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|");
     for (m, w) in r.motions.iter().zip(&r.range_widths) {

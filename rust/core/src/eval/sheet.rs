@@ -6,8 +6,8 @@
 use crate::data::Shape;
 use crate::nets::inference::{control_offsets, deform};
 use crate::nets::{Model, ShapeInput};
-use crate::render::{contact_sheet as grid, write_png, Colouring, Preview};
 use crate::render::preview::DEFAULT_COLOUR;
+use crate::render::{contact_sheet as grid, write_png, Colouring, Preview};
 use crate::Result;
 use ndarray::Array1;
 use std::path::Path;
@@ -23,7 +23,11 @@ pub fn handle_names(model: &Model) -> Option<Vec<String>> {
 }
 
 pub fn contact_sheet(model: &Model, shape: &Shape, path: &Path) -> Result<()> {
-    let input = ShapeInput { points: &shape.points, point_weights: shape.point_weights.view(), control_positions: &shape.control_positions };
+    let input = ShapeInput {
+        points: &shape.points,
+        point_weights: shape.point_weights.view(),
+        control_positions: &shape.control_positions,
+    };
     let h = model.predict_handles(input)?;
     let m = h.ranges.nrows();
     let preview = Preview { size: 200, ..Preview::default() };
@@ -39,7 +43,8 @@ pub fn contact_sheet(model: &Model, shape: &Shape, path: &Path) -> Result<()> {
         };
         // tint by the displacement at the end of the range that moves most
         let far = moved(if hi.abs() >= lo.abs() { hi } else { lo })?;
-        let shift: Vec<f64> = far.iter().zip(&shape.vertices).map(|(a, b)| crate::geometry::norm(crate::geometry::sub(*a, *b))).collect();
+        let shift: Vec<f64> =
+            far.iter().zip(&shape.vertices).map(|(a, b)| crate::geometry::norm(crate::geometry::sub(*a, *b))).collect();
         let colours: Vec<[f64; 3]> = shift
             .iter()
             .map(|s| {

@@ -19,10 +19,7 @@ pub enum Format {
 impl Format {
     /// The format named by the path's extension, case-insensitively.
     pub fn from_path(path: &Path) -> Result<Format> {
-        let extension = path
-            .extension()
-            .and_then(|e| e.to_str())
-            .map(str::to_ascii_lowercase);
+        let extension = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
         match extension.as_deref() {
             Some("obj") => Ok(Format::Obj),
             Some("off") => Ok(Format::Off),
@@ -34,9 +31,7 @@ impl Format {
                 "{} is a tetrahedral MEDIT mesh, not a surface mesh: read it with read_medit",
                 path.display()
             ))),
-            _ => Err(Error::UnknownFormat {
-                path: path.display().to_string(),
-            }),
+            _ => Err(Error::UnknownFormat { path: path.display().to_string() }),
         }
     }
 
@@ -63,10 +58,7 @@ pub fn read(path: &Path) -> Result<RawMesh> {
 
 /// Reads a surface mesh from memory (glTF buffers must then be embedded: GLB or data URIs).
 pub fn read_bytes(bytes: &[u8], format: Format) -> Result<RawMesh> {
-    parse(bytes, format, None).map_err(|message| Error::Parse {
-        path: format!("<{} data>", format.name()),
-        message,
-    })
+    parse(bytes, format, None).map_err(|message| Error::Parse { path: format!("<{} data>", format.name()), message })
 }
 
 fn parse(bytes: &[u8], format: Format, base: Option<&Path>) -> Result<RawMesh, String> {
@@ -85,43 +77,23 @@ mod tests {
 
     #[test]
     fn formats_by_extension() {
-        assert_eq!(
-            Format::from_path(Path::new("a/b.OBJ")).unwrap(),
-            Format::Obj
-        );
+        assert_eq!(Format::from_path(Path::new("a/b.OBJ")).unwrap(), Format::Obj);
         assert_eq!(Format::from_path(Path::new("b.Off")).unwrap(), Format::Off);
         assert_eq!(Format::from_path(Path::new("b.ply")).unwrap(), Format::Ply);
         assert_eq!(Format::from_path(Path::new("b.stl")).unwrap(), Format::Stl);
-        assert_eq!(
-            Format::from_path(Path::new("b.glTF")).unwrap(),
-            Format::Gltf
-        );
+        assert_eq!(Format::from_path(Path::new("b.glTF")).unwrap(), Format::Gltf);
         assert_eq!(Format::from_path(Path::new("b.GLB")).unwrap(), Format::Glb);
-        assert!(matches!(
-            Format::from_path(Path::new("b.fbx")),
-            Err(Error::UnknownFormat { .. })
-        ));
-        assert!(matches!(
-            Format::from_path(Path::new("noextension")),
-            Err(Error::UnknownFormat { .. })
-        ));
-        assert!(matches!(
-            Format::from_path(Path::new("t.mesh")),
-            Err(Error::InvalidArgument(_))
-        ));
+        assert!(matches!(Format::from_path(Path::new("b.fbx")), Err(Error::UnknownFormat { .. })));
+        assert!(matches!(Format::from_path(Path::new("noextension")), Err(Error::UnknownFormat { .. })));
+        assert!(matches!(Format::from_path(Path::new("t.mesh")), Err(Error::InvalidArgument(_))));
     }
 
     #[test]
     fn errors_name_their_source() {
         let error = read_bytes(b"v 1 2\n", Format::Obj).unwrap_err();
-        assert_eq!(
-            error.to_string(),
-            "<OBJ data>: line 1: a vertex needs 3 coordinates, this one has 2"
-        );
+        assert_eq!(error.to_string(), "<OBJ data>: line 1: a vertex needs 3 coordinates, this one has 2");
         let missing = read(Path::new("/nonexistent/teapot.obj")).unwrap_err();
         assert!(matches!(missing, Error::Io { .. }));
-        assert!(missing
-            .to_string()
-            .starts_with("cannot open /nonexistent/teapot.obj"));
+        assert!(missing.to_string().starts_with("cannot open /nonexistent/teapot.obj"));
     }
 }

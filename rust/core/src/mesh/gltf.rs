@@ -30,13 +30,8 @@ pub(crate) fn parse(bytes: &[u8], base: Option<&Path>) -> Result<RawMesh, String
             continue;
         };
         for primitive in node_mesh.primitives() {
-            primitive_into(&primitive, &world, &buffers, bytes.len(), &mut mesh).map_err(|e| {
-                format!(
-                    "mesh {} primitive {}: {e}",
-                    node_mesh.index(),
-                    primitive.index()
-                )
-            })?;
+            primitive_into(&primitive, &world, &buffers, bytes.len(), &mut mesh)
+                .map_err(|e| format!("mesh {} primitive {}: {e}", node_mesh.index(), primitive.index()))?;
         }
     }
     Ok(mesh)
@@ -59,11 +54,7 @@ fn document(bytes: &[u8]) -> Result<(Document, Option<Vec<u8>>), String> {
     let positions = json::validation::Checked::Valid(json::mesh::Semantic::Positions);
     for (m, mesh) in root.meshes.iter().enumerate() {
         for (p, primitive) in mesh.primitives.iter().enumerate() {
-            if primitive
-                .attributes
-                .get(&positions)
-                .is_some_and(|a| a.value() >= root.accessors.len())
-            {
+            if primitive.attributes.get(&positions).is_some_and(|a| a.value() >= root.accessors.len()) {
                 return Err(invalid(&format_args!(
                     "meshes[{m}].primitives[{p}].attributes[\"POSITION\"]: Index out of bounds"
                 )));
@@ -81,45 +72,28 @@ fn document(bytes: &[u8]) -> Result<(Document, Option<Vec<u8>>), String> {
     match problems.as_slice() {
         [] => {}
         [only] => return Err(invalid(only)),
-        [first, rest @ ..] => {
-            return Err(invalid(&format_args!(
-                "{first} (and {} more problems)",
-                rest.len()
-            )))
-        }
+        [first, rest @ ..] => return Err(invalid(&format_args!("{first} (and {} more problems)", rest.len()))),
     }
     Ok((Document::from_json_without_validation(root), blob))
 }
 
 /// The gltf crate subtracts the 12-byte header from the declared GLB length unchecked.
 fn check_glb_length(bytes: &[u8]) -> Result<(), String> {
-    let length = bytes
-        .get(8..12)
-        .and_then(|b| <[u8; 4]>::try_from(b).ok())
-        .map(u32::from_le_bytes);
+    let length = bytes.get(8..12).and_then(|b| <[u8; 4]>::try_from(b).ok()).map(u32::from_le_bytes);
     match length {
         Some(length) if length >= 12 => Ok(()),
-        Some(length) => Err(format!(
-            "the GLB header declares {length} bytes, less than the header itself"
-        )),
+        Some(length) => Err(format!("the GLB header declares {length} bytes, less than the header itself")),
         None => Err("the GLB file ends inside its 12-byte header (truncated file?)".into()),
     }
 }
 
-fn load_buffers(
-    document: &Document,
-    mut blob: Option<Vec<u8>>,
-    base: Option<&Path>,
-) -> Result<Vec<Vec<u8>>, String> {
+fn load_buffers(document: &Document, mut blob: Option<Vec<u8>>, base: Option<&Path>) -> Result<Vec<Vec<u8>>, String> {
     document
         .buffers()
         .map(|buffer| {
             let data = match buffer.source() {
                 Source::Bin => blob.take().ok_or_else(|| {
-                    format!(
-                        "buffer {} is the GLB binary chunk, which the file lacks",
-                        buffer.index()
-                    )
+                    format!("buffer {} is the GLB binary chunk, which the file lacks", buffer.index())
                 })?,
                 Source::Uri(uri) => read_uri(uri, base)?,
             };
@@ -139,25 +113,18 @@ fn load_buffers(
 fn read_uri(uri: &str, base: Option<&Path>) -> Result<Vec<u8>, String> {
     let shown: String = uri.chars().take(60).collect();
     if let Some(data) = uri.strip_prefix("data:") {
-        let (_, payload) = data
-            .split_once(";base64,")
-            .ok_or("only base64 data URIs are supported")?;
+        let (_, payload) = data.split_once(";base64,").ok_or("only base64 data URIs are supported")?;
         return base64::engine::general_purpose::STANDARD
             .decode(payload)
             .map_err(|e| format!("buffer data URI is not valid base64: {e}"));
     }
     if uri.contains(':') {
-        return Err(format!(
-            "buffer URI '{shown}' is neither a relative file nor a data URI"
-        ));
+        return Err(format!("buffer URI '{shown}' is neither a relative file nor a data URI"));
     }
     let base = base.ok_or_else(|| {
         format!("the buffer is the external file '{shown}', which cannot be found from bytes in memory: read the .gltf from its path")
     })?;
-    let path = base.join(
-        percent_decode(uri)
-            .ok_or_else(|| format!("buffer URI '{shown}' is not UTF-8 once decoded"))?,
-    );
+    let path = base.join(percent_decode(uri).ok_or_else(|| format!("buffer URI '{shown}' is not UTF-8 once decoded"))?);
     std::fs::read(&path).map_err(|e| format!("cannot read buffer file {}: {e}", path.display()))
 }
 
@@ -195,61 +162,33 @@ fn instances(document: &Document) -> Result<Vec<(Node<'_>, Matrix)>, String> {
         if let Some(count) = parents.get_mut(child.index()) {
             *count += 1;
             if *count > 1 {
-                return Err(format!(
-                    "node {} is the child of several nodes",
-                    child.index()
-                ));
+                return Err(format!("node {} is the child of several nodes", child.index()));
             }
         }
     }
     let roots: Vec<Node> = match document.default_scene() {
         Some(scene) => scene.nodes().collect(),
         None if document.scenes().len() > 0 => document.scenes().flat_map(|s| s.nodes()).collect(),
-        None => document
-            .nodes()
-            .filter(|n| parents.get(n.index()) == Some(&0))
-            .collect(),
+        None => document.nodes().filter(|n| parents.get(n.index()) == Some(&0)).collect(),
     };
-    let mut stack: Vec<(Node, Matrix, usize)> =
-        roots.into_iter().rev().map(|n| (n, IDENTITY, 0)).collect();
+    let mut stack: Vec<(Node, Matrix, usize)> = roots.into_iter().rev().map(|n| (n, IDENTITY, 0)).collect();
     let mut out = Vec::new();
     while let Some((node, parent, depth)) = stack.pop() {
         if depth > parents.len() {
-            return Err(format!(
-                "the node hierarchy has a cycle through node {}",
-                node.index()
-            ));
+            return Err(format!("the node hierarchy has a cycle through node {}", node.index()));
         }
-        let world = multiply(
-            &parent,
-            &node
-                .transform()
-                .matrix()
-                .map(|column| column.map(f64::from)),
-        );
+        let world = multiply(&parent, &node.transform().matrix().map(|column| column.map(f64::from)));
         let children: Vec<Node> = node.children().collect();
-        stack.extend(
-            children
-                .into_iter()
-                .rev()
-                .map(|child| (child, world, depth + 1)),
-        );
+        stack.extend(children.into_iter().rev().map(|child| (child, world, depth + 1)));
         out.push((node, world));
     }
     Ok(out)
 }
 
-const IDENTITY: Matrix = [
-    [1.0, 0.0, 0.0, 0.0],
-    [0.0, 1.0, 0.0, 0.0],
-    [0.0, 0.0, 1.0, 0.0],
-    [0.0, 0.0, 0.0, 1.0],
-];
+const IDENTITY: Matrix = [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]];
 
 fn multiply(a: &Matrix, b: &Matrix) -> Matrix {
-    std::array::from_fn(|column| {
-        std::array::from_fn(|row| (0..4).map(|k| a[k][row] * b[column][k]).sum())
-    })
+    std::array::from_fn(|column| std::array::from_fn(|row| (0..4).map(|k| a[k][row] * b[column][k]).sum()))
 }
 
 fn transform(m: &Matrix, p: [f64; 3]) -> [f64; 3] {
@@ -263,24 +202,14 @@ fn primitive_into(
     file_size: usize,
     mesh: &mut RawMesh,
 ) -> Result<(), String> {
-    let positions = primitive
-        .get(&Semantic::Positions)
-        .ok_or("it has no POSITION attribute")?;
+    let positions = primitive.get(&Semantic::Positions).ok_or("it has no POSITION attribute")?;
     if (positions.data_type(), positions.dimensions()) != (DataType::F32, Dimensions::Vec3) {
         return Err("POSITION must be float VEC3 (quantized positions are not supported)".into());
     }
     let first = mesh.positions.len();
     for bytes in elements::<12>(&positions, buffers, file_size)? {
-        let float = |at: usize| {
-            f64::from(f32::from_le_bytes([
-                bytes[at],
-                bytes[at + 1],
-                bytes[at + 2],
-                bytes[at + 3],
-            ]))
-        };
-        mesh.positions
-            .push(transform(world, [float(0), float(4), float(8)]));
+        let float = |at: usize| f64::from(f32::from_le_bytes([bytes[at], bytes[at + 1], bytes[at + 2], bytes[at + 3]]));
+        mesh.positions.push(transform(world, [float(0), float(4), float(8)]));
     }
     let count = mesh.positions.len() - first;
     let indices = match primitive.indices() {
@@ -290,24 +219,19 @@ fn primitive_into(
     let corners = |a: usize, b: usize, c: usize| vec![first + a, first + b, first + c];
     match primitive.mode() {
         Mode::Triangles => {
-            mesh.polygons
-                .extend(indices.chunks_exact(3).map(|t| corners(t[0], t[1], t[2])));
+            mesh.polygons.extend(indices.chunks_exact(3).map(|t| corners(t[0], t[1], t[2])));
         }
         // Every other strip triangle is flipped so all keep the strip's winding.
-        Mode::TriangleStrip => {
-            mesh.polygons
-                .extend(indices.windows(3).enumerate().map(|(i, t)| {
-                    if i % 2 == 0 {
-                        corners(t[0], t[1], t[2])
-                    } else {
-                        corners(t[0], t[2], t[1])
-                    }
-                }))
-        }
+        Mode::TriangleStrip => mesh.polygons.extend(indices.windows(3).enumerate().map(|(i, t)| {
+            if i % 2 == 0 {
+                corners(t[0], t[1], t[2])
+            } else {
+                corners(t[0], t[2], t[1])
+            }
+        })),
         Mode::TriangleFan => {
             if let Some((&hub, rim)) = indices.split_first() {
-                mesh.polygons
-                    .extend(rim.windows(2).map(|e| corners(e[0], e[1], hub)));
+                mesh.polygons.extend(rim.windows(2).map(|e| corners(e[0], e[1], hub)));
             }
         }
         Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip => {}
@@ -315,39 +239,23 @@ fn primitive_into(
     Ok(())
 }
 
-fn indices(
-    accessor: &Accessor,
-    buffers: &[Vec<u8>],
-    file_size: usize,
-    vertices: usize,
-) -> Result<Vec<usize>, String> {
+fn indices(accessor: &Accessor, buffers: &[Vec<u8>], file_size: usize, vertices: usize) -> Result<Vec<usize>, String> {
     if accessor.dimensions() != Dimensions::Scalar {
         return Err(format!("index accessor {} is not SCALAR", accessor.index()));
     }
     let indices: Vec<usize> = match accessor.data_type() {
-        DataType::U8 => elements::<1>(accessor, buffers, file_size)?
-            .into_iter()
-            .map(|[a]| usize::from(a))
-            .collect(),
+        DataType::U8 => elements::<1>(accessor, buffers, file_size)?.into_iter().map(|[a]| usize::from(a)).collect(),
         DataType::U16 => elements::<2>(accessor, buffers, file_size)?
             .into_iter()
             .map(|b| usize::from(u16::from_le_bytes(b)))
             .collect(),
-        DataType::U32 => elements::<4>(accessor, buffers, file_size)?
-            .into_iter()
-            .map(|b| u32::from_le_bytes(b) as usize)
-            .collect(),
-        _ => {
-            return Err(format!(
-                "index accessor {} is not of an unsigned integer type",
-                accessor.index()
-            ))
+        DataType::U32 => {
+            elements::<4>(accessor, buffers, file_size)?.into_iter().map(|b| u32::from_le_bytes(b) as usize).collect()
         }
+        _ => return Err(format!("index accessor {} is not of an unsigned integer type", accessor.index())),
     };
     match indices.iter().find(|&&i| i >= vertices) {
-        Some(bad) => Err(format!(
-            "vertex index {bad} is out of range (the primitive has {vertices} vertices)"
-        )),
+        Some(bad) => Err(format!("vertex index {bad} is out of range (the primitive has {vertices} vertices)")),
         None => Ok(indices),
     }
 }
@@ -364,89 +272,51 @@ fn elements<const N: usize>(
         Some(view) => {
             let stride = view.stride().unwrap_or(N);
             if stride < N {
-                return Err(format!(
-                    "accessor {name}: byte stride {stride} is smaller than its {N}-byte elements"
-                ));
+                return Err(format!("accessor {name}: byte stride {stride} is smaller than its {N}-byte elements"));
             }
-            strided::<N>(
-                view_bytes(&view, buffers)?,
-                accessor.offset(),
-                stride,
-                count,
-            )
-            .ok_or_else(|| {
-                format!(
-                    "accessor {name}: its {count} elements overrun buffer view {}",
-                    view.index()
-                )
-            })?
+            strided::<N>(view_bytes(&view, buffers)?, accessor.offset(), stride, count)
+                .ok_or_else(|| format!("accessor {name}: its {count} elements overrun buffer view {}", view.index()))?
         }
         // No buffer view means all zeros: bound the count, which nothing else does.
         None if count <= file_size => vec![[0; N]; count],
-        None => {
-            return Err(format!(
-                "accessor {name}: {count} elements without data is more than the file could hold"
-            ))
-        }
+        None => return Err(format!("accessor {name}: {count} elements without data is more than the file could hold")),
     };
     if let Some(sparse) = accessor.sparse() {
         let n = sparse.count();
         let at = sparse.indices();
         let at_bytes = view_bytes(&at.view(), buffers)?;
         let positions: Option<Vec<usize>> = match at.index_type() {
-            IndexType::U8 => strided::<1>(at_bytes, at.offset(), 1, n)
-                .map(|v| v.into_iter().map(|[a]| usize::from(a)).collect()),
-            IndexType::U16 => strided::<2>(at_bytes, at.offset(), 2, n).map(|v| {
-                v.into_iter()
-                    .map(|b| usize::from(u16::from_le_bytes(b)))
-                    .collect()
-            }),
-            IndexType::U32 => strided::<4>(at_bytes, at.offset(), 4, n).map(|v| {
-                v.into_iter()
-                    .map(|b| u32::from_le_bytes(b) as usize)
-                    .collect()
-            }),
+            IndexType::U8 => {
+                strided::<1>(at_bytes, at.offset(), 1, n).map(|v| v.into_iter().map(|[a]| usize::from(a)).collect())
+            }
+            IndexType::U16 => strided::<2>(at_bytes, at.offset(), 2, n)
+                .map(|v| v.into_iter().map(|b| usize::from(u16::from_le_bytes(b))).collect()),
+            IndexType::U32 => strided::<4>(at_bytes, at.offset(), 4, n)
+                .map(|v| v.into_iter().map(|b| u32::from_le_bytes(b) as usize).collect()),
         };
         let values = sparse.values();
         let values = strided::<N>(view_bytes(&values.view(), buffers)?, values.offset(), N, n);
         let (Some(positions), Some(values)) = (positions, values) else {
-            return Err(format!(
-                "accessor {name}: its {n} sparse elements overrun their buffer views"
-            ));
+            return Err(format!("accessor {name}: its {n} sparse elements overrun their buffer views"));
         };
         for (at, value) in positions.into_iter().zip(values) {
-            *out.get_mut(at).ok_or_else(|| {
-                format!("accessor {name}: sparse index {at} is past its {count} elements")
-            })? = value;
+            *out.get_mut(at)
+                .ok_or_else(|| format!("accessor {name}: sparse index {at} is past its {count} elements"))? = value;
         }
     }
     Ok(out)
 }
 
 fn view_bytes<'a>(view: &::gltf::buffer::View, buffers: &'a [Vec<u8>]) -> Result<&'a [u8], String> {
-    let buffer = buffers
-        .get(view.buffer().index())
-        .map(Vec::as_slice)
-        .unwrap_or_default();
+    let buffer = buffers.get(view.buffer().index()).map(Vec::as_slice).unwrap_or_default();
     view.offset()
         .checked_add(view.length())
         .and_then(|end| buffer.get(view.offset()..end))
-        .ok_or_else(|| {
-            format!(
-                "buffer view {} overruns buffer {}",
-                view.index(),
-                view.buffer().index()
-            )
-        })
+        .ok_or_else(|| format!("buffer view {} overruns buffer {}", view.index(), view.buffer().index()))
 }
 
 /// `count` elements of `N` bytes, `stride` bytes apart from `offset`; None if they overrun.
-fn strided<const N: usize>(
-    bytes: &[u8],
-    offset: usize,
-    stride: usize,
-    count: usize,
-) -> Option<Vec<[u8; N]>> {
+fn strided<const N: usize>(bytes: &[u8], offset: usize, stride: usize, count: usize) -> Option<Vec<[u8; N]>> {
     (0..count)
         .map(|i| {
             let start = i.checked_mul(stride)?.checked_add(offset)?;
@@ -462,11 +332,7 @@ mod tests {
     const TRIANGLE: [[f32; 3]; 3] = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
 
     fn floats(points: &[[f32; 3]]) -> Vec<u8> {
-        points
-            .iter()
-            .flatten()
-            .flat_map(|x| x.to_le_bytes())
-            .collect()
+        points.iter().flatten().flat_map(|x| x.to_le_bytes()).collect()
     }
 
     /// A glTF with one base64 buffer; `rest` holds the JSON members after "buffers".
@@ -484,21 +350,14 @@ mod tests {
         let mut buffer = floats(points);
         let position_bytes = buffer.len();
         let mut views = format!(r#"{{"buffer":0,"byteLength":{position_bytes}}}"#);
-        let mut accessors = format!(
-            r#"{{"bufferView":0,"componentType":5126,"count":{},"type":"VEC3"}}"#,
-            points.len()
-        );
+        let mut accessors =
+            format!(r#"{{"bufferView":0,"componentType":5126,"count":{},"type":"VEC3"}}"#, points.len());
         let mut index_member = String::new();
         if let Some(indices) = indices {
             buffer.extend(indices.iter().flat_map(|i| i.to_le_bytes()));
-            views += &format!(
-                r#",{{"buffer":0,"byteOffset":{position_bytes},"byteLength":{}}}"#,
-                2 * indices.len()
-            );
-            accessors += &format!(
-                r#",{{"bufferView":1,"componentType":5123,"count":{},"type":"SCALAR"}}"#,
-                indices.len()
-            );
+            views += &format!(r#",{{"buffer":0,"byteOffset":{position_bytes},"byteLength":{}}}"#, 2 * indices.len());
+            accessors +=
+                &format!(r#",{{"bufferView":1,"componentType":5123,"count":{},"type":"SCALAR"}}"#, indices.len());
             index_member = r#","indices":1"#.into();
         }
         gltf(
@@ -515,12 +374,7 @@ mod tests {
 
     #[test]
     fn triangles_with_and_without_indices() {
-        let quad = [
-            [0.0, 0.0, 0.0],
-            [1.0, 0.0, 0.0],
-            [1.0, 1.0, 0.0],
-            [0.0, 1.0, 0.0],
-        ];
+        let quad = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]];
         let indexed = read(&single(&quad, Some(&[0, 1, 2, 0, 2, 3]), 4));
         assert_eq!(indexed.positions.len(), 4);
         assert_eq!(indexed.polygons, vec![vec![0, 1, 2], vec![0, 2, 3]]);
@@ -531,23 +385,11 @@ mod tests {
 
     #[test]
     fn strips_fans_points_and_lines() {
-        let points = [
-            [0.0, 0.0, 0.0],
-            [1.0, 0.0, 0.0],
-            [0.0, 1.0, 0.0],
-            [1.0, 1.0, 0.0],
-            [0.0, 2.0, 0.0],
-        ];
+        let points = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 1.0, 0.0], [0.0, 2.0, 0.0]];
         // Strip: every other triangle flipped so all keep the first one's winding.
-        assert_eq!(
-            read(&single(&points, None, 5)).polygons,
-            vec![vec![0, 1, 2], vec![1, 3, 2], vec![2, 3, 4]]
-        );
+        assert_eq!(read(&single(&points, None, 5)).polygons, vec![vec![0, 1, 2], vec![1, 3, 2], vec![2, 3, 4]]);
         // Fan: (v_i+1, v_i+2, v_0).
-        assert_eq!(
-            read(&single(&points, None, 6)).polygons,
-            vec![vec![1, 2, 0], vec![2, 3, 0], vec![3, 4, 0]]
-        );
+        assert_eq!(read(&single(&points, None, 6)).polygons, vec![vec![1, 2, 0], vec![2, 3, 0], vec![3, 4, 0]]);
         for mode in [0, 1, 2, 3] {
             let mesh = read(&single(&points, None, mode));
             assert_eq!(mesh.positions.len(), 5, "mode {mode}");
@@ -620,10 +462,7 @@ mod tests {
                "nodes":[{"mesh":0}],"scenes":[{"nodes":[0]}]"#,
         );
         let mesh = read(&document);
-        assert_eq!(
-            mesh.positions,
-            vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 3.0, 0.0]]
-        );
+        assert_eq!(mesh.positions, vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 3.0, 0.0]]);
         assert_eq!(mesh.polygons, vec![vec![2, 1, 0]]);
     }
 
@@ -650,14 +489,9 @@ mod tests {
         // A GLB header declaring fewer bytes than itself (the gltf crate would underflow).
         let mut short = glb.clone();
         short[8..12].copy_from_slice(&4u32.to_le_bytes());
-        assert_eq!(
-            parse(&short, None).unwrap_err(),
-            "the GLB header declares 4 bytes, less than the header itself"
-        );
+        assert_eq!(parse(&short, None).unwrap_err(), "the GLB header declares 4 bytes, less than the header itself");
         assert!(parse(&glb[..8], None).unwrap_err().contains("truncated"));
-        assert!(parse(&glb[..40], None)
-            .unwrap_err()
-            .starts_with("not a valid glTF file"));
+        assert!(parse(&glb[..40], None).unwrap_err().starts_with("not a valid glTF file"));
     }
 
     #[test]
@@ -680,27 +514,15 @@ mod tests {
         let view = r#"{"buffer":0,"byteLength":36}"#;
         let positions = r#"{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3"}"#;
         assert_eq!(
-            with(
-                view,
-                r#"{"bufferView":0,"componentType":5126,"count":4,"type":"VEC3"}"#,
-                r#"{"mesh":0}"#
-            ),
+            with(view, r#"{"bufferView":0,"componentType":5126,"count":4,"type":"VEC3"}"#, r#"{"mesh":0}"#),
             "mesh 0 primitive 0: accessor 0: its 4 elements overrun buffer view 0"
         );
         assert_eq!(
-            with(
-                r#"{"buffer":0,"byteLength":36,"byteStride":4}"#,
-                positions,
-                r#"{"mesh":0}"#
-            ),
+            with(r#"{"buffer":0,"byteLength":36,"byteStride":4}"#, positions, r#"{"mesh":0}"#),
             "mesh 0 primitive 0: accessor 0: byte stride 4 is smaller than its 12-byte elements"
         );
         assert_eq!(
-            with(
-                r#"{"buffer":0,"byteOffset":8,"byteLength":36}"#,
-                positions,
-                r#"{"mesh":0}"#
-            ),
+            with(r#"{"buffer":0,"byteOffset":8,"byteLength":36}"#, positions, r#"{"mesh":0}"#),
             "mesh 0 primitive 0: buffer view 0 overruns buffer 0"
         );
         assert_eq!(
@@ -717,36 +539,21 @@ mod tests {
             "mesh 0 primitive 0: accessor 0: 1000000000 elements without data is more than the file could hold"
         );
         assert_eq!(
-            with(
-                view,
-                positions,
-                r#"{"mesh":0,"children":[1]},{"children":[0]}"#
-            ),
+            with(view, positions, r#"{"mesh":0,"children":[1]},{"children":[0]}"#),
             "the node hierarchy has a cycle through node 1"
         );
         assert_eq!(
-            with(
-                view,
-                positions,
-                r#"{"mesh":0,"children":[2]},{"children":[2]},{"mesh":0}"#
-            ),
+            with(view, positions, r#"{"mesh":0,"children":[2]},{"children":[2]},{"mesh":0}"#),
             "node 2 is the child of several nodes"
         );
-        let external =
-            br#"{"asset":{"version":"2.0"},"buffers":[{"byteLength":36,"uri":"my%20mesh.bin"}]}"#;
+        let external = br#"{"asset":{"version":"2.0"},"buffers":[{"byteLength":36,"uri":"my%20mesh.bin"}]}"#;
         assert!(error(external).contains("cannot be found from bytes in memory"));
         let missing = parse(external, Some(Path::new("/nonexistent"))).unwrap_err();
-        assert!(
-            missing.starts_with("cannot read buffer file /nonexistent/my mesh.bin"),
-            "{missing}"
-        );
+        assert!(missing.starts_with("cannot read buffer file /nonexistent/my mesh.bin"), "{missing}");
         let bad_base64 = br#"{"asset":{"version":"2.0"},"buffers":[{"byteLength":3,"uri":"data:application/octet-stream;base64,@@@@"}]}"#;
         assert!(error(bad_base64).starts_with("buffer data URI is not valid base64"));
         let short = br#"{"asset":{"version":"2.0"},"buffers":[{"byteLength":30,"uri":"data:application/octet-stream;base64,AAAA"}]}"#;
-        assert_eq!(
-            error(short),
-            "buffer 0 has 3 bytes, fewer than its declared 30 (truncated file?)"
-        );
+        assert_eq!(error(short), "buffer 0 has 3 bytes, fewer than its declared 30 (truncated file?)");
         let web = br#"{"asset":{"version":"2.0"},"buffers":[{"byteLength":3,"uri":"https://example.com/a.bin"}]}"#;
         assert!(error(web).contains("neither a relative file nor a data URI"));
     }

@@ -20,21 +20,13 @@ pub fn read_medit(path: &Path) -> Result<TetMesh> {
 }
 
 pub fn read_medit_bytes(bytes: &[u8]) -> Result<TetMesh> {
-    parse(bytes).map_err(|message| Error::Parse {
-        path: "<MEDIT data>".into(),
-        message,
-    })
+    parse(bytes).map_err(|message| Error::Parse { path: "<MEDIT data>".into(), message })
 }
 
 /// Writes an ASCII MEDIT file. Coordinates are written in Rust's shortest round-trip form, so
 /// reading the file back gives the same numbers.
 pub fn write_medit(path: &Path, mesh: &TetMesh) -> Result<()> {
-    if let Some((i, tet)) = mesh
-        .tets
-        .iter()
-        .enumerate()
-        .find(|(_, t)| t.iter().any(|&v| v >= mesh.vertices.len()))
-    {
+    if let Some((i, tet)) = mesh.tets.iter().enumerate().find(|(_, t)| t.iter().any(|&v| v >= mesh.vertices.len())) {
         return Err(Error::InvalidArgument(format!(
             "tetrahedron {i} {tet:?} refers to a vertex past the mesh's {}",
             plural(mesh.vertices.len(), "vertex", "vertices")
@@ -43,11 +35,7 @@ pub fn write_medit(path: &Path, mesh: &TetMesh) -> Result<()> {
     let file = std::fs::File::create(path).map_err(|e| Error::io(path, e))?;
     let mut out = std::io::BufWriter::new(file);
     let written = (|| -> std::io::Result<()> {
-        writeln!(
-            out,
-            "MeshVersionFormatted 1\n\nDimension 3\n\nVertices\n{}",
-            mesh.vertices.len()
-        )?;
+        writeln!(out, "MeshVersionFormatted 1\n\nDimension 3\n\nVertices\n{}", mesh.vertices.len())?;
         for [x, y, z] in &mesh.vertices {
             writeln!(out, "{x} {y} {z} 0")?;
         }
@@ -64,9 +52,10 @@ pub fn write_medit(path: &Path, mesh: &TetMesh) -> Result<()> {
 pub(crate) fn parse(bytes: &[u8]) -> Result<TetMesh, String> {
     let text = text::decode(bytes)?;
     let mut tokens = Tokens {
-        iter: Box::new(text::lines(&text).flat_map(|(number, line)| {
-            text::tokens(text::strip_comment(line)).map(move |t| (number, t))
-        })),
+        iter: Box::new(
+            text::lines(&text)
+                .flat_map(|(number, line)| text::tokens(text::strip_comment(line)).map(move |t| (number, t))),
+        ),
         peeked: None,
         line: 1,
     };
@@ -85,9 +74,7 @@ pub(crate) fn parse(bytes: &[u8]) -> Result<TetMesh, String> {
             b"dimension" => {
                 let d = tokens.next("the dimension")?;
                 if d != b"3" {
-                    return Err(
-                        tokens.at(&format!("dimension {} is not supported (only 3)", show(d)))
-                    );
+                    return Err(tokens.at(&format!("dimension {} is not supported (only 3)", show(d))));
                 }
             }
             b"vertices" => {
@@ -109,14 +96,10 @@ pub(crate) fn parse(bytes: &[u8]) -> Result<TetMesh, String> {
                 for _ in 0..n {
                     let mut tet = [0; 4];
                     for corner in &mut tet {
-                        *corner =
-                            tokens
-                                .count("vertex index")?
-                                .checked_sub(1)
-                                .ok_or_else(|| {
-                                    tokens
-                                        .at("vertex index 0 is invalid (MEDIT indices start at 1)")
-                                })?;
+                        *corner = tokens
+                            .count("vertex index")?
+                            .checked_sub(1)
+                            .ok_or_else(|| tokens.at("vertex index 0 is invalid (MEDIT indices start at 1)"))?;
                     }
                     tokens.next("a tetrahedron's reference")?;
                     mesh.tets.push(tet);
@@ -125,28 +108,15 @@ pub(crate) fn parse(bytes: &[u8]) -> Result<TetMesh, String> {
             // Triangles, Edges, Corners, Ridges, ...: their entries are numbers, so skipping to
             // the next token that starts with a letter skips the section whatever its layout.
             _ if keyword.first().is_some_and(u8::is_ascii_alphabetic) => {
-                while tokens
-                    .peek()
-                    .is_some_and(|t| !t.first().is_some_and(u8::is_ascii_alphabetic))
-                {
+                while tokens.peek().is_some_and(|t| !t.first().is_some_and(u8::is_ascii_alphabetic)) {
                     tokens.next("")?;
                 }
             }
-            _ => {
-                return Err(tokens.at(&format!(
-                    "expected a section keyword, found '{}'",
-                    show(&keyword)
-                )))
-            }
+            _ => return Err(tokens.at(&format!("expected a section keyword, found '{}'", show(&keyword)))),
         }
     }
     let vertices = mesh.vertices.len();
-    if let Some((i, tet)) = mesh
-        .tets
-        .iter()
-        .enumerate()
-        .find(|(_, t)| t.iter().any(|&v| v >= vertices))
-    {
+    if let Some((i, tet)) = mesh.tets.iter().enumerate().find(|(_, t)| t.iter().any(|&v| v >= vertices)) {
         return Err(format!(
             "tetrahedron {} refers to vertex {} but the file has {}",
             i + 1,
@@ -200,12 +170,7 @@ mod tests {
 
     fn one_tet() -> TetMesh {
         TetMesh {
-            vertices: vec![
-                [0.0, 0.0, 0.0],
-                [1.0, 0.0, 0.0],
-                [0.0, 1.0, 0.0],
-                [0.0, 0.0, 1.0],
-            ],
+            vertices: vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
             tets: vec![[0, 1, 2, 3]],
         }
     }
@@ -234,36 +199,21 @@ mod tests {
         write_medit(&path, &mesh).unwrap();
         assert_eq!(read_medit(&path).unwrap(), mesh);
         mesh.tets[0][3] = 4;
-        assert!(matches!(
-            write_medit(&path, &mesh),
-            Err(Error::InvalidArgument(_))
-        ));
+        assert!(matches!(write_medit(&path, &mesh), Err(Error::InvalidArgument(_))));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
     fn errors() {
         let error = |text: &str| parse(text.as_bytes()).unwrap_err();
-        assert_eq!(
-            error(""),
-            "line 1: the file ends before its first keyword (truncated file?)"
-        );
-        assert_eq!(
-            error("Vertices 0\n"),
-            "line 1: not a MEDIT .mesh file (it must start with MeshVersionFormatted)"
-        );
-        assert_eq!(
-            error("MeshVersionFormatted 1\nDimension 2\n"),
-            "line 2: dimension 2 is not supported (only 3)"
-        );
+        assert_eq!(error(""), "line 1: the file ends before its first keyword (truncated file?)");
+        assert_eq!(error("Vertices 0\n"), "line 1: not a MEDIT .mesh file (it must start with MeshVersionFormatted)");
+        assert_eq!(error("MeshVersionFormatted 1\nDimension 2\n"), "line 2: dimension 2 is not supported (only 3)");
         assert_eq!(
             error("MeshVersionFormatted 1\nVertices\n2\n0 0 0 1\n"),
             "line 4: the file ends before the vertices end (truncated file?)"
         );
-        assert_eq!(
-            error("MeshVersionFormatted 1\nVertices\n1\n0 x 0 1\n"),
-            "line 4: 'x' is not a number"
-        );
+        assert_eq!(error("MeshVersionFormatted 1\nVertices\n1\n0 x 0 1\n"), "line 4: 'x' is not a number");
         assert_eq!(
             error("MeshVersionFormatted 1\nVertices\n-1\n"),
             "line 3: vertex count '-1' is not a non-negative integer"
@@ -280,10 +230,7 @@ mod tests {
             error("MeshVersionFormatted 1\nTetrahedra 1\n1 2 3 4"),
             "line 3: the file ends before a tetrahedron's reference (truncated file?)"
         );
-        assert_eq!(
-            error("MeshVersionFormatted 1\n12\n5\n"),
-            "line 2: expected a section keyword, found '12'"
-        );
+        assert_eq!(error("MeshVersionFormatted 1\n12\n5\n"), "line 2: expected a section keyword, found '12'");
         // A huge count is not allocated up front.
         assert!(error("MeshVersionFormatted 1\nTetrahedra 99999999999999\n").contains("truncated"));
     }

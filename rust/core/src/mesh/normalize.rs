@@ -8,10 +8,7 @@ use super::Normalization;
 pub(crate) fn bounding_box(points: &[[f64; 3]]) -> Option<([f64; 3], [f64; 3])> {
     let first = *points.first()?;
     Some(points.iter().fold((first, first), |(lo, hi), p| {
-        (
-            std::array::from_fn(|k| lo[k].min(p[k])),
-            std::array::from_fn(|k| hi[k].max(p[k])),
-        )
+        (std::array::from_fn(|k| lo[k].min(p[k])), std::array::from_fn(|k| hi[k].max(p[k])))
     }))
 }
 
@@ -34,14 +31,8 @@ impl Normalization {
         };
         // Halves first: (lo + hi) / 2 would overflow for extents near f64::MAX.
         let center: [f64; 3] = std::array::from_fn(|k| lo[k] / 2.0 + hi[k] / 2.0);
-        let radius = points
-            .iter()
-            .map(|p| length(std::array::from_fn(|k| p[k] - center[k])))
-            .fold(0.0, f64::max);
-        Normalization {
-            center,
-            scale: if radius > 0.0 { radius } else { 1.0 },
-        }
+        let radius = points.iter().map(|p| length(std::array::from_fn(|k| p[k] - center[k]))).fold(0.0, f64::max);
+        Normalization { center, scale: if radius > 0.0 { radius } else { 1.0 } }
     }
 }
 
@@ -61,13 +52,7 @@ mod tests {
     #[test]
     fn coincident_points_keep_scale_one() {
         let n = Normalization::unit_sphere(&[[1.0, 2.0, 3.0], [1.0, 2.0, 3.0]]);
-        assert_eq!(
-            n,
-            Normalization {
-                center: [1.0, 2.0, 3.0],
-                scale: 1.0
-            }
-        );
+        assert_eq!(n, Normalization { center: [1.0, 2.0, 3.0], scale: 1.0 });
         assert_eq!(Normalization::unit_sphere(&[]), Normalization::IDENTITY);
     }
 
@@ -77,9 +62,6 @@ mod tests {
         let n = Normalization::unit_sphere(&[[-big, 0.0, 0.0], [big, 0.0, 0.0]]);
         assert_eq!(n.center, [0.0; 3]);
         assert_eq!(n.scale, big);
-        assert!(
-            diagonal(bounding_box(&[[-f64::MAX, 0.0, 0.0], [f64::MAX, 0.0, 0.0]]).unwrap())
-                .is_infinite()
-        );
+        assert!(diagonal(bounding_box(&[[-f64::MAX, 0.0, 0.0], [f64::MAX, 0.0, 0.0]]).unwrap()).is_infinite());
     }
 }

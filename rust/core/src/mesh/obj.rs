@@ -31,12 +31,10 @@ pub(crate) fn parse(bytes: &[u8]) -> Result<RawMesh, String> {
             logical.extend_from_slice(line);
             &logical[..]
         };
-        element_into(element, start, &mut mesh, &mut largest)
-            .map_err(|e| format!("line {start}: {e}"))?;
+        element_into(element, start, &mut mesh, &mut largest).map_err(|e| format!("line {start}: {e}"))?;
         logical.clear();
     }
-    element_into(&logical, start, &mut mesh, &mut largest)
-        .map_err(|e| format!("line {start}: {e}"))?;
+    element_into(&logical, start, &mut mesh, &mut largest).map_err(|e| format!("line {start}: {e}"))?;
     if let Some((index, line)) = largest {
         if index > mesh.positions.len() {
             return Err(format!(
@@ -60,22 +58,16 @@ fn element_into(
             // `v x y z [w]` or `v x y z r g b`: what follows the position is ignored.
             let mut xyz = [0.0; 3];
             for (k, value) in xyz.iter_mut().enumerate() {
-                let token = tokens
-                    .next()
-                    .ok_or_else(|| format!("a vertex needs 3 coordinates, this one has {k}"))?;
+                let token = tokens.next().ok_or_else(|| format!("a vertex needs 3 coordinates, this one has {k}"))?;
                 *value = text::real(token)?;
             }
             mesh.positions.push(xyz);
         }
         Some(b"f") => {
-            let face = tokens
-                .map(|corner| corner_index(corner, mesh.positions.len()))
-                .collect::<Result<Vec<_>, _>>()?;
+            let face =
+                tokens.map(|corner| corner_index(corner, mesh.positions.len())).collect::<Result<Vec<_>, _>>()?;
             if face.len() < 3 {
-                return Err(format!(
-                    "a face needs at least 3 vertices, this one has {}",
-                    face.len()
-                ));
+                return Err(format!("a face needs at least 3 vertices, this one has {}", face.len()));
             }
             for &index in &face {
                 if largest.is_none_or(|(max, _)| index + 1 > max) {
@@ -96,24 +88,16 @@ fn corner_index(corner: &[u8], vertices_so_far: usize) -> Result<usize, String> 
     let index: i64 = std::str::from_utf8(vertex)
         .ok()
         .and_then(|s| s.parse().ok())
-        .ok_or_else(|| {
-            format!(
-                "face corner '{}' does not start with a vertex index",
-                show(corner)
-            )
-        })?;
+        .ok_or_else(|| format!("face corner '{}' does not start with a vertex index", show(corner)))?;
     if index > 0 {
         usize::try_from(index - 1).map_err(|_| format!("face index {index} is out of range"))
     } else if index < 0 {
-        usize::try_from(index.unsigned_abs())
-            .ok()
-            .and_then(|back| vertices_so_far.checked_sub(back))
-            .ok_or_else(|| {
-                format!(
-                    "relative face index {index} points before the first vertex (the file has {} so far)",
-                    plural(vertices_so_far, "vertex", "vertices")
-                )
-            })
+        usize::try_from(index.unsigned_abs()).ok().and_then(|back| vertices_so_far.checked_sub(back)).ok_or_else(|| {
+            format!(
+                "relative face index {index} points before the first vertex (the file has {} so far)",
+                plural(vertices_so_far, "vertex", "vertices")
+            )
+        })
     } else {
         Err("face index 0 is invalid (OBJ indices start at 1)".into())
     }
@@ -134,15 +118,7 @@ mod tests {
     #[test]
     fn vertices_in_file_order_with_unused_ones_kept() {
         let mesh = obj("v 0 0 0\nv 1 0 0 1.0\nv 0 1 0 0.5 0.5 0.5\nv 9 9 9\nf 3 2 1\n");
-        assert_eq!(
-            mesh.positions,
-            vec![
-                [0.0, 0.0, 0.0],
-                [1.0, 0.0, 0.0],
-                [0.0, 1.0, 0.0],
-                [9.0, 9.0, 9.0]
-            ]
-        );
+        assert_eq!(mesh.positions, vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [9.0, 9.0, 9.0]]);
         assert_eq!(mesh.polygons, vec![vec![2, 1, 0]]);
     }
 
@@ -150,10 +126,7 @@ mod tests {
     fn face_corner_forms_and_ngons() {
         let mesh = obj("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvn 0 0 1\n\
                         f 1/1 2/1 3/1\nf 1//1 2//1 3//1\nf 1/1/1 2/1/1 3/1/1 4/1/1\n");
-        assert_eq!(
-            mesh.polygons,
-            vec![vec![0, 1, 2], vec![0, 1, 2], vec![0, 1, 2, 3]]
-        );
+        assert_eq!(mesh.polygons, vec![vec![0, 1, 2], vec![0, 1, 2], vec![0, 1, 2, 3]]);
     }
 
     #[test]
@@ -164,10 +137,8 @@ mod tests {
 
     #[test]
     fn groups_merge_and_other_elements_are_skipped() {
-        let mesh = obj(
-            "mtllib a.mtl\no first\ng g1\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl red\ns 1\nf 1 2 3\n\
-                        o second\nv 0 0 1\nl 1 4\np 4\nf 1 2 4\n",
-        );
+        let mesh = obj("mtllib a.mtl\no first\ng g1\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl red\ns 1\nf 1 2 3\n\
+                        o second\nv 0 0 1\nl 1 4\np 4\nf 1 2 4\n");
         assert_eq!(mesh.positions.len(), 4);
         assert_eq!(mesh.polygons, vec![vec![0, 1, 2], vec![0, 1, 3]]);
     }
@@ -178,10 +149,7 @@ mod tests {
         // final newline, odd number formats.
         let text = "# header\r\nv 1e-3 +1.0 .5 # trailing\r\nv\t1.  \t -0   2.e1\r\nv 0 \\\r\n 0 1\r\nf 1 2 \\\n3";
         let mesh = obj(text);
-        assert_eq!(
-            mesh.positions,
-            vec![[1e-3, 1.0, 0.5], [1.0, -0.0, 20.0], [0.0, 0.0, 1.0]]
-        );
+        assert_eq!(mesh.positions, vec![[1e-3, 1.0, 0.5], [1.0, -0.0, 20.0], [0.0, 0.0, 1.0]]);
         assert_eq!(mesh.polygons, vec![vec![0, 1, 2]]);
     }
 
@@ -197,23 +165,14 @@ mod tests {
         let plain = obj(text);
         assert_eq!(parse(&le).unwrap(), plain);
         assert_eq!(parse(&be).unwrap(), plain);
-        assert_eq!(
-            parse(&[b"\xEF\xBB\xBF", text.as_bytes()].concat()).unwrap(),
-            plain
-        );
+        assert_eq!(parse(&[b"\xEF\xBB\xBF", text.as_bytes()].concat()).unwrap(), plain);
         // Non-UTF-8 bytes in names and comments are fine.
-        assert_eq!(
-            parse(&[b"usemtl Mat\xE9riau\n# caf\xE9\n", text.as_bytes()].concat()).unwrap(),
-            plain
-        );
+        assert_eq!(parse(&[b"usemtl Mat\xE9riau\n# caf\xE9\n", text.as_bytes()].concat()).unwrap(), plain);
     }
 
     #[test]
     fn forward_references_are_allowed() {
-        assert_eq!(
-            obj("f 1 2 3\nv 0 0 0\nv 1 0 0\nv 0 1 0\n").polygons,
-            vec![vec![0, 1, 2]]
-        );
+        assert_eq!(obj("f 1 2 3\nv 0 0 0\nv 1 0 0\nv 0 1 0\n").polygons, vec![vec![0, 1, 2]]);
     }
 
     #[test]
@@ -222,37 +181,18 @@ mod tests {
             error("v 0 0 0\nv 1 0 0\nv 0 1 0\n\nf 1 2 900\n"),
             "line 5: face index 900 is out of range (the file has 3 vertices)"
         );
-        assert_eq!(
-            error("v 0 0 0\nf 0 1 1\n"),
-            "line 2: face index 0 is invalid (OBJ indices start at 1)"
-        );
+        assert_eq!(error("v 0 0 0\nf 0 1 1\n"), "line 2: face index 0 is invalid (OBJ indices start at 1)");
         assert_eq!(
             error("v 0 0 0\nf -1 -2 -1\n"),
             "line 2: relative face index -2 points before the first vertex (the file has 1 vertex so far)"
         );
         assert_eq!(error("v 0 zero 0\n"), "line 1: 'zero' is not a number");
-        assert_eq!(
-            error("v 1 2\n"),
-            "line 1: a vertex needs 3 coordinates, this one has 2"
-        );
-        assert_eq!(
-            error("v 0 0 0\nf a b c\n"),
-            "line 2: face corner 'a' does not start with a vertex index"
-        );
-        assert_eq!(
-            error("v 0 0 0\nf /1 1 1\n"),
-            "line 2: face corner '/1' does not start with a vertex index"
-        );
-        assert_eq!(
-            error("v 0 0 0\nf 1 1\n"),
-            "line 2: a face needs at least 3 vertices, this one has 2"
-        );
-        assert_eq!(
-            error("v 0 0 \\\n nan\n"),
-            "line 1: 'nan' is not a finite number"
-        );
-        assert!(error("v 0 0 0\nf 99999999999999999999 1 1\n")
-            .contains("does not start with a vertex index"));
+        assert_eq!(error("v 1 2\n"), "line 1: a vertex needs 3 coordinates, this one has 2");
+        assert_eq!(error("v 0 0 0\nf a b c\n"), "line 2: face corner 'a' does not start with a vertex index");
+        assert_eq!(error("v 0 0 0\nf /1 1 1\n"), "line 2: face corner '/1' does not start with a vertex index");
+        assert_eq!(error("v 0 0 0\nf 1 1\n"), "line 2: a face needs at least 3 vertices, this one has 2");
+        assert_eq!(error("v 0 0 \\\n nan\n"), "line 1: 'nan' is not a finite number");
+        assert!(error("v 0 0 0\nf 99999999999999999999 1 1\n").contains("does not start with a vertex index"));
         assert!(error("v 0 0 0\nf 9223372036854775807 1 1\n").contains("out of range"));
         assert!(error("v 0 0 0\nf -9223372036854775808 1 1\n").contains("before the first vertex"));
     }

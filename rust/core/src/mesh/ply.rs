@@ -8,9 +8,7 @@ use ply_rs_bw::ply::{ElementDef, Property, PropertyAccess, PropertyAccessResult}
 
 pub(crate) fn parse(bytes: &[u8]) -> Result<RawMesh, String> {
     let mut reader = Reader::new(bytes);
-    let header = Parser::<Skip>::new()
-        .read_header(&mut reader)
-        .map_err(one_line)?;
+    let header = Parser::<Skip>::new().read_header(&mut reader).map_err(one_line)?;
     let mut positions = None;
     let mut faces = None;
     // Elements are stored one after the other: each is read (or skipped) in header order,
@@ -27,26 +25,16 @@ pub(crate) fn parse(bytes: &[u8]) -> Result<RawMesh, String> {
                         return Err(format!("the vertex element has no '{axis}' property"));
                     }
                 }
-                let vertices =
-                    Parser::<Vertex>::new().read_payload_for_element(&mut reader, element, &header);
-                positions = Some(
-                    vertices
-                        .map_err(read)?
-                        .into_iter()
-                        .map(|v| v.0)
-                        .collect::<Vec<_>>(),
-                );
+                let vertices = Parser::<Vertex>::new().read_payload_for_element(&mut reader, element, &header);
+                positions = Some(vertices.map_err(read)?.into_iter().map(|v| v.0).collect::<Vec<_>>());
             }
             "face" if faces.is_none() => {
                 let list = face_list(element)?;
-                let read_faces =
-                    Parser::<Face>::new().read_payload_for_element(&mut reader, element, &header);
+                let read_faces = Parser::<Face>::new().read_payload_for_element(&mut reader, element, &header);
                 faces = Some((read_faces.map_err(read)?, list));
             }
             _ => {
-                Parser::<Skip>::new()
-                    .read_payload_for_element(&mut reader, element, &header)
-                    .map_err(read)?;
+                Parser::<Skip>::new().read_payload_for_element(&mut reader, element, &header).map_err(read)?;
             }
         }
     }
@@ -55,26 +43,17 @@ pub(crate) fn parse(bytes: &[u8]) -> Result<RawMesh, String> {
         Some((faces, list)) => faces
             .into_iter()
             .enumerate()
-            .map(|(i, face)| {
-                polygon(face.0, positions.len()).map_err(|e| format!("face {i} ({list}): {e}"))
-            })
+            .map(|(i, face)| polygon(face.0, positions.len()).map_err(|e| format!("face {i} ({list}): {e}")))
             .collect::<Result<_, _>>()?,
         None => Vec::new(),
     };
-    Ok(RawMesh {
-        positions,
-        polygons,
-    })
+    Ok(RawMesh { positions, polygons })
 }
 
 /// ply-rs's messages span several tab-indented lines, and for a bad header line end in the
 /// grammar's set of expected tokens, printed in hash order: cut that to keep errors stable.
 fn one_line(error: ParseError) -> String {
-    let text = error
-        .to_string()
-        .split_whitespace()
-        .collect::<Vec<_>>()
-        .join(" ");
+    let text = error.to_string().split_whitespace().collect::<Vec<_>>().join(" ");
     match text.split_once(" Error: ParseError {") {
         Some((head, _)) => head.to_string(),
         None => text,
@@ -91,10 +70,7 @@ fn face_list(element: &ElementDef) -> Result<&'static str, String> {
 
 fn polygon(indices: Vec<i64>, vertices: usize) -> Result<Vec<usize>, String> {
     if indices.len() < 3 {
-        return Err(format!(
-            "a face needs at least 3 vertices, this one has {}",
-            indices.len()
-        ));
+        return Err(format!("a face needs at least 3 vertices, this one has {}", indices.len()));
     }
     indices
         .into_iter()
@@ -175,18 +151,11 @@ impl PropertyAccess for Skip {
 mod tests {
     use super::*;
 
-    const SQUARE: [[f64; 3]; 4] = [
-        [0.0, 0.0, 0.0],
-        [1.0, 0.0, 0.0],
-        [1.0, 1.0, 0.0],
-        [0.0, 1.0, 0.0],
-    ];
+    const SQUARE: [[f64; 3]; 4] = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]];
 
     fn header(format: &str, vertex: &str, face: &str) -> Vec<u8> {
-        format!(
-            "ply\nformat {format} 1.0\ncomment test\nelement vertex 4\n{vertex}element face 2\n{face}end_header\n"
-        )
-        .into_bytes()
+        format!("ply\nformat {format} 1.0\ncomment test\nelement vertex 4\n{vertex}element face 2\n{face}end_header\n")
+            .into_bytes()
     }
 
     #[test]
@@ -206,11 +175,7 @@ mod tests {
         for big in [false, true] {
             let vertex = "property double x\nproperty short y\nproperty uchar z\n";
             let face = "property list ushort uint vertex_index\n";
-            let format = if big {
-                "binary_big_endian"
-            } else {
-                "binary_little_endian"
-            };
+            let format = if big { "binary_big_endian" } else { "binary_little_endian" };
             let mut bytes = header(format, vertex, face);
             let e2 = |v: u16| {
                 if big {
@@ -227,11 +192,7 @@ mod tests {
                 }
             };
             for p in SQUARE {
-                bytes.extend(if big {
-                    p[0].to_be_bytes()
-                } else {
-                    p[0].to_le_bytes()
-                });
+                bytes.extend(if big { p[0].to_be_bytes() } else { p[0].to_le_bytes() });
                 bytes.extend(e2(p[1] as u16));
                 bytes.push(p[2] as u8);
             }
@@ -241,11 +202,7 @@ mod tests {
             }
             let mesh = parse(&bytes).unwrap();
             assert_eq!(mesh.positions, SQUARE, "{format}");
-            assert_eq!(
-                mesh.polygons,
-                vec![vec![0, 1, 2, 3], vec![0, 1, 2]],
-                "{format}"
-            );
+            assert_eq!(mesh.polygons, vec![vec![0, 1, 2, 3], vec![0, 1, 2]], "{format}");
         }
     }
 
@@ -269,32 +226,21 @@ mod tests {
             ply(xyz, list, &format!("{body}3 0 1 4\n3 0 1 2\n")),
             "face 0 (vertex_indices): vertex index 4 is out of range (the file has 4 vertices, numbered from 0)"
         );
-        assert!(ply(xyz, list, &format!("{body}3 0 -1 2\n3 0 1 2\n"))
-            .contains("vertex index -1 is out of range"));
+        assert!(ply(xyz, list, &format!("{body}3 0 -1 2\n3 0 1 2\n")).contains("vertex index -1 is out of range"));
         assert_eq!(
             ply(xyz, list, &format!("{body}2 0 1\n3 0 1 2\n")),
             "face 0 (vertex_indices): a face needs at least 3 vertices, this one has 2"
         );
-        assert_eq!(
-            ply("property float x\nproperty float y\n", list, ""),
-            "the vertex element has no 'z' property"
-        );
+        assert_eq!(ply("property float x\nproperty float y\n", list, ""), "the vertex element has no 'z' property");
         assert_eq!(
             ply(xyz, "property list uchar int corners\n", body),
             "the face element has no 'vertex_indices' (or 'vertex_index') list"
         );
-        assert!(ply(
-            xyz,
-            "property list uchar float vertex_indices\n",
-            &format!("{body}3 0 1 2\n3 0 1 2\n")
-        )
-        .starts_with("element 'face'"));
+        assert!(ply(xyz, "property list uchar float vertex_indices\n", &format!("{body}3 0 1 2\n3 0 1 2\n"))
+            .starts_with("element 'face'"));
         let truncated = ply(xyz, list, "0 0 0\n1 0 0\n");
         assert!(truncated.starts_with("element 'vertex'"), "{truncated}");
         assert!(parse(b"not a ply file\n").is_err());
-        assert_eq!(
-            parse(b"ply\nformat ascii 1.0\nend_header\n").unwrap_err(),
-            "the file has no vertex element"
-        );
+        assert_eq!(parse(b"ply\nformat ascii 1.0\nend_header\n").unwrap_err(), "the file has no vertex element");
     }
 }

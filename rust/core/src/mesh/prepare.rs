@@ -77,11 +77,7 @@ pub fn prepare(raw: &RawMesh) -> Result<PreparedMesh> {
     let mut triangles = Vec::new();
     for raw_polygon in &raw.polygons {
         polygon.clear();
-        polygon.extend(
-            raw_polygon
-                .iter()
-                .filter_map(|&i| vertex_map.get(i).copied()),
-        );
+        polygon.extend(raw_polygon.iter().filter_map(|&i| vertex_map.get(i).copied()));
         // Welding can make neighbours one vertex: drop the repeats (the polygon is a cycle).
         polygon.dedup();
         while polygon.len() > 1 && polygon.first() == polygon.last() {
@@ -109,23 +105,13 @@ pub fn prepare(raw: &RawMesh) -> Result<PreparedMesh> {
     }
     report.loose_vertices = used.iter().filter(|&&u| !u).count();
     report.triangles = faces.len();
-    Ok(PreparedMesh {
-        mesh: Mesh { vertices, faces },
-        normalization,
-        vertex_map,
-        report,
-    })
+    Ok(PreparedMesh { mesh: Mesh { vertices, faces }, normalization, vertex_map, report })
 }
 
 /// Finite coordinates and polygon indices in range (readers check indices; a `RawMesh` built
 /// by hand may not be).
 fn check(raw: &RawMesh) -> Result<()> {
-    if let Some((i, p)) = raw
-        .positions
-        .iter()
-        .enumerate()
-        .find(|(_, p)| p.iter().any(|x| !x.is_finite()))
-    {
+    if let Some((i, p)) = raw.positions.iter().enumerate().find(|(_, p)| p.iter().any(|x| !x.is_finite())) {
         return Err(Error::InvalidMesh(format!(
             "vertex {} (counting from 1, in file order) has a non-finite coordinate ({}, {}, {})",
             i + 1,
@@ -137,9 +123,7 @@ fn check(raw: &RawMesh) -> Result<()> {
     let n = raw.positions.len();
     for (j, polygon) in raw.polygons.iter().enumerate() {
         if let Some(&bad) = polygon.iter().find(|&&i| i >= n) {
-            return Err(Error::InvalidMesh(format!(
-                "polygon {j} refers to vertex {bad}, but there are {n} vertices"
-            )));
+            return Err(Error::InvalidMesh(format!("polygon {j} refers to vertex {bad}, but there are {n} vertices")));
         }
     }
     Ok(())
@@ -147,10 +131,7 @@ fn check(raw: &RawMesh) -> Result<()> {
 
 fn area(vertices: &[[f64; 3]], t: [usize; 3]) -> f64 {
     let [a, b, c] = t.map(|i| vertices.get(i).copied().unwrap_or_default());
-    length(cross(
-        std::array::from_fn(|k| b[k] - a[k]),
-        std::array::from_fn(|k| c[k] - a[k]),
-    )) / 2.0
+    length(cross(std::array::from_fn(|k| b[k] - a[k]), std::array::from_fn(|k| c[k] - a[k]))) / 2.0
 }
 
 #[cfg(test)]
@@ -158,10 +139,7 @@ mod tests {
     use super::*;
 
     fn raw(positions: &[[f64; 3]], polygons: &[&[usize]]) -> RawMesh {
-        RawMesh {
-            positions: positions.to_vec(),
-            polygons: polygons.iter().map(|p| p.to_vec()).collect(),
-        }
+        RawMesh { positions: positions.to_vec(), polygons: polygons.iter().map(|p| p.to_vec()).collect() }
     }
 
     fn invalid(raw: &RawMesh) -> String {
@@ -212,15 +190,7 @@ mod tests {
 
     #[test]
     fn keeps_vertices_apart_beyond_the_tolerance() {
-        let input = raw(
-            &[
-                [0.0, 0.0, 0.0],
-                [1.0, 0.0, 0.0],
-                [0.0, 1.0, 0.0],
-                [1e-6, 0.0, 0.0],
-            ],
-            &[&[0, 1, 2]],
-        );
+        let input = raw(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1e-6, 0.0, 0.0]], &[&[0, 1, 2]]);
         let prepared = prepare(&input).unwrap();
         assert_eq!(prepared.mesh.vertices.len(), 4);
         assert_eq!(prepared.report.loose_vertices, 1);
@@ -228,12 +198,7 @@ mod tests {
 
     #[test]
     fn triangulates_and_cleans_polygons() {
-        let square = [
-            [0.0, 0.0, 0.0],
-            [1.0, 0.0, 0.0],
-            [1.0, 1.0, 0.0],
-            [0.0, 1.0, 0.0],
-        ];
+        let square = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]];
         let mut positions = square.to_vec();
         positions.push([1.0, 1.0, 0.0]); // a duplicate of vertex 2
                                          // A pentagon that is a quad once welded (2 and 4 are one vertex, consecutive), and a
@@ -249,14 +214,8 @@ mod tests {
         // Vertices 4 and 5 lie 3e-9 from vertex 0 and each other: apart beyond the weld
         // tolerance (1e-9 x diagonal 2.24), but their triangle's area 4.5e-18 is below
         // 1e-14 x diagonal^2.
-        let positions = [
-            [0.0, 0.0, 0.0],
-            [1.0, 0.0, 0.0],
-            [2.0, 0.0, 0.0],
-            [0.0, 1.0, 0.0],
-            [3e-9, 0.0, 0.0],
-            [1.5e-9, 3e-9, 0.0],
-        ];
+        let positions =
+            [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0], [0.0, 1.0, 0.0], [3e-9, 0.0, 0.0], [1.5e-9, 3e-9, 0.0]];
         let prepared = prepare(&raw(
             &positions,
             &[
@@ -276,23 +235,13 @@ mod tests {
 
     #[test]
     fn normalizes_into_the_unit_sphere() {
-        let positions = [
-            [10.0, 20.0, 30.0],
-            [14.0, 20.0, 30.0],
-            [10.0, 26.0, 30.0],
-            [10.0, 20.0, 31.0],
-        ];
+        let positions = [[10.0, 20.0, 30.0], [14.0, 20.0, 30.0], [10.0, 26.0, 30.0], [10.0, 20.0, 31.0]];
         let prepared = prepare(&raw(&positions, &[&[0, 1, 2]])).unwrap();
         let (lo, hi) = bounding_box(&prepared.mesh.vertices).unwrap();
         for k in 0..3 {
             assert!((lo[k] + hi[k]).abs() < 1e-15);
         }
-        let radius = prepared
-            .mesh
-            .vertices
-            .iter()
-            .map(|&p| length(p))
-            .fold(0.0, f64::max);
+        let radius = prepared.mesh.vertices.iter().map(|&p| length(p)).fold(0.0, f64::max);
         assert!((radius - 1.0).abs() < 1e-15);
         assert_eq!(prepared.normalization.center, [12.0, 23.0, 30.5]);
     }
@@ -301,13 +250,7 @@ mod tests {
     fn a_single_point_or_coincident_points() {
         let one = prepare(&raw(&[[3.0, 4.0, 5.0]], &[])).unwrap();
         assert_eq!(one.mesh.vertices, vec![[0.0; 3]]);
-        assert_eq!(
-            one.normalization,
-            Normalization {
-                center: [3.0, 4.0, 5.0],
-                scale: 1.0
-            }
-        );
+        assert_eq!(one.normalization, Normalization { center: [3.0, 4.0, 5.0], scale: 1.0 });
         assert_eq!(one.report.loose_vertices, 1);
         let same = prepare(&raw(&[[1.0, 1.0, 1.0]; 3], &[&[0, 1, 2]])).unwrap();
         assert_eq!(same.mesh.vertices.len(), 1);
@@ -318,38 +261,20 @@ mod tests {
 
     #[test]
     fn errors() {
-        assert_eq!(
-            invalid(&RawMesh::default()),
-            "the mesh is empty (it has no vertices)"
-        );
+        assert_eq!(invalid(&RawMesh::default()), "the mesh is empty (it has no vertices)");
         assert_eq!(
             invalid(&raw(&[[0.0; 3], [0.0, f64::NAN, 1.0]], &[])),
             "vertex 2 (counting from 1, in file order) has a non-finite coordinate (0, NaN, 1)"
         );
-        assert_eq!(
-            invalid(&raw(&[[0.0; 3]], &[&[0, 1, 2]])),
-            "polygon 0 refers to vertex 1, but there are 1 vertices"
-        );
-        assert!(
-            invalid(&raw(&[[-f64::MAX, 0.0, 0.0], [f64::MAX, 0.0, 0.0]], &[]))
-                .contains("too large")
-        );
+        assert_eq!(invalid(&raw(&[[0.0; 3]], &[&[0, 1, 2]])), "polygon 0 refers to vertex 1, but there are 1 vertices");
+        assert!(invalid(&raw(&[[-f64::MAX, 0.0, 0.0], [f64::MAX, 0.0, 0.0]], &[])).contains("too large"));
     }
 
     #[test]
     fn huge_but_finite_coordinates_work() {
         let big = 1e300;
-        let prepared = prepare(&raw(
-            &[[0.0, 0.0, 0.0], [big, 0.0, 0.0], [0.0, big, 0.0]],
-            &[&[0, 1, 2]],
-        ))
-        .unwrap();
+        let prepared = prepare(&raw(&[[0.0, 0.0, 0.0], [big, 0.0, 0.0], [0.0, big, 0.0]], &[&[0, 1, 2]])).unwrap();
         assert_eq!(prepared.mesh.faces.len(), 1);
-        assert!(prepared
-            .mesh
-            .vertices
-            .iter()
-            .flatten()
-            .all(|x| x.is_finite() && x.abs() <= 1.0));
+        assert!(prepared.mesh.vertices.iter().flatten().all(|x| x.is_finite() && x.abs() <= 1.0));
     }
 }

@@ -18,13 +18,9 @@ pub(crate) fn parse(bytes: &[u8]) -> Result<RawMesh, String> {
         .get(HEADER..HEADER + 4)
         .and_then(|count| <[u8; 4]>::try_from(count).ok())
         .map(|count| u32::from_le_bytes(count) as usize);
-    let binary_size = declared
-        .and_then(|n| n.checked_mul(FACET))
-        .and_then(|n| n.checked_add(HEADER + 4));
+    let binary_size = declared.and_then(|n| n.checked_mul(FACET)).and_then(|n| n.checked_add(HEADER + 4));
     let unmarked = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
-    let text_like = text::tokens(unmarked)
-        .next()
-        .is_some_and(|t| t.eq_ignore_ascii_case(b"solid"));
+    let text_like = text::tokens(unmarked).next().is_some_and(|t| t.eq_ignore_ascii_case(b"solid"));
     match (declared, binary_size) {
         (Some(n), Some(size)) if size == bytes.len() || (!text_like && size < bytes.len()) => {
             Ok(binary(&bytes[HEADER + 4..], n))
@@ -51,8 +47,7 @@ fn binary(data: &[u8], n: usize) -> RawMesh {
         };
         for corner in 0..3 {
             let at = 12 + 12 * corner;
-            mesh.positions
-                .push([float(at), float(at + 4), float(at + 8)]);
+            mesh.positions.push([float(at), float(at + 4), float(at + 8)]);
         }
         mesh.polygons.push(vec![3 * i, 3 * i + 1, 3 * i + 2]);
     }
@@ -78,9 +73,7 @@ fn ascii(bytes: &[u8]) -> Result<RawMesh, String> {
             (b"vertex", Some(loop_corners)) => {
                 let mut xyz = [0.0; 3];
                 for value in &mut xyz {
-                    let token = tokens
-                        .next()
-                        .ok_or_else(|| at("a vertex needs 3 coordinates".into()))?;
+                    let token = tokens.next().ok_or_else(|| at("a vertex needs 3 coordinates".into()))?;
                     *value = text::real(token).map_err(at)?;
                 }
                 loop_corners.push(mesh.positions.len());
@@ -90,32 +83,17 @@ fn ascii(bytes: &[u8]) -> Result<RawMesh, String> {
             (b"endloop", Some(_)) => {
                 let polygon = corners.take().unwrap_or_default();
                 if polygon.len() < 3 {
-                    return Err(at(format!(
-                        "a facet needs 3 vertices, this one has {}",
-                        polygon.len()
-                    )));
+                    return Err(at(format!("a facet needs 3 vertices, this one has {}", polygon.len())));
                 }
                 mesh.polygons.push(polygon);
             }
             (b"solid" | b"endsolid" | b"facet" | b"endfacet", None) => {}
-            (_, Some(_)) => {
-                return Err(at(format!(
-                    "expected 'vertex' or 'endloop', found '{}'",
-                    show(&keyword)
-                )))
-            }
-            (_, None) => {
-                return Err(at(format!(
-                    "unexpected '{}' outside a facet's loop",
-                    show(&keyword)
-                )))
-            }
+            (_, Some(_)) => return Err(at(format!("expected 'vertex' or 'endloop', found '{}'", show(&keyword)))),
+            (_, None) => return Err(at(format!("unexpected '{}' outside a facet's loop", show(&keyword)))),
         }
     }
     if corners.is_some() {
-        return Err(format!(
-            "line {last}: the file ends inside a facet (truncated file?)"
-        ));
+        return Err(format!("line {last}: the file ends inside a facet (truncated file?)"));
     }
     Ok(mesh)
 }
@@ -124,19 +102,15 @@ fn ascii(bytes: &[u8]) -> Result<RawMesh, String> {
 mod tests {
     use super::*;
 
-    const FACET: &str = "facet normal 0 0 1\n outer loop\n  vertex 0 0 0\n  vertex 1 0 0\n  vertex 0 1 0\n endloop\nendfacet\n";
+    const FACET: &str =
+        "facet normal 0 0 1\n outer loop\n  vertex 0 0 0\n  vertex 1 0 0\n  vertex 0 1 0\n endloop\nendfacet\n";
 
     fn binary_stl(header: &[u8], triangles: &[[[f32; 3]; 3]]) -> Vec<u8> {
         let mut bytes = header.to_vec();
         bytes.resize(HEADER, b' ');
         bytes.extend((triangles.len() as u32).to_le_bytes());
         for t in triangles {
-            bytes.extend(
-                [0f32; 3]
-                    .iter()
-                    .chain(t.iter().flatten())
-                    .flat_map(|x| x.to_le_bytes()),
-            );
+            bytes.extend([0f32; 3].iter().chain(t.iter().flatten()).flat_map(|x| x.to_le_bytes()));
             bytes.extend([0, 0]);
         }
         bytes
@@ -146,12 +120,8 @@ mod tests {
 
     fn expected(triangles: usize) -> RawMesh {
         RawMesh {
-            positions: (0..triangles)
-                .flat_map(|_| TRIANGLE.map(|p| p.map(f64::from)))
-                .collect(),
-            polygons: (0..triangles)
-                .map(|i| vec![3 * i, 3 * i + 1, 3 * i + 2])
-                .collect(),
+            positions: (0..triangles).flat_map(|_| TRIANGLE.map(|p| p.map(f64::from))).collect(),
+            polygons: (0..triangles).map(|i| vec![3 * i, 3 * i + 1, 3 * i + 2]).collect(),
         }
     }
 
@@ -170,23 +140,14 @@ mod tests {
         }
         let two = format!("solid a\n{FACET}endsolid a\nsolid b\n{FACET}endsolid b\n");
         assert_eq!(parse(two.as_bytes()).unwrap(), expected(2));
-        assert_eq!(
-            parse(b"solid empty\nendsolid empty\n").unwrap(),
-            RawMesh::default()
-        );
+        assert_eq!(parse(b"solid empty\nendsolid empty\n").unwrap(), RawMesh::default());
     }
 
     #[test]
     fn binary_even_with_a_solid_header() {
         let triangles = [TRIANGLE, TRIANGLE];
-        assert_eq!(
-            parse(&binary_stl(b"exported", &triangles)).unwrap(),
-            expected(2)
-        );
-        assert_eq!(
-            parse(&binary_stl(b"solid exported by a CAD tool", &triangles)).unwrap(),
-            expected(2)
-        );
+        assert_eq!(parse(&binary_stl(b"exported", &triangles)).unwrap(), expected(2));
+        assert_eq!(parse(&binary_stl(b"solid exported by a CAD tool", &triangles)).unwrap(), expected(2));
         assert_eq!(parse(&binary_stl(b"", &[])).unwrap(), RawMesh::default());
         // Trailing padding after the declared triangles is ignored.
         let mut padded = binary_stl(b"", &triangles);
@@ -202,14 +163,9 @@ mod tests {
             parse(&truncated).unwrap_err(),
             "binary STL declares 2 triangles (184 bytes) but the file has 120 bytes (truncated file?)"
         );
-        assert!(parse(b"garbage")
-            .unwrap_err()
-            .starts_with("neither an ASCII STL"));
+        assert!(parse(b"garbage").unwrap_err().starts_with("neither an ASCII STL"));
         let cut = format!("solid x\n{}", &FACET[..60]);
-        assert_eq!(
-            parse(cut.as_bytes()).unwrap_err(),
-            "line 5: the file ends inside a facet (truncated file?)"
-        );
+        assert_eq!(parse(cut.as_bytes()).unwrap_err(), "line 5: the file ends inside a facet (truncated file?)");
         assert_eq!(
             parse(b"solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0\nendloop\n").unwrap_err(),
             "line 4: a vertex needs 3 coordinates"

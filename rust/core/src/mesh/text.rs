@@ -25,9 +25,7 @@ pub(crate) fn decode(bytes: &[u8]) -> Result<Cow<'_, [u8]>, String> {
             u16::from_le_bytes(pair)
         }
     });
-    let text: String = char::decode_utf16(units)
-        .map(|c| c.unwrap_or(char::REPLACEMENT_CHARACTER))
-        .collect();
+    let text: String = char::decode_utf16(units).map(|c| c.unwrap_or(char::REPLACEMENT_CHARACTER)).collect();
     Ok(Cow::Owned(text.into_bytes()))
 }
 
@@ -35,14 +33,8 @@ pub(crate) fn decode(bytes: &[u8]) -> Result<Cow<'_, [u8]>, String> {
 /// `\n` at all but with `\r` (classic Mac OS) is split on `\r`. A lone `\r` elsewhere is
 /// whitespace.
 pub(crate) fn lines(text: &[u8]) -> impl Iterator<Item = (usize, &[u8])> {
-    let separator = if !text.contains(&b'\n') && text.contains(&b'\r') {
-        b'\r'
-    } else {
-        b'\n'
-    };
-    text.split(move |&b| b == separator)
-        .enumerate()
-        .map(|(i, line)| (i + 1, line))
+    let separator = if !text.contains(&b'\n') && text.contains(&b'\r') { b'\r' } else { b'\n' };
+    text.split(move |&b| b == separator).enumerate().map(|(i, line)| (i + 1, line))
 }
 
 /// The line up to its first `#` (all our text formats use `#` comments).
@@ -55,8 +47,7 @@ pub(crate) fn strip_comment(line: &[u8]) -> &[u8] {
 
 /// Whitespace-separated tokens.
 pub(crate) fn tokens(line: &[u8]) -> impl Iterator<Item = &[u8]> {
-    line.split(|b| b.is_ascii_whitespace())
-        .filter(|t| !t.is_empty())
+    line.split(|b| b.is_ascii_whitespace()).filter(|t| !t.is_empty())
 }
 
 /// A token for messages: lossy UTF-8, cut short if long (fuzzed input can have huge tokens).
@@ -98,17 +89,9 @@ mod tests {
     use super::*;
 
     fn utf16(text: &str, big_endian: bool) -> Vec<u8> {
-        let mut bytes = if big_endian {
-            vec![0xFE, 0xFF]
-        } else {
-            vec![0xFF, 0xFE]
-        };
+        let mut bytes = if big_endian { vec![0xFE, 0xFF] } else { vec![0xFF, 0xFE] };
         for unit in text.encode_utf16() {
-            bytes.extend(if big_endian {
-                unit.to_be_bytes()
-            } else {
-                unit.to_le_bytes()
-            });
+            bytes.extend(if big_endian { unit.to_be_bytes() } else { unit.to_le_bytes() });
         }
         bytes
     }
@@ -116,20 +99,12 @@ mod tests {
     #[test]
     fn decodes_boms() {
         assert_eq!(&*decode(b"\xEF\xBB\xBFv 1").unwrap(), b"v 1");
-        assert_eq!(
-            &*decode(&utf16("v 1 é", false)).unwrap(),
-            "v 1 é".as_bytes()
-        );
+        assert_eq!(&*decode(&utf16("v 1 é", false)).unwrap(), "v 1 é".as_bytes());
         assert_eq!(&*decode(&utf16("v 1 é", true)).unwrap(), "v 1 é".as_bytes());
         assert_eq!(&*decode(b"plain \xE9").unwrap(), b"plain \xE9");
-        assert!(decode(&[0xFF, 0xFE, b'v'])
-            .unwrap_err()
-            .contains("truncated"));
+        assert!(decode(&[0xFF, 0xFE, b'v']).unwrap_err().contains("truncated"));
         // A lone surrogate becomes U+FFFD rather than an error.
-        assert_eq!(
-            &*decode(&[0xFF, 0xFE, 0x00, 0xD8]).unwrap(),
-            "\u{FFFD}".as_bytes()
-        );
+        assert_eq!(&*decode(&[0xFF, 0xFE, 0x00, 0xD8]).unwrap(), "\u{FFFD}".as_bytes());
     }
 
     #[test]
@@ -142,22 +117,13 @@ mod tests {
 
     #[test]
     fn numbers() {
-        for (text, value) in [
-            ("1e-3", 1e-3),
-            ("+1.0", 1.0),
-            (".5", 0.5),
-            ("1.", 1.0),
-            ("2.e1", 20.0),
-        ] {
+        for (text, value) in [("1e-3", 1e-3), ("+1.0", 1.0), (".5", 0.5), ("1.", 1.0), ("2.e1", 20.0)] {
             assert_eq!(real(text.as_bytes()).unwrap(), value, "{text}");
         }
         assert!(real(b"-0").unwrap().is_sign_negative());
         assert_eq!(real(b"3.1+e2").unwrap_err(), "'3.1+e2' is not a number");
         assert_eq!(real(b"nan").unwrap_err(), "'nan' is not a finite number");
-        assert_eq!(
-            real(b"1e999").unwrap_err(),
-            "'1e999' is not a finite number"
-        );
+        assert_eq!(real(b"1e999").unwrap_err(), "'1e999' is not a finite number");
         assert!(real(&[b'9'; 100]).is_ok());
         assert!(show(&[b'x'; 100]).ends_with("..."));
         assert_eq!(count(b"12", "count").unwrap(), 12);

@@ -18,29 +18,18 @@ pub(crate) struct Triangulator {
 
 impl Triangulator {
     pub(crate) fn new() -> Self {
-        Triangulator {
-            earcut: Earcut::new(),
-            flat: Vec::new(),
-            cut: Vec::new(),
-        }
+        Triangulator { earcut: Earcut::new(), flat: Vec::new(), cut: Vec::new() }
     }
 
     /// Appends the triangles of `polygon`, indices into `vertices`, to `out`.
-    pub(crate) fn triangulate(
-        &mut self,
-        polygon: &[usize],
-        vertices: &[[f64; 3]],
-        out: &mut Vec<[usize; 3]>,
-    ) {
+    pub(crate) fn triangulate(&mut self, polygon: &[usize], vertices: &[[f64; 3]], out: &mut Vec<[usize; 3]>) {
         let point = |i: usize| vertices.get(i).copied().unwrap_or_default();
         match polygon {
             [] | [_] | [_, _] => return,
             &[a, b, c] => return out.push([a, b, c]),
             _ => {}
         }
-        let Some((u, v)) =
-            plane(polygon.iter().map(|&i| point(i))).filter(|_| polygon.len() <= EARCUT_LIMIT)
-        else {
+        let Some((u, v)) = plane(polygon.iter().map(|&i| point(i))).filter(|_| polygon.len() <= EARCUT_LIMIT) else {
             return fan(polygon, out);
         };
         self.flat.clear();
@@ -48,19 +37,15 @@ impl Triangulator {
             let p = point(i);
             [dot(p, u), dot(p, v)]
         }));
-        self.earcut
-            .earcut(self.flat.iter().copied(), &[] as &[usize], &mut self.cut);
+        self.earcut.earcut(self.flat.iter().copied(), &[] as &[usize], &mut self.cut);
         if self.cut.is_empty() {
             return fan(polygon, out);
         }
         for t in self.cut.chunks_exact(3) {
-            let (Some(&a), Some(&b), Some(&c)) =
-                (polygon.get(t[0]), polygon.get(t[1]), polygon.get(t[2]))
-            else {
+            let (Some(&a), Some(&b), Some(&c)) = (polygon.get(t[0]), polygon.get(t[1]), polygon.get(t[2])) else {
                 continue;
             };
-            let [pa, pb, pc] =
-                [t[0], t[1], t[2]].map(|k| self.flat.get(k).copied().unwrap_or_default());
+            let [pa, pb, pc] = [t[0], t[1], t[2]].map(|k| self.flat.get(k).copied().unwrap_or_default());
             // In the (u, v) plane the polygon winds counter-clockwise; so must its triangles.
             let area = (pb[0] - pa[0]) * (pc[1] - pa[1]) - (pb[1] - pa[1]) * (pc[0] - pa[0]);
             out.push(if area < 0.0 { [a, c, b] } else { [a, b, c] });
@@ -86,21 +71,13 @@ fn plane(points: impl Iterator<Item = [f64; 3]> + Clone) -> Option<([f64; 3], [f
     }
     let n = normalized(normal)?;
     // Any axis not along the normal gives a first in-plane direction.
-    let axis = if n[0].abs() < 0.6 {
-        [1.0, 0.0, 0.0]
-    } else {
-        [0.0, 1.0, 0.0]
-    };
+    let axis = if n[0].abs() < 0.6 { [1.0, 0.0, 0.0] } else { [0.0, 1.0, 0.0] };
     let u = normalized(cross(axis, n))?;
     Some((u, cross(n, u)))
 }
 
 pub(crate) fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 }
 
 fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
@@ -118,11 +95,7 @@ mod tests {
 
     fn area(vertices: &[[f64; 3]], t: [usize; 3]) -> [f64; 3] {
         let [a, b, c] = t.map(|i| vertices[i]);
-        cross(
-            std::array::from_fn(|k| b[k] - a[k]),
-            std::array::from_fn(|k| c[k] - a[k]),
-        )
-        .map(|x| x / 2.0)
+        cross(std::array::from_fn(|k| b[k] - a[k]), std::array::from_fn(|k| c[k] - a[k])).map(|x| x / 2.0)
     }
 
     /// Triangulates and checks: n - 2 triangles, each turned along `normal`, total area `expected`.
@@ -137,10 +110,7 @@ mod tests {
             assert!(along > 0.0, "triangle {t:?} is turned against the polygon");
             total += along;
         }
-        assert!(
-            (total - expected).abs() < 1e-12,
-            "area {total}, expected {expected}"
-        );
+        assert!((total - expected).abs() < 1e-12, "area {total}, expected {expected}");
         out
     }
 
@@ -148,14 +118,7 @@ mod tests {
     fn concave_polygon_covers_exactly_its_area() {
         // An L in the xy plane, counter-clockwise seen from +z: area 3. A fan from vertex 0
         // would not do: its triangle (0, 3, 4) lies partly outside.
-        let l = [
-            [0.0, 0.0, 0.0],
-            [2.0, 0.0, 0.0],
-            [2.0, 1.0, 0.0],
-            [1.0, 1.0, 0.0],
-            [1.0, 2.0, 0.0],
-            [0.0, 2.0, 0.0],
-        ];
+        let l = [[0.0, 0.0, 0.0], [2.0, 0.0, 0.0], [2.0, 1.0, 0.0], [1.0, 1.0, 0.0], [1.0, 2.0, 0.0], [0.0, 2.0, 0.0]];
         check(&l, [0.0, 0.0, 1.0], 3.0);
         // The same L wound the other way is turned the other way.
         let reversed: Vec<_> = l.iter().rev().copied().collect();
@@ -174,12 +137,7 @@ mod tests {
 
     #[test]
     fn quad_and_triangle() {
-        let quad = [
-            [0.0, 0.0, 0.0],
-            [1.0, 0.0, 0.0],
-            [1.0, 1.0, 0.0],
-            [0.0, 1.0, 0.0],
-        ];
+        let quad = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]];
         check(&quad, [0.0, 0.0, 1.0], 1.0);
         let mut out = Vec::new();
         Triangulator::new().triangulate(&[2, 0, 1], &quad, &mut out);
@@ -188,12 +146,7 @@ mod tests {
 
     #[test]
     fn polygon_without_area_becomes_a_fan() {
-        let line = [
-            [0.0, 0.0, 0.0],
-            [1.0, 0.0, 0.0],
-            [2.0, 0.0, 0.0],
-            [3.0, 0.0, 0.0],
-        ];
+        let line = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0], [3.0, 0.0, 0.0]];
         let mut out = Vec::new();
         Triangulator::new().triangulate(&[0, 1, 2, 3], &line, &mut out);
         assert_eq!(out, vec![[0, 1, 2], [0, 2, 3]]);

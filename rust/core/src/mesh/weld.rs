@@ -7,11 +7,7 @@ use std::collections::HashMap;
 /// Returns the kept vertices and, for each input vertex, the index of the one it became.
 /// `tolerance` must be finite and non-negative, and every coordinate's distance from `origin`
 /// at most `1e9 * tolerance` (so cell coordinates fit an i64 easily).
-pub(crate) fn weld(
-    positions: &[[f64; 3]],
-    origin: [f64; 3],
-    tolerance: f64,
-) -> (Vec<[f64; 3]>, Vec<usize>) {
+pub(crate) fn weld(positions: &[[f64; 3]], origin: [f64; 3], tolerance: f64) -> (Vec<[f64; 3]>, Vec<usize>) {
     let mut kept: Vec<[f64; 3]> = Vec::new();
     let mut map = Vec::with_capacity(positions.len());
     if tolerance == 0.0 {
@@ -30,16 +26,14 @@ pub(crate) fn weld(
     // Cells as wide as the tolerance: a vertex's partners lie in its own or the 26 next cells.
     let mut cells: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
     for p in positions {
-        let cell: [i64; 3] =
-            std::array::from_fn(|k| ((p[k] - origin[k]) / tolerance).floor() as i64);
+        let cell: [i64; 3] = std::array::from_fn(|k| ((p[k] - origin[k]) / tolerance).floor() as i64);
         let mut partner: Option<usize> = None;
         for dx in -1..=1 {
             for dy in -1..=1 {
                 for dz in -1..=1 {
                     let near = [cell[0] + dx, cell[1] + dy, cell[2] + dz];
                     for &k in cells.get(&near).into_iter().flatten() {
-                        if distance(kept[k], *p) <= tolerance && partner.is_none_or(|best| k < best)
-                        {
+                        if distance(kept[k], *p) <= tolerance && partner.is_none_or(|best| k < best) {
                             partner = Some(k);
                         }
                     }
@@ -66,29 +60,16 @@ mod tests {
 
     #[test]
     fn merges_within_tolerance_into_the_first() {
-        let positions = [
-            [0.0, 0.0, 0.0],
-            [1.0, 0.0, 0.0],
-            [0.5e-9, 0.0, 0.0],
-            [1.0, 0.9e-9, 0.0],
-            [0.0, 2e-9, 0.0],
-        ];
+        let positions = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.5e-9, 0.0, 0.0], [1.0, 0.9e-9, 0.0], [0.0, 2e-9, 0.0]];
         let (kept, map) = weld(&positions, [0.0; 3], 1e-9);
-        assert_eq!(
-            kept,
-            vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 2e-9, 0.0]]
-        );
+        assert_eq!(kept, vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 2e-9, 0.0]]);
         assert_eq!(map, vec![0, 1, 0, 1, 2]);
     }
 
     #[test]
     fn finds_partners_across_cell_boundaries() {
         // 0.99e-9 and 1.01e-9 lie in different cells but are 2e-11 apart.
-        let positions = [
-            [0.99e-9, 0.0, 0.0],
-            [1.01e-9, 0.0, 0.0],
-            [-0.5e-9, 0.0, 0.0],
-        ];
+        let positions = [[0.99e-9, 0.0, 0.0], [1.01e-9, 0.0, 0.0], [-0.5e-9, 0.0, 0.0]];
         let (kept, map) = weld(&positions, [-1.0, -1.0, -1.0], 1e-9);
         assert_eq!(map, vec![0, 0, 1]);
         assert_eq!(kept.len(), 2);
@@ -104,12 +85,7 @@ mod tests {
 
     #[test]
     fn zero_tolerance_merges_exact_duplicates_only() {
-        let positions = [
-            [1.0, 2.0, 3.0],
-            [1.0, 2.0, 3.0],
-            [0.0, -0.0, 0.0],
-            [0.0, 0.0, 0.0],
-        ];
+        let positions = [[1.0, 2.0, 3.0], [1.0, 2.0, 3.0], [0.0, -0.0, 0.0], [0.0, 0.0, 0.0]];
         let (kept, map) = weld(&positions, [0.0; 3], 0.0);
         assert_eq!(kept.len(), 2);
         assert_eq!(map, vec![0, 0, 1, 1]);

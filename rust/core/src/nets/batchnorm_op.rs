@@ -41,10 +41,13 @@ fn column_sums(x: &[f32], c: usize, f: impl Fn(usize, &[f32], &mut [f64]) + Sync
             }
             acc
         })
-        .reduce(|| vec![0.0f64; 2 * c], |mut a, b| {
-            a.iter_mut().zip(&b).for_each(|(x, y)| *x += y);
-            a
-        })
+        .reduce(
+            || vec![0.0f64; 2 * c],
+            |mut a, b| {
+                a.iter_mut().zip(&b).for_each(|(x, y)| *x += y);
+                a
+            },
+        )
 }
 
 impl BnTrainOp {
@@ -63,7 +66,15 @@ impl CustomOp3 for BnTrainOp {
         "metahandles-batch-norm-train"
     }
 
-    fn cpu_fwd(&self, s1: &CpuStorage, l1: &Layout, s2: &CpuStorage, l2: &Layout, s3: &CpuStorage, l3: &Layout) -> candle_core::Result<(CpuStorage, Shape)> {
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+        s3: &CpuStorage,
+        l3: &Layout,
+    ) -> candle_core::Result<(CpuStorage, Shape)> {
         let (rows, c) = l1.shape().dims2()?;
         let (x, gamma, beta) = (slice(s1, l1, "input")?, slice(s2, l2, "weight")?, slice(s3, l3, "bias")?);
         if gamma.len() != c || beta.len() != c || rows == 0 {
@@ -90,11 +101,19 @@ impl CustomOp3 for BnTrainOp {
                 }
             }
         });
-        *self.moments.lock().map_err(|_| candle_core::Error::Msg("batch norm state poisoned".into()))? = Some((mean, var));
+        *self.moments.lock().map_err(|_| candle_core::Error::Msg("batch norm state poisoned".into()))? =
+            Some((mean, var));
         Ok((CpuStorage::F32(y), l1.shape().clone()))
     }
 
-    fn bwd(&self, x: &Tensor, gamma: &Tensor, _beta: &Tensor, _res: &Tensor, grad: &Tensor) -> candle_core::Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
+    fn bwd(
+        &self,
+        x: &Tensor,
+        gamma: &Tensor,
+        _beta: &Tensor,
+        _res: &Tensor,
+        grad: &Tensor,
+    ) -> candle_core::Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
         let (rows, c) = x.dims2()?;
         let (mean, var) = self.stats().map_err(|e| candle_core::Error::Msg(e.to_string()))?;
         let inv = inv_std(&var);
@@ -111,19 +130,26 @@ impl CustomOp3 for BnTrainOp {
             }
         });
         let n = rows as f64;
-        let (mg, mgx): (Vec<f32>, Vec<f32>) = ((0..c).map(|j| (sums[j] / n) as f32).collect(), (0..c).map(|j| (sums[c + j] / n) as f32).collect());
+        let (mg, mgx): (Vec<f32>, Vec<f32>) =
+            ((0..c).map(|j| (sums[j] / n) as f32).collect(), (0..c).map(|j| (sums[c + j] / n) as f32).collect());
         let mut dx = vec![0.0f32; rows * c];
-        dx.par_chunks_mut(ROWS * c).zip(gs.par_chunks(ROWS * c)).zip(xs.par_chunks(ROWS * c)).for_each(|((dc, gc), xc)| {
-            for ((dr, gr), xr) in dc.chunks_exact_mut(c).zip(gc.chunks_exact(c)).zip(xc.chunks_exact(c)) {
-                for j in 0..c {
-                    let xh = (xr[j] - mean[j]) * inv[j];
-                    dr[j] = gamma[j] * inv[j] * (gr[j] - mg[j] - xh * mgx[j]);
+        dx.par_chunks_mut(ROWS * c).zip(gs.par_chunks(ROWS * c)).zip(xs.par_chunks(ROWS * c)).for_each(
+            |((dc, gc), xc)| {
+                for ((dr, gr), xr) in dc.chunks_exact_mut(c).zip(gc.chunks_exact(c)).zip(xc.chunks_exact(c)) {
+                    for j in 0..c {
+                        let xh = (xr[j] - mean[j]) * inv[j];
+                        dr[j] = gamma[j] * inv[j] * (gr[j] - mg[j] - xh * mgx[j]);
+                    }
                 }
-            }
-        });
+            },
+        );
         let dev = x.device();
         let dgamma: Vec<f32> = (0..c).map(|j| sums[c + j] as f32).collect();
         let dbeta: Vec<f32> = (0..c).map(|j| sums[j] as f32).collect();
-        Ok((Some(Tensor::from_vec(dx, (rows, c), dev)?), Some(Tensor::new(dgamma.as_slice(), dev)?), Some(Tensor::new(dbeta.as_slice(), dev)?)))
+        Ok((
+            Some(Tensor::from_vec(dx, (rows, c), dev)?),
+            Some(Tensor::new(dgamma.as_slice(), dev)?),
+            Some(Tensor::new(dbeta.as_slice(), dev)?),
+        ))
     }
 }

@@ -97,7 +97,9 @@ mod tests {
     fn tree_and_scan_find_the_same_neighbours() {
         use rand::{RngExt, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-        let mut cloud = |n: usize| -> Vec<[f32; 3]> { (0..n).map(|_| std::array::from_fn(|_| rng.random_range(-1.0..1.0))).collect() };
+        let mut cloud = |n: usize| -> Vec<[f32; 3]> {
+            (0..n).map(|_| std::array::from_fn(|_| rng.random_range(-1.0..1.0))).collect()
+        };
         let (from, to) = (cloud(700), cloud(300));
         assert!(from.len() * to.len() >= TREE_MIN_PAIRS, "the tree path must be the one exercised");
         let d2 = |p: &[f32; 3], j: u32| (0..3).map(|d| (p[d] - to[j as usize][d]).powi(2)).sum::<f32>();

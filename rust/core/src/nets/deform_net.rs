@@ -53,7 +53,14 @@ impl DeformNet {
     }
 
     /// The ratios r and the coefficients a, both (B, m). global_src, global_tar (B, 1024), key (B, K, 3).
-    pub fn forward(&self, mh: &MetaHandles, global_src: &Tensor, global_tar: &Tensor, key: &Tensor, mode: Mode) -> Result<(Tensor, Tensor)> {
+    pub fn forward(
+        &self,
+        mh: &MetaHandles,
+        global_src: &Tensor,
+        global_tar: &Tensor,
+        key: &Tensor,
+        mode: Mode,
+    ) -> Result<(Tensor, Tensor)> {
         let (b, m, k, _) = mh.handles.dims4()?;
         let f = mh.features.dim(2)?;
         // conv41 sees [f_k, g_src, g_tar, c_k]: the global piece is one matmul per shape, broadcast
@@ -61,14 +68,16 @@ impl DeformNet {
         let conv41 = &self.key_mlp.0[0].conv;
         let local = (mh.features.reshape((b * k, f))?.matmul(&conv41.columns(0, f)?.t()?)?
             + key.reshape((b * k, 3))?.matmul(&conv41.columns(f + 2 * GLOBAL_FEATURES, 3)?.t()?)?)?;
-        let mut global = Tensor::cat(&[global_src, global_tar], 1)?.matmul(&conv41.columns(f, 2 * GLOBAL_FEATURES)?.t()?)?;
+        let mut global =
+            Tensor::cat(&[global_src, global_tar], 1)?.matmul(&conv41.columns(f, 2 * GLOBAL_FEATURES)?.t()?)?;
         if let Some(bias) = &conv41.bias {
             global = global.broadcast_add(bias)?;
         }
         let width = conv41.out_dim();
         let y = local.reshape((b, k, width))?.broadcast_add(&global.unsqueeze(1)?)?.reshape((b * k, width))?;
         let h = self.key_mlp.forward_from_first_conv(&y, mode)?.reshape((b, k, 128))?;
-        let y = Tensor::cat(&[&over_handles(&h, m)?, &mh.handles, &over_handles(key, m)?], 3)?.reshape((b * m * k, 134))?;
+        let y =
+            Tensor::cat(&[&over_handles(&h, m)?, &mh.handles, &over_handles(key, m)?], 3)?.reshape((b * m * k, 134))?;
         let g = self.handle_mlp.forward(&y, mode)?.reshape((b, m, k, 128))?.max(2)?;
         let z = Tensor::cat(&[&g, &mh.ranges], 2)?.reshape((b * m, 130))?;
         let r = candle_nn::ops::sigmoid(&self.coef_mlp.forward(&z, mode)?)?.reshape((b, m))?;

@@ -31,7 +31,16 @@ impl<'a> Mat<'a> {
 /// dst (m x n, contiguous) = [dst +] lhs (m x k) * rhs (k x n). `threads` > 1 splits the work
 /// with rayon; 1 runs on the caller's thread (inside an outer parallel loop).
 #[allow(clippy::too_many_arguments)] // the shape of gemm's own call, minus the raw pointers
-pub fn matmul(dst: &mut [f32], m: usize, n: usize, k: usize, lhs: Mat<'_>, rhs: Mat<'_>, accumulate: bool, threads: usize) -> Result<()> {
+pub fn matmul(
+    dst: &mut [f32],
+    m: usize,
+    n: usize,
+    k: usize,
+    lhs: Mat<'_>,
+    rhs: Mat<'_>,
+    accumulate: bool,
+    threads: usize,
+) -> Result<()> {
     if dst.len() < m * n || !lhs.fits(m, k) || !rhs.fits(k, n) {
         return Err(Error::Network(format!("matmul {m}x{k} * {k}x{n}: operand sizes do not match")));
     }

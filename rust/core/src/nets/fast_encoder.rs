@@ -109,7 +109,14 @@ impl FastEncoder {
 
     /// The encoder on one chunk of rows; with `conv11` given, also conv11's pre-activation
     /// (without the global piece and bias) into it.
-    fn chunk(&self, pts: &[f32], rows: usize, s: &mut Scratch, max: &mut [f32], conv11: Option<&mut [f32]>) -> Result<()> {
+    fn chunk(
+        &self,
+        pts: &[f32],
+        rows: usize,
+        s: &mut Scratch,
+        max: &mut [f32],
+        conv11: Option<&mut [f32]>,
+    ) -> Result<()> {
         for i in 0..self.layers.len() {
             let (done, rest) = s.acts.split_at_mut(i);
             let input: &[f32] = if i == 0 { pts } else { &done[i - 1] };
@@ -123,7 +130,8 @@ impl FastEncoder {
             let out = self.conv11_bias.len();
             let mut accumulate = false;
             for (i, piece) in self.conv11_pieces.iter().enumerate() {
-                let (input, width): (&[f32], usize) = if i == 0 { (pts, 3) } else { (&s.acts[i - 1], self.layers[i - 1].cout) };
+                let (input, width): (&[f32], usize) =
+                    if i == 0 { (pts, 3) } else { (&s.acts[i - 1], self.layers[i - 1].cout) };
                 matmul(y, rows, out, width, Mat::rows(input, width), Mat::transposed(piece, width), accumulate, 1)?;
                 accumulate = true;
             }
@@ -167,21 +175,35 @@ impl FastEncoder {
         let global = column_max(maxes);
         // the global piece of conv11, once per shape, with the bias
         let mut g = self.conv11_bias.clone();
-        matmul(&mut g, 1, width, GLOBAL_FEATURES, Mat::rows(&global, GLOBAL_FEATURES), Mat::transposed(&self.conv11_global, GLOBAL_FEATURES), true, 1)?;
+        matmul(
+            &mut g,
+            1,
+            width,
+            GLOBAL_FEATURES,
+            Mat::rows(&global, GLOBAL_FEATURES),
+            Mat::transposed(&self.conv11_global, GLOBAL_FEATURES),
+            true,
+            1,
+        )?;
         let mut d = vec![0.0f32; n * PAIR_FEATURES];
-        y11.par_chunks_mut(CHUNK * width).zip(d.par_chunks_mut(CHUNK * PAIR_FEATURES)).try_for_each(|(y, dd)| -> Result<()> {
-            let rows = y.len() / width;
-            for r in y.chunks_exact_mut(width) {
-                r.iter_mut().zip(&g).for_each(|(v, b)| *v = (*v + b).max(0.0));
-            }
-            let mut h = vec![0.0f32; rows * self.conv12.cout];
-            self.conv12.apply(y, rows, &mut h)?;
-            self.conv13.apply(&h, rows, dd)
-        })?;
+        y11.par_chunks_mut(CHUNK * width).zip(d.par_chunks_mut(CHUNK * PAIR_FEATURES)).try_for_each(
+            |(y, dd)| -> Result<()> {
+                let rows = y.len() / width;
+                for r in y.chunks_exact_mut(width) {
+                    r.iter_mut().zip(&g).for_each(|(v, b)| *v = (*v + b).max(0.0));
+                }
+                let mut h = vec![0.0f32; rows * self.conv12.cout];
+                self.conv12.apply(y, rows, &mut h)?;
+                self.conv13.apply(&h, rows, dd)
+            },
+        )?;
         Ok((d, global))
     }
 }
 
 fn column_max(maxes: Vec<Vec<f32>>) -> Vec<f32> {
-    maxes.into_iter().reduce(|a, b| a.iter().zip(&b).map(|(x, y)| x.max(*y)).collect()).unwrap_or_else(|| vec![0.0; GLOBAL_FEATURES])
+    maxes
+        .into_iter()
+        .reduce(|a, b| a.iter().zip(&b).map(|(x, y)| x.max(*y)).collect())
+        .unwrap_or_else(|| vec![0.0; GLOBAL_FEATURES])
 }

@@ -72,11 +72,21 @@ impl Generator {
     }
 
     /// The whole generator: the source's meta-handles and the coefficients fitting it to the target.
-    pub fn forward(&self, source: &Tensor, target: &Tensor, key: &Tensor, w: &Tensor, mode: Mode) -> Result<GeneratorOutput> {
+    pub fn forward(
+        &self,
+        source: &Tensor,
+        target: &Tensor,
+        key: &Tensor,
+        w: &Tensor,
+        mode: Mode,
+    ) -> Result<GeneratorOutput> {
         let (meta, global_src) = self.meta_handles(source, w, key, mode)?;
         let (b, _, _) = source.dims3()?;
         if target.dims3()?.0 != b || target.dim(2)? != 3 {
-            return Err(Error::InvalidArgument(format!("target points {:?} do not match the source's batch {b}", target.dims())));
+            return Err(Error::InvalidArgument(format!(
+                "target points {:?} do not match the source's batch {b}",
+                target.dims()
+            )));
         }
         let global_tar = self.encoder.forward(target, mode)?.global;
         let (ratios, coefficients) = self.deform.forward(&meta, &global_src, &global_tar, key, mode)?;

@@ -34,7 +34,14 @@ struct Col2Im {
 }
 
 /// For each patch row and kernel position, the input pixel it reads (None in the padding).
-fn source_pixel(w: Window, (_, h, wd, _): (usize, usize, usize, usize), oy: usize, ox: usize, ky: usize, kx: usize) -> Option<(usize, usize)> {
+fn source_pixel(
+    w: Window,
+    (_, h, wd, _): (usize, usize, usize, usize),
+    oy: usize,
+    ox: usize,
+    ky: usize,
+    kx: usize,
+) -> Option<(usize, usize)> {
     let y = (oy * w.stride + ky).checked_sub(w.padding)?;
     let x = (ox * w.stride + kx).checked_sub(w.padding)?;
     (y < h && x < wd).then_some((y, x))
@@ -119,8 +126,17 @@ impl CustomOp1 for Col2Im {
 pub fn conv2d_rows(x: &Tensor, kernel: &Tensor, window: Window) -> Result<(Tensor, (usize, usize))> {
     let (b, h, wd, c) = x.dims4()?;
     let (cout, cin, kh, kw) = kernel.dims4()?;
-    if cin != c || kh != window.kernel || kw != window.kernel || h + 2 * window.padding < kh || wd + 2 * window.padding < kw {
-        return Err(Error::InvalidArgument(format!("conv2d of {:?} by a kernel {:?} with {window:?}", x.dims(), kernel.dims())));
+    if cin != c
+        || kh != window.kernel
+        || kw != window.kernel
+        || h + 2 * window.padding < kh
+        || wd + 2 * window.padding < kw
+    {
+        return Err(Error::InvalidArgument(format!(
+            "conv2d of {:?} by a kernel {:?} with {window:?}",
+            x.dims(),
+            kernel.dims()
+        )));
     }
     let cols = x.contiguous()?.apply_op1(Im2Col { window, dims: (b, h, wd, c) })?;
     // column (ky, kx, c) of the patches meets kernel[o, c, ky, kx]
@@ -134,7 +150,9 @@ mod tests {
     use candle_core::{Device, Var};
 
     fn pseudo_random(n: usize, seed: u32) -> Vec<f32> {
-        (0..n).map(|i| (((i as u32).wrapping_mul(2654435761).wrapping_add(seed) >> 8) % 1000) as f32 / 500.0 - 1.0).collect()
+        (0..n)
+            .map(|i| (((i as u32).wrapping_mul(2654435761).wrapping_add(seed) >> 8) % 1000) as f32 / 500.0 - 1.0)
+            .collect()
     }
 
     /// Same values and gradients as candle's own conv2d (NCHW), which is slow but correct for
@@ -148,7 +166,14 @@ mod tests {
         let k = Var::from_vec(pseudo_random(cout * c * 16, 2), (cout, c, 4, 4), &dev).unwrap();
         let (rows, (ho, wo)) = conv2d_rows(x.as_tensor(), k.as_tensor(), window).unwrap();
         let ours = rows.reshape((b, ho, wo, cout)).unwrap();
-        let reference = x.as_tensor().permute((0, 3, 1, 2)).unwrap().conv2d(k.as_tensor(), 1, 2, 1, 1).unwrap().permute((0, 2, 3, 1)).unwrap();
+        let reference = x
+            .as_tensor()
+            .permute((0, 3, 1, 2))
+            .unwrap()
+            .conv2d(k.as_tensor(), 1, 2, 1, 1)
+            .unwrap()
+            .permute((0, 2, 3, 1))
+            .unwrap();
         assert_eq!(reference.dims(), ours.dims());
         let diff = (&ours - &reference).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
         assert!(diff < 1e-5, "forward differs by {diff}");

@@ -5,9 +5,9 @@ use super::fast_encoder::FastEncoder;
 use super::generator::{Generator, GeneratorConfig};
 use super::layers::Mode;
 use super::metahandle_net::MetaHandles;
+use super::model_file::{self, ModelMetadata};
 use super::pair::PAIR_FEATURES;
 use super::pointnet::GLOBAL_FEATURES;
-use super::model_file::{self, ModelMetadata};
 use crate::geometry::Vec3;
 use crate::{Error, Result};
 use candle_core::{Device, Tensor};
@@ -76,9 +76,12 @@ impl Model {
         if s.points.len() != p || p == 0 {
             return Err(Error::InvalidArgument(format!("{} points but {p} rows of point weights", s.points.len())));
         }
-        let finite = s.points.iter().chain(s.control_positions).flatten().chain(s.point_weights.iter()).all(|x| x.is_finite());
+        let finite =
+            s.points.iter().chain(s.control_positions).flatten().chain(s.point_weights.iter()).all(|x| x.is_finite());
         if !finite {
-            return Err(Error::InvalidArgument("points, point weights or control positions hold NaN or infinite values".into()));
+            return Err(Error::InvalidArgument(
+                "points, point weights or control positions hold NaN or infinite values".into(),
+            ));
         }
         let dev = &Device::Cpu;
         let points = Tensor::from_vec(flat(s.points), (1, p, 3), dev)?;
@@ -89,7 +92,13 @@ impl Model {
 
     /// Eval-mode meta-handles through the fast per-point path (fast_encoder.rs); the same
     /// values as `Generator::meta_handles` in eval mode up to float rounding.
-    fn meta_handles(&self, encoder: &FastEncoder, points: &Tensor, w: &Tensor, key: &Tensor) -> Result<(MetaHandles, Tensor)> {
+    fn meta_handles(
+        &self,
+        encoder: &FastEncoder,
+        points: &Tensor,
+        w: &Tensor,
+        key: &Tensor,
+    ) -> Result<(MetaHandles, Tensor)> {
         let n = points.dim(1)?;
         let (d, global) = encoder.point_features(&points.flatten_all()?.to_vec1::<f32>()?)?;
         let d = Tensor::from_vec(d, (1, n, PAIR_FEATURES), &Device::Cpu)?;
@@ -120,7 +129,8 @@ impl Model {
         let global_tar = Tensor::from_vec(encoder.global(&flat(target_points))?, (1, GLOBAL_FEATURES), &Device::Cpu)?;
         let (_, a) = self.generator.deform.forward(&meta, &global_src, &global_tar, &key, Mode::Eval)?;
         let handles = handles_array(&meta.handles)?;
-        let coefficients = Array1::from(a.flatten_all()?.to_vec1::<f32>()?.iter().map(|&x| x as f64).collect::<Vec<_>>());
+        let coefficients =
+            Array1::from(a.flatten_all()?.to_vec1::<f32>()?.iter().map(|&x| x as f64).collect::<Vec<_>>());
         let offsets = control_offsets(&handles, &coefficients)?;
         let deformed_controls = source.control_positions.iter().zip(&offsets).map(|(c, o)| add(*c, *o)).collect();
         let deformed_points = deform(source.points, source.point_weights, &offsets)?;

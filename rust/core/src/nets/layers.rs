@@ -3,10 +3,10 @@
 
 use super::batchnorm_op::{BnTrainOp, Moments};
 use super::params::{Kind, ParamStore};
-use std::sync::Arc;
 use crate::Result;
 use candle_core::{Tensor, Var, D};
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
 
 /// Training mode normalizes by batch statistics and updates the running ones; eval mode uses
 /// the running statistics (an affine map, deterministic).
@@ -85,11 +85,19 @@ impl BatchNorm {
             Mode::Train => {
                 let moments: Moments = Default::default();
                 let op = BnTrainOp { moments: moments.clone() };
-                let y = x.contiguous()?.apply_op3_arc(self.weight.as_tensor(), self.bias.as_tensor(), Arc::new(Box::new(op)))?;
+                let y = x.contiguous()?.apply_op3_arc(
+                    self.weight.as_tensor(),
+                    self.bias.as_tensor(),
+                    Arc::new(Box::new(op)),
+                )?;
                 let guard = moments.lock().map_err(|_| crate::Error::Network("batch norm state poisoned".into()))?;
                 if let Some((mean, var)) = guard.as_ref() {
                     let dev = x.device();
-                    self.update_running(&Tensor::new(mean.as_slice(), dev)?, &Tensor::new(var.as_slice(), dev)?, x.dim(0)?)?;
+                    self.update_running(
+                        &Tensor::new(mean.as_slice(), dev)?,
+                        &Tensor::new(var.as_slice(), dev)?,
+                        x.dim(0)?,
+                    )?;
                 }
                 Ok(y)
             }
@@ -133,7 +141,14 @@ pub struct Unit {
 
 impl Unit {
     /// conv `name`, BatchNorm `bn_name` when given.
-    pub fn new(store: &mut ParamStore, name: &str, bn_name: Option<&str>, cin: usize, cout: usize, relu: bool) -> Result<Unit> {
+    pub fn new(
+        store: &mut ParamStore,
+        name: &str,
+        bn_name: Option<&str>,
+        cin: usize,
+        cout: usize,
+        relu: bool,
+    ) -> Result<Unit> {
         let conv = Linear::new(store, name, cin, cout, true)?;
         let bn = bn_name.map(|b| BatchNorm::new(store, b, cout)).transpose()?;
         Ok(Unit { conv, bn, relu })

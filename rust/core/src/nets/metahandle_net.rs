@@ -3,8 +3,8 @@
 
 use super::layers::{l2_normalize_last, Mlp, Mode};
 use super::pair::{PairBlock, PAIR_FEATURES};
-use super::pointnet::{PointFeatures, GLOBAL_FEATURES, POINT_FEATURES};
 use super::params::ParamStore;
+use super::pointnet::{PointFeatures, GLOBAL_FEATURES, POINT_FEATURES};
 use crate::Result;
 use candle_core::Tensor;
 
@@ -118,7 +118,8 @@ impl MetaHandleNet {
         // view(B, 3K, m)).
         let raw = self.basis_mlp.forward(&x, mode)?.reshape((b, k, 3, m))?.permute((0, 3, 1, 2))?;
         let handles = l2_normalize_last(&raw.reshape((b, m, k * 3))?)?.reshape((b, m, k, 3))?;
-        let r_in = Tensor::cat(&[&over_handles(features, m)?, &over_handles(key, m)?, &handles], 3)?.reshape((b * m * k, f + 6))?;
+        let r_in = Tensor::cat(&[&over_handles(features, m)?, &over_handles(key, m)?, &handles], 3)?
+            .reshape((b * m * k, f + 6))?;
         let r = (self.range_mlp.forward(&r_in, mode)?.reshape((b, m, k, 2))?.max(2)? * self.range_scale())?;
         let ranges = Tensor::cat(&[&r.narrow(2, 0, 1)?.neg()?, &r.narrow(2, 1, 1)?], 2)?;
         Ok(MetaHandles { features: features.clone(), handles, ranges })

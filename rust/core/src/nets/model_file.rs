@@ -124,13 +124,21 @@ impl ModelMetadata {
             frame: text("frame"),
             range_scale: match m.get("range_scale") {
                 None => super::metahandle_net::RANGE_SCALE,
-                Some(v) => v.parse::<f64>().ok().filter(|x| x.is_finite() && *x > 0.0).ok_or_else(|| bad(format!("metadata \"range_scale\" is {v:?}, not a positive number")))?,
+                Some(v) => v
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|x| x.is_finite() && *x > 0.0)
+                    .ok_or_else(|| bad(format!("metadata \"range_scale\" is {v:?}, not a positive number")))?,
             },
             training_data: text("training_data"),
             training_command: text("training_command"),
             metrics: text("metrics"),
             created: text("created"),
-            extra: m.iter().filter(|(k, _)| !KNOWN.contains(&k.as_str())).map(|(k, v)| (k.clone(), v.clone())).collect(),
+            extra: m
+                .iter()
+                .filter(|(k, _)| !KNOWN.contains(&k.as_str()))
+                .map(|(k, v)| (k.clone(), v.clone()))
+                .collect(),
         };
         if meta.handles == 0 || meta.control_points == 0 {
             return Err(bad("metadata says 0 handles or 0 control points".into()));
@@ -197,7 +205,8 @@ pub fn check_tensor(name: &str, t: &Tensor, dims: &[usize]) -> std::result::Resu
     if t.dims() != dims {
         return Err(format!("tensor {name} has shape {:?}, the network needs {dims:?}", t.dims()));
     }
-    let finite = t.flatten_all().and_then(|f| f.to_vec1::<f32>()).map_err(|e| e.to_string())?.iter().all(|x| x.is_finite());
+    let finite =
+        t.flatten_all().and_then(|f| f.to_vec1::<f32>()).map_err(|e| e.to_string())?.iter().all(|x| x.is_finite());
     if !finite {
         return Err(format!("tensor {name} holds NaN or infinite values"));
     }

@@ -18,8 +18,8 @@
 // clearer with an index than with zipped iterators.
 #![allow(clippy::needless_range_loop)]
 
-use super::layers::{BatchNorm, Linear, Mode, BN_EPS};
 use super::fast::{matmul, Mat};
+use super::layers::{BatchNorm, Linear, Mode, BN_EPS};
 use super::params::ParamStore;
 use crate::{Error, Result};
 use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};
@@ -122,8 +122,16 @@ impl PairBlock {
             let s = guard.as_ref().ok_or_else(|| Error::Network("pair block ran no forward pass".into()))?;
             let dev = out.device();
             let count = b * k * n;
-            self.bn21.update_running(&Tensor::new(s.mean1.as_slice(), dev)?, &Tensor::new(s.var1.as_slice(), dev)?, count)?;
-            self.bn22.update_running(&Tensor::new(s.mean2.as_slice(), dev)?, &Tensor::new(s.var2.as_slice(), dev)?, count)?;
+            self.bn21.update_running(
+                &Tensor::new(s.mean1.as_slice(), dev)?,
+                &Tensor::new(s.var1.as_slice(), dev)?,
+                count,
+            )?;
+            self.bn22.update_running(
+                &Tensor::new(s.mean2.as_slice(), dev)?,
+                &Tensor::new(s.var2.as_slice(), dev)?,
+                count,
+            )?;
         }
         Ok(out)
     }
@@ -192,7 +200,11 @@ fn packed_len(c: usize) -> usize {
 impl<'a> Packed<'a> {
     fn new(p: &'a [f32], c: usize) -> Result<Packed<'a>> {
         if p.len() != packed_len(c) {
-            return Err(Error::Network(format!("pair block: {} packed parameters, expected {}", p.len(), packed_len(c))));
+            return Err(Error::Network(format!(
+                "pair block: {} packed parameters, expected {}",
+                p.len(),
+                packed_len(c)
+            )));
         }
         let (v, r) = p.split_at(c);
         let (g1, r) = r.split_at(c);
@@ -351,7 +363,8 @@ fn block_stats(h: &[f32], d: Dims, rows: bool, train: bool) -> BlockStats {
             min[j] = min[j].min(row[j]);
         }
     }
-    let mut st = BlockStats { max, arg_max: vec![0; c], min, arg_min: vec![0; c], mean: vec![0.0; c], m2: vec![0.0; c] };
+    let mut st =
+        BlockStats { max, arg_max: vec![0; c], min, arg_min: vec![0; c], mean: vec![0.0; c], m2: vec![0.0; c] };
     if rows {
         let (mut found_max, mut found_min) = (vec![false; c], vec![false; c]);
         for (i, row) in h.chunks_exact(c).enumerate() {
@@ -594,7 +607,8 @@ impl PairOp {
                 for j in 0..c {
                     let i = nn * c + j;
                     let (m1, iv) = (s.mean1[j] as f64, inv1[j] as f64);
-                    let sum_xh = iv * (k as f64 * ub[i] as f64 + p.v[j] as f64 * sums.w_n[nn] + sums.sv[j] - k as f64 * m1);
+                    let sum_xh =
+                        iv * (k as f64 * ub[i] as f64 + p.v[j] as f64 * sums.w_n[nn] + sums.sv[j] - k as f64 * m1);
                     du[bb * n * c + i] = (s1[j] * (part.gu[i] as f64 - k as f64 * a1[j] - c1[j] * sum_xh)) as f32;
                 }
             }
@@ -602,7 +616,8 @@ impl PairOp {
                 for j in 0..c {
                     let i = kk * c + j;
                     let (m1, iv) = (s.mean1[j] as f64, inv1[j] as f64);
-                    let sum_xh = iv * (sums.su[j] + p.v[j] as f64 * sums.w_k[kk] + n as f64 * vb[i] as f64 - n as f64 * m1);
+                    let sum_xh =
+                        iv * (sums.su[j] + p.v[j] as f64 * sums.w_k[kk] + n as f64 * vb[i] as f64 - n as f64 * m1);
                     dv_out[bb * k * c + i] = (s1[j] * (part.gv[i] as f64 - n as f64 * a1[j] - c1[j] * sum_xh)) as f32;
                 }
             }
@@ -636,7 +651,15 @@ impl CustomOp3 for PairOp {
         "metahandles-pair-block"
     }
 
-    fn cpu_fwd(&self, s1: &CpuStorage, l1: &Layout, s2: &CpuStorage, l2: &Layout, s3: &CpuStorage, l3: &Layout) -> candle_core::Result<(CpuStorage, Shape)> {
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+        s3: &CpuStorage,
+        l3: &Layout,
+    ) -> candle_core::Result<(CpuStorage, Shape)> {
         let d = self.dims;
         let u = slice(s1, l1, d.b * d.n * d.c, "U")?;
         let v = slice(s2, l2, d.b * d.k * d.c, "V")?;
@@ -645,9 +668,20 @@ impl CustomOp3 for PairOp {
         Ok((CpuStorage::F32(out), Shape::from((d.b, d.k, d.c))))
     }
 
-    fn bwd(&self, u: &Tensor, v: &Tensor, p: &Tensor, _res: &Tensor, grad: &Tensor) -> candle_core::Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
+    fn bwd(
+        &self,
+        u: &Tensor,
+        v: &Tensor,
+        p: &Tensor,
+        _res: &Tensor,
+        grad: &Tensor,
+    ) -> candle_core::Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
         let d = self.dims;
-        let (uv, vv, pv) = (u.flatten_all()?.to_vec1::<f32>()?, v.flatten_all()?.to_vec1::<f32>()?, p.flatten_all()?.to_vec1::<f32>()?);
+        let (uv, vv, pv) = (
+            u.flatten_all()?.to_vec1::<f32>()?,
+            v.flatten_all()?.to_vec1::<f32>()?,
+            p.flatten_all()?.to_vec1::<f32>()?,
+        );
         let g = grad.flatten_all()?.to_vec1::<f32>()?;
         let packed = Packed::new(&pv, d.c).map_err(err)?;
         let (du, dv, dp) = self.backward(&uv, &vv, &packed, &g).map_err(err)?;

@@ -115,7 +115,12 @@ fn fused_pair_block_gradients_equal_autograd_of_the_plain_formulation() {
             };
             let g = (out * &r).unwrap().sum_all().unwrap().backward().unwrap();
             let mut all = vec![g.get(d.as_tensor()).unwrap().clone(), g.get(kv.as_tensor()).unwrap().clone()];
-            for v in [&pb.conv21.weight, pb.conv21.bias.as_ref().unwrap(), &pb.conv22.weight, pb.conv22.bias.as_ref().unwrap()] {
+            for v in [
+                &pb.conv21.weight,
+                pb.conv21.bias.as_ref().unwrap(),
+                &pb.conv22.weight,
+                pb.conv22.bias.as_ref().unwrap(),
+            ] {
                 all.push(g.get(v.as_tensor()).unwrap().clone());
             }
             for bn in [&pb.bn21, &pb.bn22] {
@@ -173,7 +178,8 @@ fn conv11_factored_over_the_point_feature_equals_the_concatenation() {
         let feats = g.encoder.forward(&p, mode).unwrap();
         let d = g.meta.point_features(&feats, mode).unwrap();
         let (b, n) = (2, 17);
-        let tiled = feats.global.unsqueeze(1).unwrap().broadcast_as((b, n, 1024)).unwrap().reshape((b * n, 1024)).unwrap();
+        let tiled =
+            feats.global.unsqueeze(1).unwrap().broadcast_as((b, n, 1024)).unwrap().reshape((b * n, 1024)).unwrap();
         let mut parts = vec![feats.layers[0].clone(), tiled];
         parts.extend(feats.layers[1..].iter().cloned());
         let x = Tensor::cat(&parts, 1).unwrap();
@@ -215,7 +221,8 @@ fn every_layer_has_the_authors_shape() {
         assert_eq!(out.deformed_controls.dims(), &[b, k, 3]);
         assert_eq!(out.deformed_points.dims(), &[b, n, 3]);
         // unit handles; coefficients between L and R
-        let norms = out.meta.handles.sqr().unwrap().sum((2, 3)).unwrap().flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        let norms =
+            out.meta.handles.sqr().unwrap().sum((2, 3)).unwrap().flatten_all().unwrap().to_vec1::<f32>().unwrap();
         assert!(norms.iter().all(|x| (x - 1.0).abs() < 1e-5), "{norms:?}");
         let r = out.meta.ranges.to_vec3::<f32>().unwrap();
         let a = out.coefficients.to_vec2::<f32>().unwrap();
@@ -300,7 +307,13 @@ fn same_seed_same_weights() {
 fn shape_input(n: usize, k: usize, seed: u64) -> (Vec<[f64; 3]>, Array2<f64>, Vec<[f64; 3]>) {
     let (p, w, key) = inputs(1, n, k, seed);
     let pts = |t: &Tensor| -> Vec<[f64; 3]> {
-        t.squeeze(0).unwrap().to_vec2::<f32>().unwrap().iter().map(|r| [r[0] as f64, r[1] as f64, r[2] as f64]).collect()
+        t.squeeze(0)
+            .unwrap()
+            .to_vec2::<f32>()
+            .unwrap()
+            .iter()
+            .map(|r| [r[0] as f64, r[1] as f64, r[2] as f64])
+            .collect()
     };
     let wv: Vec<f64> = w.flatten_all().unwrap().to_vec1::<f32>().unwrap().iter().map(|&x| x as f64).collect();
     (pts(&p), Array2::from_shape_vec((n, k), wv).unwrap(), pts(&key))
@@ -344,7 +357,11 @@ fn temp(name: &str) -> std::path::PathBuf {
 
 #[test]
 fn save_then_load_is_exact() {
-    let meta = ModelMetadata { category: "chair".into(), training_command: "metahandles train ...".into(), ..Default::default() };
+    let meta = ModelMetadata {
+        category: "chair".into(),
+        training_command: "metahandles train ...".into(),
+        ..Default::default()
+    };
     let model = Model::init(small(), 9, meta).unwrap();
     // move the running statistics off their defaults
     let (p, w, key) = inputs(2, 20, 5, 1);
@@ -414,7 +431,9 @@ fn fast_inference_equals_the_eval_graph() {
     let (t, _, _) = shape_input(260, 5, 2);
     let s = ShapeInput { points: &p, point_weights: w.view(), control_positions: &c };
     let fast = model.fit(s, &t).unwrap();
-    let to_t = |v: &[[f64; 3]]| Tensor::from_vec(v.iter().flatten().map(|&x| x as f32).collect::<Vec<_>>(), (1, v.len(), 3), &CPU).unwrap();
+    let to_t = |v: &[[f64; 3]]| {
+        Tensor::from_vec(v.iter().flatten().map(|&x| x as f32).collect::<Vec<_>>(), (1, v.len(), 3), &CPU).unwrap()
+    };
     let wt = Tensor::from_vec(w.iter().map(|&x| x as f32).collect::<Vec<_>>(), (1, 300, 5), &CPU).unwrap();
     let graph = model.generator.forward(&to_t(&p), &to_t(&t), &to_t(&c), &wt, Mode::Eval).unwrap();
     let h = graph.meta.handles.flatten_all().unwrap().to_vec1::<f32>().unwrap();
@@ -448,7 +467,10 @@ fn fused_batch_norm_equals_the_formula() {
             bn.forward_with(x.as_tensor(), &mean, &var).unwrap()
         };
         let g = (&y * &r).unwrap().sum_all().unwrap().backward().unwrap();
-        let grads: Vec<Tensor> = [x.as_tensor(), bn.weight.as_tensor(), bn.bias.as_tensor()].iter().map(|t| g.get(t).unwrap().clone()).collect();
+        let grads: Vec<Tensor> = [x.as_tensor(), bn.weight.as_tensor(), bn.bias.as_tensor()]
+            .iter()
+            .map(|t| g.get(t).unwrap().clone())
+            .collect();
         (y, grads, bn.running_mean.as_tensor().clone(), bn.running_var.as_tensor().clone())
     };
     let (a, e) = (run(true), run(false));

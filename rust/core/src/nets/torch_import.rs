@@ -5,8 +5,8 @@
 //! and BatchNorm's num_batches_tracked are skipped.
 
 use super::generator::{Generator, GeneratorConfig};
-use super::model_file::{check_tensor, ModelMetadata};
 use super::inference::Model;
+use super::model_file::{check_tensor, ModelMetadata};
 use crate::{Error, Result};
 use candle_core::pickle::PthTensors;
 use candle_core::Device;

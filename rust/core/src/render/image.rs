@@ -44,10 +44,7 @@ impl Image {
     /// Grayscale from values in [0, 1] (clamped; NaN is black), row-major.
     pub fn from_unit(width: usize, height: usize, values: &[f32]) -> Result<Image> {
         if values.len() != width * height {
-            return Err(Error::InvalidArgument(format!(
-                "{} values for a {width}x{height} image",
-                values.len()
-            )));
+            return Err(Error::InvalidArgument(format!("{} values for a {width}x{height} image", values.len())));
         }
         let data = values.iter().map(|&v| (v.clamp(0.0, 1.0) * 255.0).round() as u8).collect();
         Ok(Image { width, height, channels: Channels::Gray, data })
@@ -129,7 +126,11 @@ mod tests {
     fn png_round_trip_for_every_channel_layout() {
         let dir = std::env::temp_dir().join(format!("mh_png_{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
-        for (colour, kind) in [(&[7u8][..], png::ColorType::Grayscale), (&[1, 2, 3], png::ColorType::Rgb), (&[1, 2, 3, 4], png::ColorType::Rgba)] {
+        for (colour, kind) in [
+            (&[7u8][..], png::ColorType::Grayscale),
+            (&[1, 2, 3], png::ColorType::Rgb),
+            (&[1, 2, 3, 4], png::ColorType::Rgba),
+        ] {
             let mut img = Image::filled(5, 3, colour).unwrap();
             let last = img.data.len() - 1;
             img.data[last] = 200;

@@ -60,12 +60,17 @@ fn draw(series: &[(&str, Vec<(usize, f64)>)]) -> Result<Image> {
             .map_err(plot_error)?;
         for (i, (_, s)) in series.iter().enumerate() {
             let faint = Palette99::pick(i).mix(0.18);
-            chart.draw_series(LineSeries::new(s.iter().map(|&(x, y)| (x as f64, y)), faint.stroke_width(1))).map_err(plot_error)?;
+            chart
+                .draw_series(LineSeries::new(s.iter().map(|&(x, y)| (x as f64, y)), faint.stroke_width(1)))
+                .map_err(plot_error)?;
         }
         for (i, (name, s)) in series.iter().enumerate() {
             let colour = Palette99::pick(i).to_rgba();
             chart
-                .draw_series(LineSeries::new(moving_mean(s).into_iter().map(|(x, y)| (x as f64, y)), colour.stroke_width(2)))
+                .draw_series(LineSeries::new(
+                    moving_mean(s).into_iter().map(|(x, y)| (x as f64, y)),
+                    colour.stroke_width(2),
+                ))
                 .map_err(plot_error)?
                 .label(if s.is_empty() { format!("{name} (no value > 0)") } else { name.to_string() })
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], colour.stroke_width(3)));

@@ -118,7 +118,11 @@ impl Preview {
                 for row in t.rows.0.max(r0)..=t.rows.1.min(r1 - 1) {
                     for col in t.cols.0..=t.cols.1 {
                         let s = [col as f64 + 0.5, row as f64 + 0.5];
-                        let b = [edge(t.p[1], t.p[2], s) / area, edge(t.p[2], t.p[0], s) / area, edge(t.p[0], t.p[1], s) / area];
+                        let b = [
+                            edge(t.p[1], t.p[2], s) / area,
+                            edge(t.p[2], t.p[0], s) / area,
+                            edge(t.p[0], t.p[1], s) / area,
+                        ];
                         if b.iter().any(|&x| x < 0.0) {
                             continue;
                         }

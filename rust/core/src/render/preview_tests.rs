@@ -51,8 +51,12 @@ fn chair_in_three_quarter_view_shows_distinct_shades_on_white() {
 fn nearer_faces_hide_farther_ones_whatever_their_order() {
     // two overlapping squares' worth of triangles in front of the camera (eye at y = -2.3)
     let v = vec![
-        [-0.5, 0.3, -0.5], [0.5, 0.3, -0.5], [0.0, 0.3, 0.5], // far
-        [-0.3, -0.3, -0.3], [0.3, -0.3, -0.3], [0.0, -0.3, 0.3], // near
+        [-0.5, 0.3, -0.5],
+        [0.5, 0.3, -0.5],
+        [0.0, 0.3, 0.5], // far
+        [-0.3, -0.3, -0.3],
+        [0.3, -0.3, -0.3],
+        [0.0, -0.3, 0.3], // near
     ];
     let colours = [[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]];
     let p = Preview { camera: Camera::look_at(2.3, 0.0, 0.0), ..Preview::default() };
@@ -69,10 +73,13 @@ fn per_vertex_colours_blend_and_supersampling_softens_edges() {
     let (v, f) = load("clean/spot.obj");
     let (v, f) = geometry(&v, &f);
     // colour by height: blue at the bottom, orange at the top
-    let colours: Vec<[f64; 3]> = v.iter().map(|p| {
-        let t = (p[2] + 1.0) / 2.0;
-        [t, 0.5 * t + 0.2, 1.0 - t]
-    }).collect();
+    let colours: Vec<[f64; 3]> = v
+        .iter()
+        .map(|p| {
+            let t = (p[2] + 1.0) / 2.0;
+            [t, 0.5 * t + 0.2, 1.0 - t]
+        })
+        .collect();
     let img = Preview::default().render(&v, &f, Colouring::PerVertex(&colours)).unwrap();
     write_png(&out_dir().join("preview_spot_height.png"), &img).unwrap();
     let blueish = img.data.chunks_exact(3).filter(|p| p[2] > p[0] + 40).count();
@@ -80,9 +87,7 @@ fn per_vertex_colours_blend_and_supersampling_softens_edges() {
     assert!(blueish > 500 && warm > 500, "{blueish} blue, {warm} warm pixels");
     // supersampling gives intermediate values along the outline, one sample per pixel does not
     let hard = Preview { supersample: 1, ..Preview::default() };
-    let grey = |img: &Image| {
-        img.data.chunks_exact(3).filter(|p| !is_white(p) && p.iter().all(|&c| c > 235)).count()
-    };
+    let grey = |img: &Image| img.data.chunks_exact(3).filter(|p| !is_white(p) && p.iter().all(|&c| c > 235)).count();
     let flat = |p: Preview| p.render(&v, &f, Colouring::Uniform([0.2, 0.2, 0.2])).unwrap();
     assert!(grey(&flat(Preview::default())) > 4 * grey(&flat(hard)) + 20);
 }
@@ -113,10 +118,16 @@ fn contact_sheet_lays_out_tiles_with_labels() {
     let tiles: Vec<Vec<Image>> = [-0.2, 0.0, 0.2]
         .iter()
         .map(|&a| {
-            let moved: Vec<[f64; 3]> = v.iter().map(|q| if q[2] < -0.5 { [q[0], q[1], q[2] - a] } else { *q }).collect();
-            [20.0, 35.0, 90.0].iter().map(|&azim| {
-                Preview { camera: Camera::look_at(2.3, 20.0, azim), ..p }.render(&moved, &f, Colouring::Uniform(DEFAULT_COLOUR)).unwrap()
-            }).collect()
+            let moved: Vec<[f64; 3]> =
+                v.iter().map(|q| if q[2] < -0.5 { [q[0], q[1], q[2] - a] } else { *q }).collect();
+            [20.0, 35.0, 90.0]
+                .iter()
+                .map(|&azim| {
+                    Preview { camera: Camera::look_at(2.3, 20.0, azim), ..p }
+                        .render(&moved, &f, Colouring::Uniform(DEFAULT_COLOUR))
+                        .unwrap()
+                })
+                .collect()
         })
         .collect();
     let cols = ["azim 20", "azim 35", "azim 90"].map(String::from);

@@ -17,7 +17,10 @@ pub fn contact_sheet(
     column_labels: Option<&[String]>,
 ) -> Result<Image> {
     let cols = tiles.first().map_or(0, |r| r.len());
-    let first = tiles.first().and_then(|r| r.first()).ok_or_else(|| Error::InvalidArgument("a contact sheet needs at least one tile".into()))?;
+    let first = tiles
+        .first()
+        .and_then(|r| r.first())
+        .ok_or_else(|| Error::InvalidArgument("a contact sheet needs at least one tile".into()))?;
     let (tw, th) = (first.width, first.height);
     if let Some((r, row)) = tiles.iter().enumerate().find(|(_, row)| row.len() != cols) {
         return Err(Error::InvalidArgument(format!("row {r} has {} tiles, row 0 has {cols}", row.len())));
@@ -52,7 +55,14 @@ pub fn contact_sheet(
     if let Some(l) = column_labels {
         for (c, label) in l.iter().enumerate() {
             let x = MARGIN + left + c * (tw + GAP) + tw / 2;
-            draw_text(&mut sheet, x as i64 - text_width(label, size) as i64 / 2, MARGIN as i64, label, size, &TEXT_COLOUR);
+            draw_text(
+                &mut sheet,
+                x as i64 - text_width(label, size) as i64 / 2,
+                MARGIN as i64,
+                label,
+                size,
+                &TEXT_COLOUR,
+            );
         }
     }
     Ok(sheet)

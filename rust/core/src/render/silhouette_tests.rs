@@ -92,7 +92,9 @@ fn reference(r: &SoftRasterizer, v: &[[f64; 3]], faces: &[[u32; 3]], cam: &Camer
                 if area.abs() <= 1e-8 {
                     continue;
                 }
-                let e = |p: [f64; 2], u: [f64; 2], w: [f64; 2]| (p[0] - u[0]) * (w[1] - u[1]) - (p[1] - u[1]) * (w[0] - u[0]);
+                let e = |p: [f64; 2], u: [f64; 2], w: [f64; 2]| {
+                    (p[0] - u[0]) * (w[1] - u[1]) - (p[1] - u[1]) * (w[0] - u[0])
+                };
                 let w = [e(p, b, c) / area, e(p, c, a) / area, e(p, a, b) / area];
                 let inside = w.iter().all(|&x| x > 0.0);
                 let dist = point_segment_sq(p, a, b).min(point_segment_sq(p, b, c)).min(point_segment_sq(p, c, a));
@@ -198,7 +200,15 @@ fn analytic_gradient(r: &SoftRasterizer, v: &[[f32; 3]], f: &Arc<Vec<[u32; 3]>>,
 }
 
 /// Central differences of the f64 reference, vertex i, coordinate k.
-fn numeric_gradient(r: &SoftRasterizer, v: &[[f64; 3]], f: &[[u32; 3]], cam: &Camera, w: &[f32], i: usize, k: usize) -> f64 {
+fn numeric_gradient(
+    r: &SoftRasterizer,
+    v: &[[f64; 3]],
+    f: &[[u32; 3]],
+    cam: &Camera,
+    w: &[f32],
+    i: usize,
+    k: usize,
+) -> f64 {
     let h = 1e-7;
     let loss = |d: f64| {
         let mut v = v.to_vec();
@@ -223,7 +233,10 @@ fn check_gradient(r: &SoftRasterizer, v: &[[f32; 3]], f: &Arc<Vec<[u32; 3]>>, ca
             let num = numeric_gradient(r, &v64, f, cam, &w, i, k);
             let ana = g[i * 3 + k] as f64;
             let scale = norm(i).sqrt();
-            assert!((num - ana).abs() <= 1e-4 * scale + 1e-6, "vertex {i} coordinate {k}: analytic {ana}, numeric {num}");
+            assert!(
+                (num - ana).abs() <= 1e-4 * scale + 1e-6,
+                "vertex {i} coordinate {k}: analytic {ana}, numeric {num}"
+            );
         }
     }
 }
@@ -341,7 +354,11 @@ fn bad_input_is_a_clear_error() {
     assert!(msg(r.silhouette(&f64s, &f, &cam).unwrap_err()).contains("f32"));
     let nan = tensor(&[[0.0, 0.0, f32::NAN], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]);
     assert!(msg(r.silhouette(&nan, &f, &cam).unwrap_err()).contains("vertex 0 is not finite"));
-    for bad in [SoftRasterizer { size: 0, ..r }, SoftRasterizer { sigma: 0.0, ..r }, SoftRasterizer { faces_per_pixel: 0, ..r }] {
+    for bad in [
+        SoftRasterizer { size: 0, ..r },
+        SoftRasterizer { sigma: 0.0, ..r },
+        SoftRasterizer { faces_per_pixel: 0, ..r },
+    ] {
         assert!(matches!(bad.silhouette(&t, &f, &cam), Err(Error::InvalidArgument(_))));
     }
     assert!(discriminator_images(&[]).is_err());
@@ -373,7 +390,10 @@ fn discriminator_takes_the_images_and_its_gradient_reaches_the_vertices() {
     let white = images.narrow(3, 0, 3).unwrap().flatten_all().unwrap().to_vec1::<f32>().unwrap();
     assert!(white.iter().all(|&x| x == 1.0));
     let alpha = images.narrow(3, 3, 1).unwrap().squeeze(3).unwrap();
-    assert_eq!(alpha.get(1).unwrap().flatten_all().unwrap().to_vec1::<f32>().unwrap(), sils[1].flatten_all().unwrap().to_vec1::<f32>().unwrap());
+    assert_eq!(
+        alpha.get(1).unwrap().flatten_all().unwrap().to_vec1::<f32>().unwrap(),
+        sils[1].flatten_all().unwrap().to_vec1::<f32>().unwrap()
+    );
     let d = Discriminator::new(0, &Device::Cpu).unwrap();
     let logits = d.logits(&images, Mode::Train).unwrap();
     assert_eq!(logits.dims(), [2, 1]);

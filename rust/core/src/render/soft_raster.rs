@@ -8,8 +8,8 @@
 //! inside; f is kept when inside or d < blur; the `faces_per_pixel` nearest in depth (depth at p
 //! from clipped barycentric weights) are kept; alpha = 1 - prod_k sigmoid(d_k / sigma).
 
-use crate::geometry::sigmoid;
 use super::camera::{Camera, Projected};
+use crate::geometry::sigmoid;
 use rayon::prelude::*;
 
 /// pytorch3d's threshold below which a face's (doubled) NDC area counts as zero.
@@ -156,8 +156,14 @@ fn screen_face(q: [Projected; 3], size: usize, reach: f64) -> Option<ScreenFace>
     if area.abs() <= ZERO_AREA {
         return None;
     }
-    let (xmin, xmax) = (v.iter().map(|p| p[0]).fold(f64::INFINITY, f64::min), v.iter().map(|p| p[0]).fold(f64::NEG_INFINITY, f64::max));
-    let (ymin, ymax) = (v.iter().map(|p| p[1]).fold(f64::INFINITY, f64::min), v.iter().map(|p| p[1]).fold(f64::NEG_INFINITY, f64::max));
+    let (xmin, xmax) = (
+        v.iter().map(|p| p[0]).fold(f64::INFINITY, f64::min),
+        v.iter().map(|p| p[0]).fold(f64::NEG_INFINITY, f64::max),
+    );
+    let (ymin, ymax) = (
+        v.iter().map(|p| p[1]).fold(f64::INFINITY, f64::min),
+        v.iter().map(|p| p[1]).fold(f64::NEG_INFINITY, f64::max),
+    );
     // ndc = 1 - (2 i + 1) / S, so i = ((1 - ndc) S - 1) / 2 runs opposite to ndc
     let cols = pixel_range(xmin - reach, xmax + reach, size)?;
     let rows = pixel_range(ymin - reach, ymax + reach, size)?;
@@ -200,9 +206,13 @@ fn candidate(sf: &ScreenFace, p: [f64; 2], blur_radius: f64) -> Option<(bool, f6
 
 /// Squared distance from p to the nearest edge of the triangle, and that edge (0: v0v1, 1: v1v2, 2: v2v0).
 fn nearest_edge(v: [[f64; 2]; 3], p: [f64; 2]) -> (f64, usize) {
-    (0..3)
-        .map(|e| (segment_distance(p, v[e], v[(e + 1) % 3]).0, e))
-        .fold((f64::INFINITY, 0), |best, x| if x.0 < best.0 { x } else { best })
+    (0..3).map(|e| (segment_distance(p, v[e], v[(e + 1) % 3]).0, e)).fold((f64::INFINITY, 0), |best, x| {
+        if x.0 < best.0 {
+            x
+        } else {
+            best
+        }
+    })
 }
 
 /// Squared distance from p to segment ab, and the parameter t of the nearest point a + t (b - a).

@@ -85,10 +85,8 @@ mod tests {
         let w = text_width("legs longer", 20.0);
         assert!(w > 60 && w < 160, "width {w}");
         draw_text(&mut img, 10, 5, "legs longer", 20.0, &[0, 0, 0]);
-        let dark: Vec<(usize, usize)> = (0..40)
-            .flat_map(|y| (0..200).map(move |x| (x, y)))
-            .filter(|&(x, y)| img.pixel(x, y)[0] < 128)
-            .collect();
+        let dark: Vec<(usize, usize)> =
+            (0..40).flat_map(|y| (0..200).map(move |x| (x, y))).filter(|&(x, y)| img.pixel(x, y)[0] < 128).collect();
         assert!(dark.len() > 100);
         let (minx, maxx) = (dark.iter().map(|p| p.0).min().unwrap(), dark.iter().map(|p| p.0).max().unwrap());
         assert!((10..=13).contains(&minx) && maxx <= 10 + w && maxx + 4 >= 10 + w, "{minx}..{maxx} for width {w}");

@@ -168,12 +168,10 @@ impl Parts {
 
     /// The largest part (by area; parts without faces never) no point has reached yet.
     fn largest_unreached(&self, reached: &[bool]) -> Option<usize> {
-        (0..self.count)
-            .filter(|&p| !reached[p] && self.area[p] > 0.0)
-            .fold(None, |best: Option<usize>, p| match best {
-                Some(b) if self.area[b] >= self.area[p] => Some(b),
-                _ => Some(p),
-            })
+        (0..self.count).filter(|&p| !reached[p] && self.area[p] > 0.0).fold(None, |best: Option<usize>, p| match best {
+            Some(b) if self.area[b] >= self.area[p] => Some(b),
+            _ => Some(p),
+        })
     }
 }
 

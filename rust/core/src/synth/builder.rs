@@ -99,7 +99,15 @@ impl MeshBuilder {
     /// A closed cylinder from `a` to `b`: rings of quads and two n-gon caps.
     /// Legs from seat or top height `bottom` to the floor, one per attachment point (x, y),
     /// leaning outwards by `splay` radians, each its own part "leg<i>".
-    pub fn splayed_legs(&mut self, attach: &[[f64; 2]], bottom: f64, length: f64, splay: f64, thickness: f64, round: bool) {
+    pub fn splayed_legs(
+        &mut self,
+        attach: &[[f64; 2]],
+        bottom: f64,
+        length: f64,
+        splay: f64,
+        thickness: f64,
+        round: bool,
+    ) {
         for (i, a) in attach.iter().enumerate() {
             let out = unit([a[0], a[1], 0.0]);
             let from = [a[0], a[1], bottom];

@@ -28,7 +28,12 @@ impl TrainShape {
     pub fn new(s: &Shape, device: &Device) -> Result<TrainShape> {
         let (n, k) = s.weights.dim();
         let (p0, kp) = s.point_weights.dim();
-        if n != s.vertices.len() || kp != k || p0 != s.points.len() || s.control_positions.len() != k || s.faces.is_empty() {
+        if n != s.vertices.len()
+            || kp != k
+            || p0 != s.points.len()
+            || s.control_positions.len() != k
+            || s.faces.is_empty()
+        {
             return Err(Error::InvalidArgument(format!(
                 "shape {}: {} vertices, {} faces, weights {:?}, {} points with weights {:?}, {} control points do not fit together",
                 s.name,

@@ -68,7 +68,9 @@ pub fn load(path: &Path, state: &mut TrainState<'_>, device: &Device) -> Result<
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
     let (meta, st) = header(&bytes, path)?;
     let number = |key: &str| -> Result<u64> {
-        meta.get(key).and_then(|v| v.parse().ok()).ok_or_else(|| bad(format!("checkpoint metadata has no valid {key:?}")))
+        meta.get(key)
+            .and_then(|v| v.parse().ok())
+            .ok_or_else(|| bad(format!("checkpoint metadata has no valid {key:?}")))
     };
     let tensor = |name: &str| -> Result<Tensor> {
         let view = st.tensor(name).map_err(|_| bad(format!("tensor {name} is missing")))?;
@@ -81,9 +83,10 @@ pub fn load(path: &Path, state: &mut TrainState<'_>, device: &Device) -> Result<
             e.var.set(&t)?;
         }
     }
-    for (prefix, adam, steps) in
-        [("g_adam", &mut *state.g_adam, number("g_adam_steps")?), ("d_adam", &mut *state.d_adam, number("d_adam_steps")?)]
-    {
+    for (prefix, adam, steps) in [
+        ("g_adam", &mut *state.g_adam, number("g_adam_steps")?),
+        ("d_adam", &mut *state.d_adam, number("d_adam_steps")?),
+    ] {
         let moments = (0..adam.moments().len())
             .map(|i| Ok((tensor(&format!("{prefix}/m/{i}"))?, tensor(&format!("{prefix}/v/{i}"))?)))
             .collect::<Result<Vec<_>>>()?;
@@ -104,6 +107,9 @@ fn header<'b>(bytes: &'b [u8], path: &Path) -> Result<(HashMap<String, String>, 
 }
 
 fn config_of(meta: &HashMap<String, String>, path: &Path) -> Result<TrainConfig> {
-    let text = meta.get("config").ok_or_else(|| Error::Model { path: path.display().to_string(), message: "no config".into() })?;
-    serde_json::from_str(text).map_err(|e| Error::Model { path: path.display().to_string(), message: format!("bad config: {e}") })
+    let text = meta
+        .get("config")
+        .ok_or_else(|| Error::Model { path: path.display().to_string(), message: "no config".into() })?;
+    serde_json::from_str(text)
+        .map_err(|e| Error::Model { path: path.display().to_string(), message: format!("bad config: {e}") })
 }

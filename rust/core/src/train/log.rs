@@ -59,7 +59,9 @@ pub fn read(path: &Path) -> Result<Vec<IterationLog>> {
         match serde_json::from_str(line) {
             Ok(r) => out.push(r),
             Err(_) if i + 1 == lines.len() => break,
-            Err(e) => return Err(Error::Parse { path: path.display().to_string(), message: format!("line {}: {e}", i + 1) }),
+            Err(e) => {
+                return Err(Error::Parse { path: path.display().to_string(), message: format!("line {}: {e}", i + 1) })
+            }
         }
     }
     Ok(out)
@@ -81,7 +83,15 @@ mod tests {
     use super::*;
 
     fn record(i: usize) -> IterationLog {
-        IterationLog { iteration: i, epoch: 0, lr: 1e-4, bn_momentum: 0.1, seconds: 1.0, losses: [("fit".to_string(), i as f64)].into(), stages: BTreeMap::new() }
+        IterationLog {
+            iteration: i,
+            epoch: 0,
+            lr: 1e-4,
+            bn_momentum: 0.1,
+            seconds: 1.0,
+            losses: [("fit".to_string(), i as f64)].into(),
+            stages: BTreeMap::new(),
+        }
     }
 
     #[test]

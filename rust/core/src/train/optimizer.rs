@@ -80,11 +80,19 @@ impl Adam {
     /// Restores moments saved by `moments` (same parameters, same order, same shapes).
     pub fn restore(&mut self, moments: Vec<(Tensor, Tensor)>, steps: u64) -> Result<()> {
         if moments.len() != self.params.len() {
-            return Err(Error::Network(format!("the checkpoint has {} optimizer moments, the network {} parameters", moments.len(), self.params.len())));
+            return Err(Error::Network(format!(
+                "the checkpoint has {} optimizer moments, the network {} parameters",
+                moments.len(),
+                self.params.len()
+            )));
         }
         for (p, (m, v)) in self.params.iter().zip(&moments) {
             if m.dims() != p.as_tensor().dims() || v.dims() != p.as_tensor().dims() {
-                return Err(Error::Network(format!("optimizer moments {:?} do not match a parameter {:?}", m.dims(), p.as_tensor().dims())));
+                return Err(Error::Network(format!(
+                    "optimizer moments {:?} do not match a parameter {:?}",
+                    m.dims(),
+                    p.as_tensor().dims()
+                )));
             }
         }
         self.moments = moments;

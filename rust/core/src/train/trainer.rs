@@ -54,7 +54,10 @@ impl Trainer {
     pub fn open(config: TrainConfig, shapes: &[Shape], metadata: ModelMetadata, dir: &Path) -> Result<Trainer> {
         config.validate()?;
         if shapes.len() < 2 {
-            return Err(Error::InvalidArgument(format!("training needs at least 2 shapes, the data has {}", shapes.len())));
+            return Err(Error::InvalidArgument(format!(
+                "training needs at least 2 shapes, the data has {}",
+                shapes.len()
+            )));
         }
         let device = Device::Cpu;
         let shapes = shapes.iter().map(|s| TrainShape::new(s, &device)).collect::<Result<Vec<_>>>()?;
@@ -81,8 +84,10 @@ impl Trainer {
         let metadata = ModelMetadata { points: config.points, range_scale: config.range_scale, ..metadata };
         let model = Model::init(gconfig, config.seed, metadata)?;
         let discriminator = Discriminator::new(config.seed ^ DISCRIMINATOR_SEED, &device)?;
-        let g_adam = Adam::new(model.generator.store.parameters(), AdamConfig { lr: config.lr, ..AdamConfig::generator() })?;
-        let d_adam = Adam::new(discriminator.store.parameters(), AdamConfig { lr: config.lr, ..AdamConfig::discriminator() })?;
+        let g_adam =
+            Adam::new(model.generator.store.parameters(), AdamConfig { lr: config.lr, ..AdamConfig::generator() })?;
+        let d_adam =
+            Adam::new(discriminator.store.parameters(), AdamConfig { lr: config.lr, ..AdamConfig::discriminator() })?;
         let mut trainer = Trainer {
             log: TrainLog { path: dir.join(LOG_FILE) },
             config,
@@ -151,7 +156,10 @@ impl Trainer {
         checkpoint::save(&dir.join(CHECKPOINT_FILE), &self.state(), iteration, &config)?;
         let mut extra = self.model.metadata.extra.clone();
         extra.insert("training_iterations".into(), iteration.to_string());
-        extra.insert("training_config".into(), serde_json::to_string(&config).map_err(|e| Error::Network(e.to_string()))?);
+        extra.insert(
+            "training_config".into(),
+            serde_json::to_string(&config).map_err(|e| Error::Network(e.to_string()))?,
+        );
         self.model.metadata.extra = extra;
         self.model.save(&dir.join(MODEL_FILE))?;
         let records = super::log::read(&dir.join(LOG_FILE))?;
@@ -236,7 +244,10 @@ impl Trainer {
             logged.insert("d_accuracy".into(), accuracy);
             // the generator is judged by the updated discriminator
             let logits = self.discriminator.logits(&fake, Mode::Train)?;
-            terms.insert("adversarial", losses::bce_with_logits(&logits, &Tensor::ones((b, 1), candle_core::DType::F32, &self.device)?)?);
+            terms.insert(
+                "adversarial",
+                losses::bce_with_logits(&logits, &Tensor::ones((b, 1), candle_core::DType::F32, &self.device)?)?,
+            );
             lap("discriminator", &mut stages);
         }
 

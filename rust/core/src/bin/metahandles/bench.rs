@@ -3,10 +3,10 @@
 //! resolutions and vertex counts. Vertex counts grow by midpoint subdivision of a real mesh, so
 //! the shape stays the same while n grows. Prints a markdown table.
 
+use crate::memory::{peak_memory_mb, reset_peak_memory};
 use metahandles::mesh::{self, Mesh};
 use metahandles::weights::{compute_weights_with_progress, ControlPoints, Method, Stage, WeightOptions};
 use metahandles::Result;
-use crate::memory::{peak_memory_mb, reset_peak_memory};
 use std::collections::HashMap;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -62,7 +62,9 @@ fn case(args: &Args, path: &std::path::Path, name: &str, subdivisions: usize, re
             ..WeightOptions::default()
         };
         let mut marks: Vec<(Stage, f64)> = Vec::new();
-        let w = compute_weights_with_progress(&prepared.mesh, &options, &mut |s| marks.push((s, start.elapsed().as_secs_f64())))?;
+        let w = compute_weights_with_progress(&prepared.mesh, &options, &mut |s| {
+            marks.push((s, start.elapsed().as_secs_f64()))
+        })?;
         let total = start.elapsed().as_secs_f64();
         let peak = peak_memory_mb();
         let report = w.lattice.unwrap_or_default();

@@ -31,7 +31,11 @@ pub struct Args {
 
 fn random(rng: &mut ChaCha8Rng, dims: &[usize], scale: f32) -> Result<Tensor> {
     let n: usize = dims.iter().product();
-    Ok(Tensor::from_vec((0..n).map(|_| (rng.random::<f32>() - 0.5) * 2.0 * scale).collect::<Vec<_>>(), dims, &Device::Cpu)?)
+    Ok(Tensor::from_vec(
+        (0..n).map(|_| (rng.random::<f32>() - 0.5) * 2.0 * scale).collect::<Vec<_>>(),
+        dims,
+        &Device::Cpu,
+    )?)
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -44,7 +48,11 @@ pub fn run(args: Args) -> Result<()> {
     }
     let shapes: Vec<_> = (0..b).map(|i| &loaded[i % loaded.len()]).collect();
     let faces: usize = shapes.iter().map(|s| s.faces.len()).sum();
-    println!("threads={} batch={b} points={p} c={k} m={m} faces_per_batch={faces} runs={}", rayon::current_num_threads(), args.runs);
+    println!(
+        "threads={} batch={b} points={p} c={k} m={m} faces_per_batch={faces} runs={}",
+        rayon::current_num_threads(),
+        args.runs
+    );
     let t = Instant::now();
     let terms = shapes.iter().map(|s| MeshTerms::new(&s.vertices, &s.faces, &dev)).collect::<Result<Vec<_>>>()?;
     println!("mesh_terms_ms_per_mesh={:.2}", t.elapsed().as_secs_f64() * 1e3 / b as f64);
@@ -52,7 +60,9 @@ pub fn run(args: Args) -> Result<()> {
 
     let deformed = terms
         .iter()
-        .map(|t| Ok(Var::from_tensor(&(t.vertices.to_dtype(DType::F32)? + random(&mut rng, t.vertices.dims(), 0.01)?)?)?))
+        .map(|t| {
+            Ok(Var::from_tensor(&(t.vertices.to_dtype(DType::F32)? + random(&mut rng, t.vertices.dims(), 0.01)?)?)?)
+        })
         .collect::<Result<Vec<_>>>()?;
     let deformed_t: Vec<Tensor> = deformed.iter().map(|v| v.as_tensor().clone()).collect();
     let points = Var::from_tensor(&random(&mut rng, &[b, p, 3], 1.0)?)?;

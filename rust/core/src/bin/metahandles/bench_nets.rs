@@ -3,6 +3,7 @@
 //! for one shape (MetaHandleNet + DeformNet, eval mode) and one training step (forward, the
 //! fitting and symmetry chamfer losses, backward, Adam) at a batch size.
 
+use crate::memory::{peak_memory_mb, reset_peak_memory};
 use candle_core::{Device, Tensor};
 use candle_nn::{AdamW, Optimizer, ParamsAdamW};
 use clap::Args as ClapArgs;
@@ -12,7 +13,6 @@ use metahandles::nets::{Generator, GeneratorConfig, Mode, Model, ModelMetadata, 
 use metahandles::Result;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use crate::memory::{peak_memory_mb, reset_peak_memory};
 use std::time::Instant;
 
 #[derive(ClapArgs)]
@@ -128,6 +128,10 @@ fn report(name: &str, warmup: usize, runs: usize, mut step: impl FnMut() -> Resu
     }
     times.sort_by(f64::total_cmp);
     let median = times[times.len() / 2];
-    println!("{name}_ms={median:.1} {name}_min_ms={:.1} {name}_runs={runs} {name}_peak_rss_mb={:.0}", times[0], peak_memory_mb());
+    println!(
+        "{name}_ms={median:.1} {name}_min_ms={:.1} {name}_runs={runs} {name}_peak_rss_mb={:.0}",
+        times[0],
+        peak_memory_mb()
+    );
     Ok(())
 }

@@ -28,7 +28,13 @@ pub struct Args {
 
 pub fn run(args: Args) -> Result<()> {
     let r = SoftRasterizer { size: args.size, ..SoftRasterizer::default() };
-    println!("threads={} size={} sigma={} faces_per_pixel={}", rayon::current_num_threads(), r.size, r.sigma, r.faces_per_pixel);
+    println!(
+        "threads={} size={} sigma={} faces_per_pixel={}",
+        rayon::current_num_threads(),
+        r.size,
+        r.sigma,
+        r.faces_per_pixel
+    );
     println!("{:<28} {:>8} {:>8} {:>12} {:>12}", "mesh", "verts", "faces", "fwd ms", "fwd+bwd ms");
     for path in &args.meshes {
         let m = metahandles::mesh::load(path)?.mesh;

@@ -41,7 +41,13 @@ pub fn run(args: Args) -> Result<()> {
     let mut model = Model::load(&args.model)?;
     let (test, _) = load_shapes(&args.data, Split::Test)?;
     let (train, _) = load_shapes(&args.data, Split::Train)?;
-    let opts = EvalOptions { pairs: args.pairs, variants: args.variants, generation_sources: args.sources, seed: args.seed, ..EvalOptions::default() };
+    let opts = EvalOptions {
+        pairs: args.pairs,
+        variants: args.variants,
+        generation_sources: args.sources,
+        seed: args.seed,
+        ..EvalOptions::default()
+    };
     let bar = ProgressBar::new(1);
     let name = args.model.display().to_string();
     let report = eval::evaluate(&model, &name, &train, &test, &opts, &mut |stage, i, n| {

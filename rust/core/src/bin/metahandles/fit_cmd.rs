@@ -33,17 +33,24 @@ pub fn run(args: Args) -> Result<()> {
     if target.mesh.faces.is_empty() {
         return Err(Error::InvalidMesh(format!("{}: the target has no faces to sample", args.target.display())));
     }
-    let target_points = sample_surface(&target.mesh.vertices, &target.mesh.faces, model.metadata.points, args.common.seed)?.points;
+    let target_points =
+        sample_surface(&target.mesh.vertices, &target.mesh.faces, model.metadata.points, args.common.seed)?.points;
     let fit = model.fit(shape(&weights), &target_points)?;
     // V' = V + W (C - C0) in the normalized frame, then back to the file's frame and order.
     let offsets = control_offsets(&fit.handles, &fit.coefficients)?;
     let moved = deform(&source.mesh.vertices, weights.weights.view(), &offsets)?;
-    let file_vertices: Vec<[f64; 3]> = source.vertex_map.iter().map(|&v| source.normalization.invert(moved[v])).collect();
+    let file_vertices: Vec<[f64; 3]> =
+        source.vertex_map.iter().map(|&v| source.normalization.invert(moved[v])).collect();
     let mut npz = Npz::create(&args.output)?;
     npz.add("coefficients", &fit.coefficients)?;
     npz.add_points("deformed_vertices", &file_vertices)?;
     add_handles(&mut npz, &HandlesResult { handles: fit.handles, ranges: fit.ranges })?;
     npz.finish()?;
-    eprintln!("wrote {}: {} vertices, {:.2} s", args.output.display(), file_vertices.len(), start.elapsed().as_secs_f64());
+    eprintln!(
+        "wrote {}: {} vertices, {:.2} s",
+        args.output.display(),
+        file_vertices.len(),
+        start.elapsed().as_secs_f64()
+    );
     Ok(())
 }

@@ -33,7 +33,10 @@ pub fn run(args: Args) -> Result<()> {
     }
     let m = &model.metadata;
     println!("category: {}", m.category);
-    println!("handles: {}, control points: {}, points: {}, range scale: {}", m.handles, m.control_points, m.points, m.range_scale);
+    println!(
+        "handles: {}, control points: {}, points: {}, range scale: {}",
+        m.handles, m.control_points, m.points, m.range_scale
+    );
     println!("created: {}", m.created);
     println!("training data: {}", m.training_data);
     println!("training command: {}", m.training_command);

@@ -18,7 +18,11 @@ impl Npz {
         Ok(Npz { path: path.display().to_string(), writer: NpzWriter::new(file) })
     }
 
-    pub fn add<A: WritableElement, D: ndarray::Dimension>(&mut self, name: &str, a: &ndarray::Array<A, D>) -> Result<()> {
+    pub fn add<A: WritableElement, D: ndarray::Dimension>(
+        &mut self,
+        name: &str,
+        a: &ndarray::Array<A, D>,
+    ) -> Result<()> {
         self.writer.add_array(name, a).map_err(|e| self.error(e))
     }
 

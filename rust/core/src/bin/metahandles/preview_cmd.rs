@@ -2,8 +2,8 @@
 //! mesh (normalized into the unit sphere, as the networks see it), one column per azimuth.
 
 use clap::Args as ClapArgs;
-use metahandles::render::{contact_sheet, write_png, Camera, Colouring, Preview};
 use metahandles::render::preview::DEFAULT_COLOUR;
+use metahandles::render::{contact_sheet, write_png, Camera, Colouring, Preview};
 use metahandles::Result;
 use std::path::PathBuf;
 
@@ -33,7 +33,11 @@ pub fn run(args: Args) -> Result<()> {
             .azimuths
             .iter()
             .map(|&azim| {
-                let p = Preview { size: args.size, camera: Camera::look_at(2.3, args.elevation, azim), ..Preview::default() };
+                let p = Preview {
+                    size: args.size,
+                    camera: Camera::look_at(2.3, args.elevation, azim),
+                    ..Preview::default()
+                };
                 p.render(&m.vertices, &m.faces, Colouring::Uniform(DEFAULT_COLOUR))
             })
             .collect::<Result<Vec<_>>>()?;

@@ -79,7 +79,10 @@ pub fn run(args: Args) -> Result<()> {
         category: args.category.clone(),
         training_data: sources,
         // the program by its name, not by the path it happened to run from
-        training_command: std::iter::once("metahandles".to_string()).chain(std::env::args().skip(1)).collect::<Vec<_>>().join(" "),
+        training_command: std::iter::once("metahandles".to_string())
+            .chain(std::env::args().skip(1))
+            .collect::<Vec<_>>()
+            .join(" "),
         created: humantime::format_rfc3339_seconds(std::time::SystemTime::now()).to_string(),
         ..ModelMetadata::default()
     };
@@ -102,13 +105,26 @@ pub fn run(args: Args) -> Result<()> {
     trainer.run(&mut |r| {
         bar.set_position(r.iteration as u64);
         let get = |k: &str| r.losses.get(k).copied().unwrap_or(f64::NAN);
-        bar.set_message(format!("fit {:.4} sym {:.4} total {:.4} ({:.1} s/it)", get("fit"), get("symmetry"), get("total"), r.seconds));
+        bar.set_message(format!(
+            "fit {:.4} sym {:.4} total {:.4} ({:.1} s/it)",
+            get("fit"),
+            get("symmetry"),
+            get("total"),
+            r.seconds
+        ));
         if !bar.is_hidden() {
             return;
         }
         // not a terminal (a log file, CI): one line every 10 iterations
         if r.iteration % 10 == 0 || r.iteration == 1 {
-            eprintln!("iteration {}/{}: fit {:.5} total {:.5} ({:.2} s)", r.iteration, config.iterations, get("fit"), get("total"), r.seconds);
+            eprintln!(
+                "iteration {}/{}: fit {:.5} total {:.5} ({:.2} s)",
+                r.iteration,
+                config.iterations,
+                get("fit"),
+                get("total"),
+                r.seconds
+            );
         }
     })?;
     bar.finish_and_clear();

@@ -89,11 +89,8 @@ pub fn run(args: Args) -> Result<()> {
             eprintln!("{:>40}: {:.3} s", pair[0].0, pair[1].1 - pair[0].1);
         }
     }
-    let lattice = weights
-        .lattice
-        .as_ref()
-        .map(|r| format!(", lattice {} nodes / {} tets", r.nodes, r.tets))
-        .unwrap_or_default();
+    let lattice =
+        weights.lattice.as_ref().map(|r| format!(", lattice {} nodes / {} tets", r.nodes, r.tets)).unwrap_or_default();
     eprintln!(
         "wrote {}: {} vertices, {} control points{lattice}, {:.2} s",
         args.output.display(),

@@ -2,8 +2,8 @@
 //! discriminator's sigmoid, without its log clamp at -100 and stable for any logit:
 //! per element softplus(x) - x t = max(x, 0) - x t + ln(1 + e^-|x|), gradient sigmoid(x) - t.
 
-use crate::geometry::sigmoid;
 use super::cpu;
+use crate::geometry::sigmoid;
 use crate::{Error, Result};
 use candle_core::{CpuStorage, CustomOp2, Layout, Shape, Tensor};
 
@@ -14,18 +14,31 @@ impl CustomOp2 for Bce {
         "metahandles-bce-with-logits"
     }
 
-    fn cpu_fwd(&self, s1: &CpuStorage, l1: &Layout, s2: &CpuStorage, l2: &Layout) -> candle_core::Result<(CpuStorage, Shape)> {
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+    ) -> candle_core::Result<(CpuStorage, Shape)> {
         let (x, t) = (cpu::read(s1, l1, self.name())?, cpu::read(s2, l2, self.name())?);
         let y = x.iter().zip(&t).map(|(&x, &t)| x.max(0.0) - x * t + (-x.abs()).exp().ln_1p()).collect();
         Ok((cpu::write(y, cpu::dtype(s1)), l1.shape().clone()))
     }
 
-    fn bwd(&self, x: &Tensor, t: &Tensor, _res: &Tensor, grad: &Tensor) -> candle_core::Result<(Option<Tensor>, Option<Tensor>)> {
+    fn bwd(
+        &self,
+        x: &Tensor,
+        t: &Tensor,
+        _res: &Tensor,
+        grad: &Tensor,
+    ) -> candle_core::Result<(Option<Tensor>, Option<Tensor>)> {
         let f64s = |a: &Tensor| a.contiguous()?.to_dtype(candle_core::DType::F64)?.flatten_all()?.to_vec1::<f64>();
         let (xs, ts, gs) = (f64s(x)?, f64s(t)?, f64s(grad)?);
         let dx: Vec<f64> = xs.iter().zip(&ts).zip(&gs).map(|((&x, &t), &g)| g * (sigmoid(x) - t)).collect();
         let dt: Vec<f64> = xs.iter().zip(&gs).map(|(&x, &g)| -g * x).collect();
-        let back = |v: Vec<f64>, like: &Tensor| Tensor::from_vec(v, like.shape(), like.device())?.to_dtype(like.dtype());
+        let back =
+            |v: Vec<f64>, like: &Tensor| Tensor::from_vec(v, like.shape(), like.device())?.to_dtype(like.dtype());
         Ok((Some(back(dx, x)?), Some(back(dt, t)?)))
     }
 }
@@ -33,7 +46,11 @@ impl CustomOp2 for Bce {
 /// mean of -[t ln sigmoid(x) + (1 - t) ln(1 - sigmoid(x))] over logits and targets of one shape.
 pub fn bce_with_logits(logits: &Tensor, targets: &Tensor) -> Result<Tensor> {
     if logits.dims() != targets.dims() || logits.elem_count() == 0 {
-        return Err(Error::InvalidArgument(format!("bce: logits {:?} and targets {:?} must have one non-empty shape", logits.dims(), targets.dims())));
+        return Err(Error::InvalidArgument(format!(
+            "bce: logits {:?} and targets {:?} must have one non-empty shape",
+            logits.dims(),
+            targets.dims()
+        )));
     }
     let targets = targets.to_dtype(logits.dtype())?;
     Ok(logits.contiguous()?.apply_op2(&targets.contiguous()?, Bce)?.mean_all()?)
@@ -50,7 +67,14 @@ mod tests {
         let x = Tensor::new(&[0.0f64, 2.0f64.ln(), -1000.0, 1000.0], &Device::Cpu).unwrap();
         let t = Tensor::new(&[1.0f64, 0.0, 0.0, 0.0], &Device::Cpu).unwrap();
         // ln 2; sigmoid(ln 2) = 2/3, -ln(1/3) = ln 3; ~0; 1000
-        let per: Vec<f64> = (0..4).map(|i| bce_with_logits(&x.narrow(0, i, 1).unwrap(), &t.narrow(0, i, 1).unwrap()).unwrap().to_scalar::<f64>().unwrap()).collect();
+        let per: Vec<f64> = (0..4)
+            .map(|i| {
+                bce_with_logits(&x.narrow(0, i, 1).unwrap(), &t.narrow(0, i, 1).unwrap())
+                    .unwrap()
+                    .to_scalar::<f64>()
+                    .unwrap()
+            })
+            .collect();
         let e = [2f64.ln(), 3f64.ln(), 0.0, 1000.0];
         for (a, b) in per.iter().zip(e) {
             assert!((a - b).abs() < 1e-12, "{per:?}");
@@ -78,6 +102,10 @@ mod tests {
         let x = noise(&[6, 1], 4.0, 21);
         let t = (noise(&[6, 1], 0.5, 22) + 0.5).unwrap();
         finite_difference_check(&[x, t], |v| bce_with_logits(&v[0], &v[1]), 1e-6);
-        assert!(bce_with_logits(&Tensor::zeros(2, DType::F32, &Device::Cpu).unwrap(), &Tensor::zeros(3, DType::F32, &Device::Cpu).unwrap()).is_err());
+        assert!(bce_with_logits(
+            &Tensor::zeros(2, DType::F32, &Device::Cpu).unwrap(),
+            &Tensor::zeros(3, DType::F32, &Device::Cpu).unwrap()
+        )
+        .is_err());
     }
 }

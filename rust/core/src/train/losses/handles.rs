@@ -34,7 +34,11 @@ fn coefficients_of(a: &Tensor, what: &str) -> Result<(usize, usize)> {
 pub fn sparsity(handles: &Tensor, coefficients: &Tensor) -> Result<Tensor> {
     let (b, m, basis) = basis(handles, "sparsity")?;
     if coefficients_of(coefficients, "sparsity")? != (b, m) {
-        return Err(Error::InvalidArgument(format!("sparsity: coefficients {:?} for handles {:?}", coefficients.dims(), handles.dims())));
+        return Err(Error::InvalidArgument(format!(
+            "sparsity: coefficients {:?} for handles {:?}",
+            coefficients.dims(),
+            handles.dims()
+        )));
     }
     Ok((abs(&basis)?.sum(D::Minus1)?.mean_all()? + abs(coefficients)?.sum(D::Minus1)?.mean_all()?)?)
 }

@@ -117,7 +117,10 @@ impl MeshTerms {
     pub fn new(vertices: &[[f64; 3]], faces: &[[usize; 3]], device: &Device) -> Result<MeshTerms> {
         let n = vertices.len();
         if n == 0 || faces.is_empty() {
-            return Err(Error::InvalidMesh(format!("mesh losses need vertices and faces ({n} vertices, {} faces)", faces.len())));
+            return Err(Error::InvalidMesh(format!(
+                "mesh losses need vertices and faces ({n} vertices, {} faces)",
+                faces.len()
+            )));
         }
         if n > u32::MAX as usize {
             return Err(Error::InvalidMesh(format!("{n} vertices is too many for the mesh losses")));
@@ -126,13 +129,20 @@ impl MeshTerms {
             return Err(Error::InvalidMesh(format!("vertex {p} is not finite: {:?}", vertices[p])));
         }
         if let Some(f) = faces.iter().position(|f| f.iter().any(|&i| i >= n)) {
-            return Err(Error::InvalidMesh(format!("face {f} {:?} refers to a vertex beyond the {n} vertices", faces[f])));
+            return Err(Error::InvalidMesh(format!(
+                "face {f} {:?} refers to a vertex beyond the {n} vertices",
+                faces[f]
+            )));
         }
         let normals: Vec<[f64; 3]> = faces.iter().map(|f| face_normal(vertices, f)).collect();
         let lengths = normals.iter().map(|m| (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt()).collect();
         Ok(MeshTerms {
             vertices: Tensor::from_iter(vertices.iter().flatten().copied(), device)?.reshape((n, 3))?,
-            faces: Arc::new(SourceFaces { corners: faces.iter().flatten().map(|&i| i as u32).collect(), normals, lengths }),
+            faces: Arc::new(SourceFaces {
+                corners: faces.iter().flatten().map(|&i| i as u32).collect(),
+                normals,
+                lengths,
+            }),
             laplacian: Arc::new(CotLaplacian::new(vertices, faces)),
         })
     }
@@ -167,10 +177,14 @@ mod tests {
         // unit square split along 1-2: every angle is 90 or 45 degrees
         let v = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 1.0, 0.0], [5.0, 5.0, 5.0]];
         let l = CotLaplacian::new(&v, &[[0, 1, 2], [1, 3, 2]]);
-        let row = |r: usize| -> Vec<(usize, f64)> { (l.offsets[r]..l.offsets[r + 1]).map(|e| (l.cols[e], l.vals[e])).collect() };
+        let row = |r: usize| -> Vec<(usize, f64)> {
+            (l.offsets[r]..l.offsets[r + 1]).map(|e| (l.cols[e], l.vals[e])).collect()
+        };
         // the shared diagonal edge sees the two right angles: cot 90 + cot 90 = 0
         // the outer edges see one 45-degree angle each: cot 45 = 1, with no 1/2
-        let close = |a: &[(usize, f64)], b: &[(usize, f64)]| a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.0 == y.0 && (x.1 - y.1).abs() < 1e-12);
+        let close = |a: &[(usize, f64)], b: &[(usize, f64)]| {
+            a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.0 == y.0 && (x.1 - y.1).abs() < 1e-12)
+        };
         assert!(close(&row(0), &[(1, 1.0), (2, 1.0)]), "{:?}", row(0));
         assert!(close(&row(1), &[(0, 1.0), (2, 0.0), (3, 1.0)]), "{:?}", row(1));
         assert!(close(&row(3), &[(1, 1.0), (2, 1.0)]), "{:?}", row(3));

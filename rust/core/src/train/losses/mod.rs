@@ -71,9 +71,15 @@ impl Default for LossWeights {
 
 /// Deformed vertices V'_i = W_i C'_i of each mesh: weights (n_i, K) per mesh, controls (B, K, 3).
 pub fn deform_meshes(weights: &[Tensor], controls: &Tensor) -> Result<Vec<Tensor>> {
-    let (b, k, three) = controls.dims3().map_err(|_| Error::InvalidArgument(format!("controls {:?} must be (B, K, 3)", controls.dims())))?;
+    let (b, k, three) = controls
+        .dims3()
+        .map_err(|_| Error::InvalidArgument(format!("controls {:?} must be (B, K, 3)", controls.dims())))?;
     if three != 3 || b != weights.len() {
-        return Err(Error::InvalidArgument(format!("{} meshes' weights for controls {:?}", weights.len(), controls.dims())));
+        return Err(Error::InvalidArgument(format!(
+            "{} meshes' weights for controls {:?}",
+            weights.len(),
+            controls.dims()
+        )));
     }
     weights
         .iter()
@@ -90,7 +96,11 @@ pub fn deform_meshes(weights: &[Tensor], controls: &Tensor) -> Result<Vec<Tensor
 /// Deformed meshes must pair one to one with their source terms, (n_i, 3) each, one dtype.
 fn check_meshes(deformed: &[Tensor], meshes: &[&MeshTerms], what: &str) -> Result<()> {
     if deformed.is_empty() || deformed.len() != meshes.len() {
-        return Err(Error::InvalidArgument(format!("{what}: {} deformed meshes for {} sources", deformed.len(), meshes.len())));
+        return Err(Error::InvalidArgument(format!(
+            "{what}: {} deformed meshes for {} sources",
+            deformed.len(),
+            meshes.len()
+        )));
     }
     for (i, (v, m)) in deformed.iter().zip(meshes).enumerate() {
         if v.dims() != [m.vertex_count(), 3] || v.dtype() != deformed[0].dtype() {
@@ -147,8 +157,13 @@ mod tests {
         let (v1, f1) = grid_mesh(4, 4);
         let (v2, f2) = grid_mesh(3, 5);
         let terms = [MeshTerms::new(&v1, &f1, &d).unwrap(), MeshTerms::new(&v2, &f2, &d).unwrap()];
-        let mesh_w: Vec<Tensor> =
-            terms.iter().enumerate().map(|(i, t)| candle_nn::ops::softmax_last_dim(&f32s(noise(&[t.vertex_count(), k], 3.0, 60 + i as u64))).unwrap()).collect();
+        let mesh_w: Vec<Tensor> = terms
+            .iter()
+            .enumerate()
+            .map(|(i, t)| {
+                candle_nn::ops::softmax_last_dim(&f32s(noise(&[t.vertex_count(), k], 3.0, 60 + i as u64))).unwrap()
+            })
+            .collect();
         let controls = (&key + combine(&out.coefficients, &out.meta.handles).unwrap()).unwrap();
         let deformed = deform_meshes(&mesh_w, &controls).unwrap();
         let refs: Vec<&MeshTerms> = terms.iter().collect();

@@ -93,7 +93,8 @@ impl CustomOp1 for NormalLoss {
             // d cos / d n: s / denom, minus cos n / |n|^2 where the denominator is not clamped
             let n2 = dot(f.normal, f.normal);
             let c = -g * f.weight;
-            let gn: [f64; 3] = std::array::from_fn(|d| c * (f.source[d] / denom - if clamped { 0.0 } else { cos * f.normal[d] / n2 }));
+            let gn: [f64; 3] =
+                std::array::from_fn(|d| c * (f.source[d] / denom - if clamped { 0.0 } else { cos * f.normal[d] / n2 }));
             let (d1, d2) = (cross(f.e2, gn), cross(gn, f.e1));
             for d in 0..3 {
                 dv[f.corners[1] * 3 + d] += d1[d];

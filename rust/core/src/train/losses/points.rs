@@ -16,7 +16,11 @@ fn check_points(x: &Tensor, what: &str) -> Result<(usize, usize)> {
 pub fn fitting(deformed_points: &Tensor, target: &Tensor) -> Result<Tensor> {
     let (b, _) = check_points(deformed_points, "fitting")?;
     if check_points(target, "fitting target")?.0 != b {
-        return Err(Error::InvalidArgument(format!("fitting: {:?} points against a target {:?}", deformed_points.dims(), target.dims())));
+        return Err(Error::InvalidArgument(format!(
+            "fitting: {:?} points against a target {:?}",
+            deformed_points.dims(),
+            target.dims()
+        )));
     }
     Ok(chamfer(deformed_points, target)?.mean(0)?)
 }

@@ -20,12 +20,14 @@ pub fn smallest_eigen(a: &[[f64; 3]; 3]) -> (f64, [f64; 3]) {
     if p == 0.0 {
         return (q, [1.0, 0.0, 0.0]);
     }
-    let b: [[f64; 3]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| (a[i][j] - if i == j { q } else { 0.0 }) / p));
+    let b: [[f64; 3]; 3] =
+        std::array::from_fn(|i| std::array::from_fn(|j| (a[i][j] - if i == j { q } else { 0.0 }) / p));
     let det = b[0][0] * (b[1][1] * b[2][2] - b[1][2] * b[2][1]) - b[0][1] * (b[1][0] * b[2][2] - b[1][2] * b[2][0])
         + b[0][2] * (b[1][0] * b[2][1] - b[1][1] * b[2][0]);
     let phi = (det / 2.0).clamp(-1.0, 1.0).acos() / 3.0;
     let lambda = q + 2.0 * p * (phi + 2.0 * std::f64::consts::PI / 3.0).cos();
-    let rows: [[f64; 3]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| a[i][j] - if i == j { lambda } else { 0.0 }));
+    let rows: [[f64; 3]; 3] =
+        std::array::from_fn(|i| std::array::from_fn(|j| a[i][j] - if i == j { lambda } else { 0.0 }));
     let u = null_vector(&rows);
     // acos loses half the digits of lambda near a repeated eigenvalue; the Rayleigh quotient of
     // u is exact to rounding there (u's error only moves it by gap * angle^2), and it is the
@@ -72,8 +74,9 @@ fn null_vector(r: &[[f64; 3]; 3]) -> [f64; 3] {
 
 /// Mean over the B * m handles (B, m, K, 3) of lambda_min(M^T M).
 pub fn svd(handles: &Tensor) -> Result<Tensor> {
-    let (b, m, k, three) =
-        handles.dims4().map_err(|_| Error::InvalidArgument(format!("svd: handles {:?} must be (B, m, K, 3)", handles.dims())))?;
+    let (b, m, k, three) = handles
+        .dims4()
+        .map_err(|_| Error::InvalidArgument(format!("svd: handles {:?} must be (B, m, K, 3)", handles.dims())))?;
     if three != 3 || b * m * k == 0 {
         return Err(Error::InvalidArgument(format!("svd: handles {:?} must be (B, m, K, 3)", handles.dims())));
     }
@@ -131,11 +134,13 @@ mod tests {
         let (c, s) = (0.6f64, 0.8f64);
         let r = [[c, -s, 0.0], [s * c, c * c, -s], [s * s, s * c, c]];
         let d = [1.0, 1.0 + 1e-7, 3.0];
-        let a: [[f64; 3]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|k| r[i][k] * d[k] * r[j][k]).sum()));
+        let a: [[f64; 3]; 3] =
+            std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|k| r[i][k] * d[k] * r[j][k]).sum()));
         check(&a);
         let r = noise(&[200, 7, 3], 1.0, 9).to_vec3::<f64>().unwrap();
         for m in r {
-            let g: [[f64; 3]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| m.iter().map(|row| row[i] * row[j]).sum()));
+            let g: [[f64; 3]; 3] =
+                std::array::from_fn(|i| std::array::from_fn(|j| m.iter().map(|row| row[i] * row[j]).sum()));
             check(&g);
         }
     }
@@ -143,7 +148,12 @@ mod tests {
     #[test]
     fn planar_handle_gives_zero_and_a_line_of_offsets_too() {
         // K = 4 offsets in the plane z = 0 (through 0): lambda_min = 0
-        let h = Tensor::from_vec(vec![1.0f64, 2.0, 0.0, -1.0, 0.5, 0.0, 0.3, -0.7, 0.0, 2.0, 1.0, 0.0], (1, 1, 4, 3), &Device::Cpu).unwrap();
+        let h = Tensor::from_vec(
+            vec![1.0f64, 2.0, 0.0, -1.0, 0.5, 0.0, 0.3, -0.7, 0.0, 2.0, 1.0, 0.0],
+            (1, 1, 4, 3),
+            &Device::Cpu,
+        )
+        .unwrap();
         assert!(svd(&h).unwrap().to_scalar::<f64>().unwrap().abs() < 1e-28);
         // a tilted plane through 0, in f32: zero up to rounding
         let n = [1.0f64, -2.0, 0.5];
@@ -157,7 +167,12 @@ mod tests {
         let h = Tensor::from_vec(pts, (1, 1, 6, 3), &Device::Cpu).unwrap();
         assert!(svd(&h).unwrap().to_scalar::<f32>().unwrap().abs() < 1e-6);
         // uncentred: offsets in the plane z = 1 do not count as planar; M^T M = diag(2, 2, 4)
-        let h = Tensor::from_vec(vec![1.0f64, 0.0, 1.0, -1.0, 0.0, 1.0, 0.0, 1.0, 1.0, 0.0, -1.0, 1.0], (1, 1, 4, 3), &Device::Cpu).unwrap();
+        let h = Tensor::from_vec(
+            vec![1.0f64, 0.0, 1.0, -1.0, 0.0, 1.0, 0.0, 1.0, 1.0, 0.0, -1.0, 1.0],
+            (1, 1, 4, 3),
+            &Device::Cpu,
+        )
+        .unwrap();
         assert!((svd(&h).unwrap().to_scalar::<f64>().unwrap() - 2.0).abs() < 1e-12);
     }
 
@@ -168,7 +183,8 @@ mod tests {
         let mut expected = 0.0;
         let mut grad = Vec::new();
         for m in &mats {
-            let g: [[f64; 3]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| m.iter().map(|row| row[i] * row[j]).sum()));
+            let g: [[f64; 3]; 3] =
+                std::array::from_fn(|i| std::array::from_fn(|j| m.iter().map(|row| row[i] * row[j]).sum()));
             expected += faer_min(&g) / 6.0;
             let (_, u) = smallest_eigen(&g);
             for row in m {

@@ -53,7 +53,12 @@ pub fn finite_difference_sample(inputs: &[Tensor], f: impl Fn(&[Tensor]) -> Resu
 
 /// Backpropagated gradient of `analytic` against central differences of `numeric` (the same
 /// value where the analytic gradient holds something constant that `numeric` freezes).
-pub fn check_gradient(inputs: &[Tensor], analytic: impl Fn(&[Tensor]) -> Result<Tensor>, numeric: impl Fn(&[Tensor]) -> Result<Tensor>, tol: f64) {
+pub fn check_gradient(
+    inputs: &[Tensor],
+    analytic: impl Fn(&[Tensor]) -> Result<Tensor>,
+    numeric: impl Fn(&[Tensor]) -> Result<Tensor>,
+    tol: f64,
+) {
     check_gradient_on(inputs, analytic, numeric, tol, None)
 }
 
@@ -81,7 +86,10 @@ fn check_gradient_on(
     let grads = analytic(&ts).unwrap().backward().unwrap();
     let h = 1e-6;
     for (k, t) in inputs.iter().enumerate() {
-        let g = grads.get(&ts[k]).map(|g| g.flatten_all().unwrap().to_vec1::<f64>().unwrap()).unwrap_or_else(|| vec![0.0; t.elem_count()]);
+        let g = grads
+            .get(&ts[k])
+            .map(|g| g.flatten_all().unwrap().to_vec1::<f64>().unwrap())
+            .unwrap_or_else(|| vec![0.0; t.elem_count()]);
         let base = t.flatten_all().unwrap().to_vec1::<f64>().unwrap();
         // errors relative to the largest gradient entry: the losses are means over many
         // elements, so single entries can be small
@@ -99,7 +107,11 @@ fn check_gradient_on(
             let fd = (eval(h) - eval(-h)) / (2.0 * h);
             let err = (fd - g[e]).abs() / scale;
             worst = worst.max(err);
-            assert!(err < tol, "input {k} element {e}: backprop {} finite difference {fd} (largest entry {scale})", g[e]);
+            assert!(
+                err < tol,
+                "input {k} element {e}: backprop {} finite difference {fd} (largest entry {scale})",
+                g[e]
+            );
         }
         assert!(worst.is_finite());
     }
