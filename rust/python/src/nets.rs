@@ -3,9 +3,9 @@
 
 use crate::convert::{points, points_array, Points};
 use crate::errors::to_py;
-use metahandles::nets::inference::{FitResult, HandlesResult};
-use metahandles::nets::model_file;
-use metahandles::nets::torch_import::import_checkpoint as import;
+use metahandles::nets::infer::{FitResult, HandlesResult};
+use metahandles::nets::io::model_file;
+use metahandles::nets::io::torch_import::import_checkpoint as import;
 use metahandles::nets::{GeneratorConfig, Model as CoreModel, ModelMetadata, ShapeInput};
 use ndarray::Array2;
 use numpy::{AllowTypeChange, IntoPyArray, PyArrayLike2};

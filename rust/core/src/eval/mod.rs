@@ -12,7 +12,7 @@ pub mod sheet;
 
 use crate::data::Shape;
 use crate::geometry::Vec3;
-use crate::nets::inference::{control_offsets, deform};
+use crate::nets::infer::{control_offsets, deform};
 use crate::nets::{Model, ShapeInput};
 use crate::train::losses;
 use crate::{Error, Result};

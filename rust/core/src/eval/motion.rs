@@ -5,7 +5,7 @@
 
 use crate::data::Shape;
 use crate::geometry::{norm, Vec3};
-use crate::nets::inference::{control_offsets, deform};
+use crate::nets::infer::{control_offsets, deform};
 use crate::nets::{Model, ShapeInput};
 use crate::Result;
 use ndarray::Array1;

@@ -4,7 +4,7 @@
 //! and a handle that moves nothing stays grey.
 
 use crate::data::Shape;
-use crate::nets::inference::{control_offsets, deform};
+use crate::nets::infer::{control_offsets, deform};
 use crate::nets::{Model, ShapeInput};
 use crate::render::preview::DEFAULT_COLOUR;
 use crate::render::{contact_sheet as grid, write_png, Colouring, Preview};

@@ -5,29 +5,16 @@
 //!
 //! Layout: tensors are channel-last, (rows, channels), so the authors' kernel-1 Conv1d layers
 //! are matmuls against the weight (out, in) and BatchNorm reduces over rows. Networks are f32,
-//! geometry f64: callers convert at the boundary (inference.rs does).
+//! geometry f64: callers convert at the boundary (infer/ does).
 
-pub mod batchnorm_op;
-pub mod chamfer;
-pub mod deform_net;
-pub mod discriminator;
-pub mod fast;
-pub mod fast_encoder;
-pub mod generator;
-pub mod im2col;
-pub mod inference;
-pub mod layers;
-pub mod metahandle_net;
-pub mod model_file;
-pub mod pair;
-pub mod params;
-pub mod pointnet;
-pub mod torch_import;
+pub mod infer;
+pub mod io;
+pub mod model;
 
-pub use generator::{Generator, GeneratorConfig, GeneratorOutput};
-pub use inference::{FitResult, HandlesResult, Model, ShapeInput};
-pub use layers::Mode;
-pub use model_file::{ModelMetadata, FORMAT_VERSION};
+pub use infer::{FitResult, HandlesResult, Model, ShapeInput};
+pub use io::model_file::{ModelMetadata, FORMAT_VERSION};
+pub use model::generator::{Generator, GeneratorConfig, GeneratorOutput};
+pub use model::layers::Mode;
 
 use crate::Error;
 

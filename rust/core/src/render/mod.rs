@@ -7,16 +7,15 @@ pub mod image;
 pub mod plot;
 pub mod preview;
 pub mod sheet;
-pub mod silhouette;
-mod soft_raster;
+pub(crate) mod soft_raster;
 pub mod text;
 
+pub use crate::ops::silhouette::{discriminator_images, SoftRasterizer};
 pub use camera::Camera;
 pub use image::{write_png, Channels, Image};
 pub use plot::plot_losses;
 pub use preview::{Colouring, Preview};
 pub use sheet::contact_sheet;
-pub use silhouette::{discriminator_images, SoftRasterizer};
 
 #[cfg(test)]
 mod preview_tests;

@@ -3,9 +3,9 @@
 //! the conventions, culling and bad input.
 
 use super::camera::Camera;
-use super::silhouette::{discriminator_images, SoftRasterizer};
-use crate::nets::discriminator::Discriminator;
+use crate::nets::model::discriminator::Discriminator;
 use crate::nets::Mode;
+use crate::ops::silhouette::{discriminator_images, SoftRasterizer};
 use crate::Error;
 use candle_core::{DType, Device, Tensor, Var};
 use rand::{RngExt, SeedableRng};

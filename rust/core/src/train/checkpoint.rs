@@ -5,7 +5,7 @@
 
 use super::config::TrainConfig;
 use super::optimizer::Adam;
-use crate::nets::params::ParamStore;
+use crate::nets::model::param_store::ParamStore;
 use crate::{Error, Result};
 use candle_core::safetensors::Load;
 use candle_core::{Device, Tensor};
@@ -79,7 +79,7 @@ pub fn load(path: &Path, state: &mut TrainState<'_>, device: &Device) -> Result<
     for (prefix, store) in [("g", state.generator), ("d", state.discriminator)] {
         for e in store.entries() {
             let t = tensor(&format!("{prefix}/{}", e.name))?;
-            crate::nets::model_file::check_tensor(&e.name, &t, e.var.dims()).map_err(bad)?;
+            crate::nets::io::model_file::check_tensor(&e.name, &t, e.var.dims()).map_err(bad)?;
             e.var.set(&t)?;
         }
     }

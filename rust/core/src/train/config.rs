@@ -36,7 +36,7 @@ pub struct TrainConfig {
 }
 
 fn authors_range_scale() -> f64 {
-    crate::nets::metahandle_net::RANGE_SCALE
+    crate::nets::model::metahandle_net::RANGE_SCALE
 }
 
 impl TrainConfig {

@@ -5,7 +5,7 @@
 use crate::handles_cmd::{add_handles, shape, Common};
 use crate::npz::Npz;
 use metahandles::mesh;
-use metahandles::nets::inference::{control_offsets, deform, HandlesResult};
+use metahandles::nets::infer::{control_offsets, deform, HandlesResult};
 use metahandles::sampling::sample_surface;
 use metahandles::{Error, Result};
 use std::path::PathBuf;

@@ -6,7 +6,7 @@ use crate::progress::StageSpinner;
 use crate::weights_cmd::add_weights;
 use metahandles::embed::lattice::DEFAULT_RESOLUTION;
 use metahandles::mesh::{self, PreparedMesh};
-use metahandles::nets::inference::HandlesResult;
+use metahandles::nets::infer::HandlesResult;
 use metahandles::nets::{Model, ShapeInput};
 use metahandles::weights::{compute_weights_with_progress, ControlPoints, Method, WeightOptions, Weights};
 use metahandles::{Error, Result};

@@ -2,7 +2,7 @@
 //! as their (B, m, 3K) basis (entry [j, 3k + d], the same order) and the target-driven
 //! coefficients a (B, m); and one of ours on where the coefficients sit in their ranges.
 
-use super::row_norm::row_norm;
+use crate::ops::row_norm::row_norm;
 use crate::{Error, Result};
 use candle_core::{Tensor, D};
 

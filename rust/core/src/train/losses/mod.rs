@@ -8,27 +8,24 @@
 //! work: the sparse Laplacian, the normal loss, row norms (zero rows), BCE on logits. The ops
 //! compute in f64 for f32 and f64 tensors alike, so the tests check gradients in f64.
 
-mod bce;
-mod cpu;
+pub mod chamfer;
 mod handles;
-mod laplacian;
-mod mesh_terms;
-mod normal;
+pub(crate) mod mesh_terms;
 mod points;
 #[cfg(test)]
 mod real_meshes;
-mod row_norm;
 mod svd;
 #[cfg(test)]
-mod test_util;
+pub(crate) mod test_util;
 
-pub use bce::bce_with_logits;
+pub use crate::ops::bce::bce_with_logits;
+pub use crate::ops::laplacian::{laplacian, laplacian_offsets};
+pub use crate::ops::normal::normal;
+pub use crate::ops::row_norm::row_norm;
+pub use chamfer::chamfer;
 pub use handles::{covariance, decorrelation, orthogonality, sparsity};
-pub use laplacian::{laplacian, laplacian_offsets};
 pub use mesh_terms::{face_cotangents, CotLaplacian, MeshTerms};
-pub use normal::normal;
 pub use points::{fitting, symmetry};
-pub use row_norm::row_norm;
 pub use svd::{smallest_eigen, svd};
 
 use crate::{Error, Result};
@@ -94,7 +91,7 @@ pub fn deform_meshes(weights: &[Tensor], controls: &Tensor) -> Result<Vec<Tensor
 }
 
 /// Deformed meshes must pair one to one with their source terms, (n_i, 3) each, one dtype.
-fn check_meshes(deformed: &[Tensor], meshes: &[&MeshTerms], what: &str) -> Result<()> {
+pub(crate) fn check_meshes(deformed: &[Tensor], meshes: &[&MeshTerms], what: &str) -> Result<()> {
     if deformed.is_empty() || deformed.len() != meshes.len() {
         return Err(Error::InvalidArgument(format!(
             "{what}: {} deformed meshes for {} sources",
@@ -143,7 +140,7 @@ mod tests {
 
     #[test]
     fn every_loss_on_the_generator_outputs_backpropagates_to_its_parameters() {
-        use crate::nets::metahandle_net::combine;
+        use crate::nets::model::metahandle_net::combine;
         use crate::nets::{Generator, GeneratorConfig, Mode};
         use test_util::{grid_mesh, noise};
         let d = Device::Cpu;

@@ -1,7 +1,7 @@
 //! The point cloud losses: fitting and symmetry, on the per-sample Chamfer distance of
-//! nets::chamfer (squared distances, mean over points, both ways), then the batch mean.
+//! chamfer.rs (squared distances, mean over points, both ways), then the batch mean.
 
-use crate::nets::chamfer::chamfer;
+use super::chamfer::chamfer;
 use crate::{Error, Result};
 use candle_core::Tensor;
 

@@ -2,7 +2,7 @@
 //! discriminator's sigmoid, without its log clamp at -100 and stable for any logit:
 //! per element softplus(x) - x t = max(x, 0) - x t + ln(1 + e^-|x|), gradient sigmoid(x) - t.
 
-use super::cpu;
+use super::storage as cpu;
 use crate::geometry::sigmoid;
 use crate::{Error, Result};
 use candle_core::{CpuStorage, CustomOp2, Layout, Shape, Tensor};

@@ -2,9 +2,9 @@
 //! meta-handle basis (m x c x 3, each handle of unit norm) and each handle's coefficient range.
 
 use super::layers::{l2_normalize_last, Mlp, Mode};
-use super::pair::{PairBlock, PAIR_FEATURES};
-use super::params::ParamStore;
+use super::param_store::ParamStore;
 use super::pointnet::{PointFeatures, GLOBAL_FEATURES, POINT_FEATURES};
+use crate::ops::pair::{PairBlock, PAIR_FEATURES};
 use crate::Result;
 use candle_core::Tensor;
 

@@ -1,8 +1,8 @@
 //! The building blocks: a kernel-1 convolution as a matmul, BatchNorm with train and eval modes
 //! and a settable momentum, and the authors' conv -> BN -> ReLU unit.
 
-use super::batchnorm_op::{BnTrainOp, Moments};
-use super::params::{Kind, ParamStore};
+use super::param_store::{Kind, ParamStore};
+use crate::ops::batch_norm::{BnTrainOp, Moments};
 use crate::Result;
 use candle_core::{Tensor, Var, D};
 use std::sync::atomic::{AtomicU64, Ordering};

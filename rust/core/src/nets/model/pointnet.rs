@@ -5,7 +5,7 @@
 //! tiles the 1024 global channels over the points), so the encoder returns the pieces.
 
 use super::layers::{Mode, Unit};
-use super::params::ParamStore;
+use super::param_store::ParamStore;
 use crate::Result;
 use candle_core::Tensor;
 

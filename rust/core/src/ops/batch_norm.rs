@@ -4,7 +4,7 @@
 //! normalize) and two backward (sums, gradient), with PyTorch's semantics: biased variance to
 //! normalize, the gradient through the batch statistics.
 
-use super::layers::BN_EPS;
+use crate::nets::model::layers::BN_EPS;
 use crate::{Error, Result};
 use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};
 use rayon::prelude::*;

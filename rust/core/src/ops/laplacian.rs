@@ -5,9 +5,9 @@
 //! delta = A d with the constant A = diag(row_scale) L - I, so one custom op computes it in a
 //! single sparse pass and its backward is A^T g = L (row_scale * g) - g (L is symmetric).
 
-use super::cpu;
-use super::mesh_terms::{CotLaplacian, MeshTerms};
 use super::row_norm::row_norm;
+use super::storage as cpu;
+use crate::train::losses::mesh_terms::{CotLaplacian, MeshTerms};
 use crate::Result;
 use candle_core::{CpuStorage, CustomOp1, Layout, Shape, Tensor};
 use std::sync::Arc;
@@ -50,7 +50,7 @@ pub fn laplacian_offsets(d: &Tensor, mesh: &MeshTerms) -> Result<Tensor> {
 
 /// Mean over meshes of mean_i |delta_i|: deformed vertices (n_i, 3) per mesh, same order as meshes.
 pub fn laplacian(deformed: &[Tensor], meshes: &[&MeshTerms]) -> Result<Tensor> {
-    super::check_meshes(deformed, meshes, "laplacian")?;
+    crate::train::losses::check_meshes(deformed, meshes, "laplacian")?;
     let per_mesh = deformed
         .iter()
         .zip(meshes)

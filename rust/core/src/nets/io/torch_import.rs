@@ -4,9 +4,9 @@
 //! Conv1d weights (out, in, 1) become our (out, in); the unused T-nets (pointnet.stn, .fstn)
 //! and BatchNorm's num_batches_tracked are skipped.
 
-use super::generator::{Generator, GeneratorConfig};
-use super::inference::Model;
 use super::model_file::{check_tensor, ModelMetadata};
+use crate::nets::infer::Model;
+use crate::nets::model::generator::{Generator, GeneratorConfig};
 use crate::{Error, Result};
 use candle_core::pickle::PthTensors;
 use candle_core::Device;

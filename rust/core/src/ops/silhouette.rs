@@ -1,10 +1,10 @@
 //! The soft silhouette of the adversarial loss as a candle custom op: forward rasterizes
-//! (soft_raster.rs) and keeps the fragments; backward is hand-written from them, through the
+//! (render/soft_raster.rs) and keeps the fragments; backward is hand-written from them, through the
 //! perspective projection to the vertex positions.
 
-use super::camera::Camera;
-use super::soft_raster::{pixel_ndc, rasterize, signed_distance_gradient, Fragments, RasterSettings};
-use crate::nets::discriminator::{IMAGE_CHANNELS, IMAGE_SIZE};
+use crate::nets::model::discriminator::{IMAGE_CHANNELS, IMAGE_SIZE};
+use crate::render::camera::Camera;
+use crate::render::soft_raster::{pixel_ndc, rasterize, signed_distance_gradient, Fragments, RasterSettings};
 use crate::{Error, Result};
 use candle_core::{CpuStorage, CustomOp1, DType, Layout, Shape, Tensor};
 use rayon::prelude::*;

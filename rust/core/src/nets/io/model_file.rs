@@ -3,7 +3,7 @@
 //! Loading validates everything before a network is built from it: a wrong, truncated or
 //! foreign file is an error that says which, never a panic.
 
-use super::generator::{Generator, GeneratorConfig};
+use crate::nets::model::generator::{Generator, GeneratorConfig};
 use crate::{Error, Result};
 use candle_core::safetensors::Load;
 use candle_core::{DType, Device, Tensor};
@@ -46,7 +46,7 @@ impl Default for ModelMetadata {
             handles: 15,
             points: crate::weights::DEFAULT_SAMPLE_POINTS,
             frame: FRAME.into(),
-            range_scale: super::metahandle_net::RANGE_SCALE,
+            range_scale: crate::nets::model::metahandle_net::RANGE_SCALE,
             training_data: String::new(),
             training_command: String::new(),
             metrics: "{}".into(),
@@ -123,7 +123,7 @@ impl ModelMetadata {
             points: number("points")?,
             frame: text("frame"),
             range_scale: match m.get("range_scale") {
-                None => super::metahandle_net::RANGE_SCALE,
+                None => crate::nets::model::metahandle_net::RANGE_SCALE,
                 Some(v) => v
                     .parse::<f64>()
                     .ok()

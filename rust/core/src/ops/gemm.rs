@@ -82,11 +82,6 @@ pub fn matmul(
     Ok(())
 }
 
-/// Worker threads rayon uses (RAYON_NUM_THREADS or the cores).
-pub fn threads() -> usize {
-    rayon::current_num_threads()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

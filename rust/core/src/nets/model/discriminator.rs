@@ -1,12 +1,12 @@
 //! The discriminator of the adversarial loss: rendered silhouettes (B, 128, 128, 4), NHWC as
 //! the renderer writes them, through three blocks of Conv2d(4x4, stride 2, pad 1, no bias) ->
 //! BatchNorm2d -> LeakyReLU(0.2), then Linear(8192 -> 1). The convolutions run channel-last
-//! as im2col + matmul (im2col.rs). Initialised as the authors':
+//! as im2col + matmul (ops/im2col.rs). Initialised as the authors':
 //! convs N(0, 0.02), BN scales N(1, 0.02), shifts 0, the Linear PyTorch's default.
 
-use super::im2col::{conv2d_rows, Window};
 use super::layers::{BatchNorm, Linear, Mode};
-use super::params::ParamStore;
+use super::param_store::ParamStore;
+use crate::ops::im2col::{conv2d_rows, Window};
 use crate::{Error, Result};
 use candle_core::{Device, Tensor, Var};
 

@@ -1,16 +1,18 @@
 //! Inference for prepared shapes: geometry in f64 at the boundary, networks in f32, eval mode
 //! (running statistics), so results are deterministic. One shape at a time, on the CPU.
 
-use super::fast_encoder::FastEncoder;
-use super::generator::{Generator, GeneratorConfig};
-use super::layers::Mode;
-use super::metahandle_net::MetaHandles;
-use super::model_file::{self, ModelMetadata};
-use super::pair::PAIR_FEATURES;
-use super::pointnet::GLOBAL_FEATURES;
+mod encoder;
+
+use super::io::model_file::{self, ModelMetadata};
+use super::model::generator::{Generator, GeneratorConfig};
+use super::model::layers::Mode;
+use super::model::metahandle_net::MetaHandles;
+use super::model::pointnet::GLOBAL_FEATURES;
 use crate::geometry::Vec3;
+use crate::ops::pair::PAIR_FEATURES;
 use crate::{Error, Result};
 use candle_core::{Device, Tensor};
+use encoder::FastEncoder;
 use ndarray::{Array1, Array2, Array3, ArrayView2};
 use std::path::Path;
 
@@ -90,7 +92,7 @@ impl Model {
         Ok((points, w, key))
     }
 
-    /// Eval-mode meta-handles through the fast per-point path (fast_encoder.rs); the same
+    /// Eval-mode meta-handles through the fast per-point path (infer/encoder.rs); the same
     /// values as `Generator::meta_handles` in eval mode up to float rounding.
     fn meta_handles(
         &self,

@@ -18,9 +18,9 @@
 // clearer with an index than with zipped iterators.
 #![allow(clippy::needless_range_loop)]
 
-use super::fast::{matmul, Mat};
-use super::layers::{BatchNorm, Linear, Mode, BN_EPS};
-use super::params::ParamStore;
+use super::gemm::{matmul, Mat};
+use crate::nets::model::layers::{BatchNorm, Linear, Mode, BN_EPS};
+use crate::nets::model::param_store::ParamStore;
 use crate::{Error, Result};
 use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};
 use rayon::prelude::*;

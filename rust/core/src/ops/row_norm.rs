@@ -2,7 +2,7 @@
 //! sqrt(sum x^2) gives NaN): Laplacian offsets of undeformed vertices and handles without
 //! overlap are exactly zero in practice.
 
-use super::cpu;
+use super::storage as cpu;
 use crate::Result;
 use candle_core::{CpuStorage, CustomOp1, Layout, Shape, Tensor};
 

@@ -8,8 +8,8 @@
 //! the cosine's gradient scattered through the cross products), where candle's ops took a
 //! dozen strided passes each way.
 
-use super::cpu;
-use super::mesh_terms::{MeshTerms, SourceFaces};
+use super::storage as cpu;
+use crate::train::losses::mesh_terms::{MeshTerms, SourceFaces};
 use crate::Result;
 use candle_core::{CpuStorage, CustomOp1, Layout, Shape, Tensor};
 use std::sync::Arc;
@@ -108,7 +108,7 @@ impl CustomOp1 for NormalLoss {
 
 /// Normal loss of deformed meshes (n_i, 3), one per source mesh.
 pub fn normal(deformed: &[Tensor], meshes: &[&MeshTerms]) -> Result<Tensor> {
-    super::check_meshes(deformed, meshes, "normal")?;
+    crate::train::losses::check_meshes(deformed, meshes, "normal")?;
     let mut offset = 0;
     let packed = meshes
         .iter()

@@ -3,9 +3,9 @@
 
 use super::layers::{Mlp, Mode};
 use super::metahandle_net::{over_handles, MetaHandles};
-use super::pair::PAIR_FEATURES;
-use super::params::ParamStore;
+use super::param_store::ParamStore;
 use super::pointnet::GLOBAL_FEATURES;
+use crate::ops::pair::PAIR_FEATURES;
 use crate::Result;
 use candle_core::Tensor;
 

@@ -4,7 +4,7 @@
 use super::deform_net::DeformNet;
 use super::layers::Mode;
 use super::metahandle_net::{combine, MetaHandleNet, MetaHandles};
-use super::params::ParamStore;
+use super::param_store::ParamStore;
 use super::pointnet::PointNet;
 use crate::{Error, Result};
 use candle_core::{Device, Tensor};

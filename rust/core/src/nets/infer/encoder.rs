@@ -5,11 +5,11 @@
 //! conv11's input [xyz, global, out1..out5] is never built, each piece's matmul is accumulated
 //! as it is produced, and the global piece is added once per shape after the max.
 
-use super::fast::{matmul, Mat};
-use super::layers::Unit;
-use super::metahandle_net::MetaHandleNet;
-use super::pair::PAIR_FEATURES;
-use super::pointnet::{PointNet, GLOBAL_FEATURES};
+use crate::nets::model::layers::Unit;
+use crate::nets::model::metahandle_net::MetaHandleNet;
+use crate::nets::model::pointnet::{PointNet, GLOBAL_FEATURES};
+use crate::ops::gemm::{matmul, Mat};
+use crate::ops::pair::PAIR_FEATURES;
 use crate::{Error, Result};
 use rayon::prelude::*;
 

@@ -1,0 +1,16 @@
+//! Custom candle ops: forward and hand-written backward passes on the CPU storage, where
+//! candle's own ops would be slow, hold too much memory or give NaN. The networks' layers, the
+//! renderer and the losses call them through the safe functions each module exports; `storage`
+//! is how every op reads and writes candle's CPU storage, and `gemm` the raw matmul kernel of
+//! the fused paths.
+
+pub(crate) mod batch_norm;
+pub(crate) mod bce;
+pub(crate) mod gemm;
+pub(crate) mod im2col;
+pub(crate) mod laplacian;
+pub(crate) mod normal;
+pub mod pair;
+pub(crate) mod row_norm;
+pub mod silhouette;
+pub(crate) mod storage;
