@@ -4,11 +4,11 @@
 //! variants against held-out shapes; the four disentanglement terms; and, for procedural shapes,
 //! how well single meta-handles follow single generative parameters.
 
+pub mod disentanglement;
 pub mod distance;
+pub mod handle_sheets;
 pub mod motion;
-pub mod params;
 pub mod report;
-pub mod sheet;
 
 use crate::data::Shape;
 use crate::geometry::Vec3;
@@ -94,7 +94,7 @@ pub struct EvalReport {
     pub generation: Generation,
     pub disentanglement: Disentanglement,
     /// Per generative parameter (procedural shapes only), the handle that follows it best.
-    pub parameters: Vec<params::ParamMatch>,
+    pub parameters: Vec<disentanglement::ParamMatch>,
     /// Mean predicted range width R - L per handle (0 width: an unused handle).
     pub range_widths: Vec<f64>,
     /// What each handle does, averaged over held-out shapes.
@@ -168,7 +168,7 @@ pub fn evaluate(
         cotlap_x10: 10.0 * lap / n,
     };
     let disentanglement = disentanglement(&handles_of_pairs, &coefficients, &device)?;
-    let parameters = params::match_parameters(test, &fits);
+    let parameters = disentanglement::match_parameters(test, &fits);
 
     let sources: Vec<Source<'_>> = train
         .iter()
@@ -226,7 +226,8 @@ fn mean_cross_correlation(coefficients: &[Array1<f64>]) -> f64 {
     let m = coefficients.first().map_or(0, |a| a.len());
     let series: Vec<Vec<f64>> = (0..m).map(|j| coefficients.iter().map(|a| a[j]).collect()).collect();
     let pairs = (0..m).flat_map(|i| (i + 1..m).map(move |j| (i, j)));
-    let rs: Vec<f64> = pairs.filter_map(|(i, j)| params::pearson(&series[i], &series[j])).map(f64::abs).collect();
+    let rs: Vec<f64> =
+        pairs.filter_map(|(i, j)| disentanglement::pearson(&series[i], &series[j])).map(f64::abs).collect();
     if rs.is_empty() {
         0.0
     } else {

@@ -133,7 +133,7 @@ pub fn motion(handle: usize, vertices: &[Vec3], displacement: &[Vec3]) -> Handle
         .collect();
     let positions: Vec<f64> = moved.iter().map(|p| p.0).collect();
     let along: Vec<f64> = moved.iter().map(|p| p.1).collect();
-    let stretch = super::params::pearson(&positions, &along).unwrap_or(0.0);
+    let stretch = super::disentanglement::pearson(&positions, &along).unwrap_or(0.0);
     let moved_fraction = moved.len() as f64 / vertices.len() as f64;
     HandleMotion { handle, centroid, centroid_spread: 0.0, axis_share, shift, stretch, moved_fraction, max_move }
 }

@@ -2,7 +2,7 @@
 //! (`Vertices`, `Tetrahedra`, ...) each followed by a count and that many entries. Whitespace,
 //! not lines, separates tokens. Sections other than vertices and tetrahedra are skipped.
 
-use super::text::{self, plural, show};
+use super::lexer::{self as text, plural, show};
 use crate::{Error, Result};
 use std::io::Write;
 use std::path::Path;

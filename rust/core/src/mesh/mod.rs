@@ -6,6 +6,7 @@
 
 mod format;
 mod gltf;
+mod lexer;
 mod medit;
 mod normalize;
 mod obj;
@@ -13,7 +14,6 @@ mod off;
 mod ply;
 mod prepare;
 mod stl;
-mod text;
 mod triangulate;
 mod weld;
 

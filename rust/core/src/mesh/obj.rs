@@ -3,7 +3,7 @@
 //! file's own vertex order. Only `v` and `f` matter: every other element (vt, vn, l, p, o, g,
 //! usemtl, ...) is skipped, and all groups and objects merge into one mesh.
 
-use super::text::{self, plural, show};
+use super::lexer::{self as text, plural, show};
 use super::RawMesh;
 
 pub(crate) fn parse(bytes: &[u8]) -> Result<RawMesh, String> {

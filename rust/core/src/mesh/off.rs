@@ -2,7 +2,7 @@
 //! line, `#` comments. The header keyword `[ST][C][N]OFF` (or none) may carry the counts on its
 //! own line; per-vertex colors, normals and texture coordinates and per-face colors are ignored.
 
-use super::text::{self, plural, show};
+use super::lexer::{self as text, plural, show};
 use super::RawMesh;
 
 pub(crate) fn parse(bytes: &[u8]) -> Result<RawMesh, String> {

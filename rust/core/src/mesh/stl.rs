@@ -6,7 +6,7 @@
 //! Positions are each facet's three corners in file order (STL has no shared vertices: welding
 //! them is `prepare`'s job).
 
-use super::text::{self, show};
+use super::lexer::{self as text, show};
 use super::RawMesh;
 
 const HEADER: usize = 80;

@@ -3,19 +3,19 @@
 //! people: PNG output, text with a bundled font, the loss plot.
 
 pub mod camera;
+pub mod contact_sheet;
+pub mod font;
 pub mod image;
 pub mod plot;
 pub mod preview;
-pub mod sheet;
 pub(crate) mod soft_raster;
-pub mod text;
 
 pub use crate::ops::silhouette::{discriminator_images, SoftRasterizer};
 pub use camera::Camera;
+pub use contact_sheet::contact_sheet;
 pub use image::{write_png, Channels, Image};
 pub use plot::plot_losses;
 pub use preview::{Colouring, Preview};
-pub use sheet::contact_sheet;
 
 #[cfg(test)]
 mod preview_tests;

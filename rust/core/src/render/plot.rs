@@ -3,8 +3,8 @@
 //! losses are too noisy to read a trend from. Drawn by plotters into an RGB buffer with the
 //! bundled font, then written with the PNG helper.
 
+use super::font::register_plot_font;
 use super::image::{write_png, Channels, Image};
-use super::text::register_plot_font;
 use crate::{Error, Result};
 use plotters::prelude::*;
 use std::path::Path;

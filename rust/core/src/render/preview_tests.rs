@@ -1,9 +1,9 @@
 //! Shaded previews and contact sheets on real meshes; the PNGs land in target/render/ for a look.
 
 use super::camera::Camera;
+use super::contact_sheet::contact_sheet;
 use super::image::{write_png, Image};
 use super::preview::{Colouring, Preview, DEFAULT_COLOUR};
-use super::sheet::contact_sheet;
 use super::silhouette_tests::{box_chair, load};
 use crate::ops::silhouette::SoftRasterizer;
 use crate::Error;

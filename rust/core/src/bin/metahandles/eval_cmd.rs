@@ -2,7 +2,7 @@
 //! markdown table (and JSON), a contact sheet of every meta-handle at three values, and
 //! optionally the metrics recorded into the model file.
 
-use crate::splits::load_shapes;
+use crate::load_split::load_shapes;
 use indicatif::ProgressBar;
 use metahandles::data::Split;
 use metahandles::eval::{self, EvalOptions};
@@ -66,7 +66,7 @@ pub fn run(args: Args) -> Result<()> {
     for i in 0..sheets {
         let shape = &test[i * test.len() / sheets];
         let path = args.out.join(format!("sheet-{i}-{}.png", sanitize(&shape.name)));
-        eval::sheet::contact_sheet(&model, shape, &path)?;
+        eval::handle_sheets::contact_sheet(&model, shape, &path)?;
         eprintln!("wrote {}", path.display());
     }
     println!("{markdown}");

@@ -9,12 +9,12 @@ mod dataset_cmd;
 mod eval_cmd;
 mod fit_cmd;
 mod handles_cmd;
+mod load_split;
 mod memory;
 mod model_cmd;
 mod npz;
 mod preview_cmd;
 mod progress;
-mod splits;
 mod train_cmd;
 mod weights_cmd;
 

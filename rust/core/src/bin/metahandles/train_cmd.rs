@@ -1,7 +1,7 @@
 //! `metahandles train --data DIR... --out RUN`: trains the networks on preprocessed datasets
 //! (`metahandles dataset ...`), checkpointing into RUN; the same command again resumes.
 
-use crate::splits::load_shapes;
+use crate::load_split::load_shapes;
 use indicatif::{ProgressBar, ProgressStyle};
 use metahandles::data::Split;
 use metahandles::nets::ModelMetadata;

@@ -1,8 +1,8 @@
 //! Contact sheets: a grid of equal-sized tiles (rows x columns) on white, with optional row
 //! labels on the left and column labels on top, for naming meta-handles by eye.
 
+use super::font::{draw_text, text_width};
 use super::image::{Channels, Image};
-use super::text::{draw_text, text_width};
 use crate::{Error, Result};
 
 const GAP: usize = 6;
