@@ -4,6 +4,7 @@
 //! normalize) and two backward (sums, gradient), with PyTorch's semantics: biased variance to
 //! normalize, the gradient through the batch statistics.
 
+use super::storage;
 use crate::nets::model::layers::BN_EPS;
 use crate::{Error, Result};
 use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};
@@ -20,14 +21,7 @@ pub struct BnTrainOp {
 }
 
 fn slice<'a>(s: &'a CpuStorage, l: &Layout, what: &str) -> candle_core::Result<&'a [f32]> {
-    let data = match s {
-        CpuStorage::F32(v) => v.as_slice(),
-        _ => candle_core::bail!("batch norm: {what} must be f32"),
-    };
-    match l.contiguous_offsets() {
-        Some((a, b)) => Ok(&data[a..b]),
-        None => candle_core::bail!("batch norm: {what} must be contiguous"),
-    }
+    storage::f32s(s, l, "batch norm", what)
 }
 
 /// Per channel sums of f(row values) over all rows, in f64, in parallel.

@@ -3,6 +3,7 @@
 //! gradient as kernel, which takes seconds per step at 128x128. Here the patches are gathered
 //! by a custom op whose backward scatters them back (col2im), and the rest is one matmul.
 
+use super::storage;
 use crate::{Error, Result};
 use candle_core::{CpuStorage, CustomOp1, Layout, Shape, Tensor};
 use rayon::prelude::*;
@@ -47,21 +48,13 @@ fn source_pixel(
     (y < h && x < wd).then_some((y, x))
 }
 
-fn contiguous_f32<'a>(storage: &'a CpuStorage, layout: &Layout) -> candle_core::Result<&'a [f32]> {
-    let CpuStorage::F32(data) = storage else { candle_core::bail!("im2col: f32 only") };
-    match layout.contiguous_offsets() {
-        Some((start, end)) => Ok(&data[start..end]),
-        None => candle_core::bail!("im2col: the input must be contiguous"),
-    }
-}
-
 impl CustomOp1 for Im2Col {
     fn name(&self) -> &'static str {
         "im2col"
     }
 
     fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> candle_core::Result<(CpuStorage, Shape)> {
-        let x = contiguous_f32(storage, layout)?;
+        let x = storage::f32s(storage, layout, self.name(), "the input")?;
         let (b, h, wd, c) = self.dims;
         let w = self.window;
         let (ho, wo, k) = (w.output(h), w.output(wd), w.kernel);
@@ -93,7 +86,7 @@ impl CustomOp1 for Col2Im {
     }
 
     fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> candle_core::Result<(CpuStorage, Shape)> {
-        let g = contiguous_f32(storage, layout)?;
+        let g = storage::f32s(storage, layout, self.name(), "the gradient")?;
         let (b, h, wd, c) = self.dims;
         let w = self.window;
         let (ho, wo, k) = (w.output(h), w.output(wd), w.kernel);

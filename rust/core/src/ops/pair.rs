@@ -14,11 +14,8 @@
 //!
 //! Gradients reach U, V and the block's parameters; w (the weights W_pc, data) gets none.
 
-// The per-channel loops index several arrays (statistics, parameters, rows) in lockstep:
-// clearer with an index than with zipped iterators.
-#![allow(clippy::needless_range_loop)]
-
 use super::gemm::{matmul, Mat};
+use super::storage;
 use crate::nets::model::layers::{BatchNorm, Linear, Mode, BN_EPS};
 use crate::nets::model::param_store::ParamStore;
 use crate::{Error, Result};
@@ -217,14 +214,11 @@ impl<'a> Packed<'a> {
 }
 
 fn slice<'a>(s: &'a CpuStorage, l: &Layout, len: usize, what: &str) -> candle_core::Result<&'a [f32]> {
-    let data = match s {
-        CpuStorage::F32(v) => v.as_slice(),
-        _ => candle_core::bail!("pair block: {what} must be f32"),
-    };
-    match l.contiguous_offsets() {
-        Some((a, b)) if b - a == len => Ok(&data[a..b]),
-        _ => candle_core::bail!("pair block: {what} must be contiguous with {len} values, has shape {:?}", l.dims()),
+    let data = storage::f32s(s, l, "pair block", what)?;
+    if data.len() != len {
+        candle_core::bail!("pair block: {what} must have {len} values, has shape {:?}", l.dims());
     }
+    Ok(data)
 }
 
 fn err(e: Error) -> candle_core::Error {

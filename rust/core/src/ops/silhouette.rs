@@ -2,6 +2,7 @@
 //! (render/soft_raster.rs) and keeps the fragments; backward is hand-written from them, through the
 //! perspective projection to the vertex positions.
 
+use super::storage;
 use crate::nets::model::discriminator::{IMAGE_CHANNELS, IMAGE_SIZE};
 use crate::render::camera::Camera;
 use crate::render::soft_raster::{pixel_ndc, rasterize, signed_distance_gradient, Fragments, RasterSettings};
@@ -54,7 +55,8 @@ impl SoftRasterizer {
             return Err(Error::InvalidMesh(format!("face {i} {f:?} indexes past the {n} vertices")));
         }
         let op = SilhouetteOp { settings, faces: faces.clone(), camera: *camera, fragments: OnceLock::new() };
-        Ok(vertices.apply_op1(op)?)
+        // a strided view (transposed, narrowed) is copied in the graph, so the op reads rows
+        Ok(vertices.contiguous()?.apply_op1(op)?)
     }
 
     fn settings(&self) -> Result<RasterSettings> {
@@ -102,18 +104,7 @@ impl CustomOp1 for SilhouetteOp {
     }
 
     fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> candle_core::Result<(CpuStorage, Shape)> {
-        let data = match storage {
-            CpuStorage::F32(v) => v.as_slice(),
-            _ => candle_core::bail!("soft silhouette: vertices must be f32"),
-        };
-        let flat: Vec<f32> = match layout.contiguous_offsets() {
-            Some((a, b)) => data[a..b].to_vec(),
-            None => {
-                // (n, 3) with any strides (a transposed or narrowed view)
-                let (st, o) = (layout.stride(), layout.start_offset());
-                (0..layout.dims()[0]).flat_map(|i| (0..3).map(move |j| data[o + i * st[0] + j * st[1]])).collect()
-            }
-        };
+        let flat = storage::f32s(storage, layout, "soft silhouette", "vertices")?;
         let vertices: Vec<[f64; 3]> = flat.chunks_exact(3).map(|c| [c[0] as f64, c[1] as f64, c[2] as f64]).collect();
         if let Some(i) = vertices.iter().position(|v| v.iter().any(|x| !x.is_finite())) {
             candle_core::bail!("soft silhouette: vertex {i} is not finite ({:?})", vertices[i]);

@@ -1,7 +1,15 @@
-//! Reading and writing the CPU storage of the losses' custom ops. The ops compute in f64 for
-//! f32 and f64 tensors alike (f64 lets the tests check gradients by finite differences).
+//! How every custom op reads and writes candle's CPU storage. The networks' ops work on f32 in
+//! place (`f32s`); the losses' ops compute in f64 for f32 and f64 tensors alike (`read`,
+//! `write`: f64 lets the tests check gradients by finite differences).
 
 use candle_core::{bail, CpuStorage, DType, Layout, Result};
+
+/// The values of a contiguous f32 storage, borrowed; `what` names the input in errors.
+pub fn f32s<'a>(s: &'a CpuStorage, l: &Layout, op: &str, what: &str) -> Result<&'a [f32]> {
+    let CpuStorage::F32(data) = s else { bail!("{op}: {what} must be f32") };
+    let Some((a, b)) = l.contiguous_offsets() else { bail!("{op}: {what} must be contiguous") };
+    Ok(&data[a..b])
+}
 
 /// The values of a contiguous f32 or f64 storage, as f64.
 pub fn read(s: &CpuStorage, l: &Layout, op: &str) -> Result<Vec<f64>> {
