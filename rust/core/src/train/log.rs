@@ -1,6 +1,7 @@
 //! The training log: one JSON object per iteration (JSON lines), appended as the run goes and
 //! cut back to the checkpoint when a run resumes, so the log always matches the networks.
 
+use super::losses::Term;
 use crate::{Error, Result};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -21,6 +22,21 @@ pub struct IterationLog {
     #[serde(default)]
     pub stages: BTreeMap<String, f64>,
 }
+
+impl IterationLog {
+    /// The unweighted value of a loss term (NaN when the iteration did not compute it).
+    pub fn term(&self, term: Term) -> f64 {
+        self.losses.get(term.name()).copied().unwrap_or(f64::NAN)
+    }
+
+    /// The weighted total the generator stepped on.
+    pub fn total(&self) -> f64 {
+        self.losses.get(TOTAL).copied().unwrap_or(f64::NAN)
+    }
+}
+
+/// The key of the weighted total among the logged losses.
+pub const TOTAL: &str = "total";
 
 pub struct TrainLog {
     pub(crate) path: PathBuf,

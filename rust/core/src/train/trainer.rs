@@ -8,13 +8,13 @@
 use super::batch::{Batch, TrainShape};
 use super::checkpoint::{self, TrainState};
 use super::config::TrainConfig;
-use super::log::{IterationLog, TrainLog};
-use super::losses;
+use super::log::{self, IterationLog, TrainLog};
+use super::losses::{self, LossWeights, Term};
 use super::optimizer::{Adam, AdamConfig};
 use crate::data::Shape;
 use crate::nets::model::discriminator::Discriminator;
 use crate::nets::model::metahandle_net::combine;
-use crate::nets::{Mode, Model, ModelMetadata};
+use crate::nets::{GeneratorOutput, Mode, Model, ModelMetadata};
 use crate::render::{discriminator_images, Camera, SoftRasterizer};
 use crate::{Error, Result};
 use candle_core::{Device, Tensor};
@@ -23,6 +23,9 @@ use rand_chacha::ChaCha8Rng;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+
+/// The generator's loss terms, unweighted.
+type Terms = Vec<(Term, Tensor)>;
 
 /// Files of a run folder.
 pub const CHECKPOINT_FILE: &str = "checkpoint.safetensors";
@@ -143,7 +146,7 @@ impl Trainer {
             let record = self.step()?;
             self.log.append(&record)?;
             progress(&record);
-            if self.iteration % self.config.checkpoint_every == 0 || self.done() {
+            if self.iteration.is_multiple_of(self.config.checkpoint_every) || self.done() {
                 self.checkpoint()?;
             }
         }
@@ -162,8 +165,8 @@ impl Trainer {
         );
         self.model.metadata.extra = extra;
         self.model.save(&dir.join(MODEL_FILE))?;
-        let records = super::log::read(&dir.join(LOG_FILE))?;
-        crate::render::plot_losses(&dir.join(PLOT_FILE), &super::log::series(&records))
+        let records = log::read(&dir.join(LOG_FILE))?;
+        crate::render::plot_losses(&dir.join(PLOT_FILE), &log::series(&records))
     }
 
     /// One iteration; returns its record (not yet logged).
@@ -179,105 +182,20 @@ impl Trainer {
         self.model.generator.set_momentum(momentum);
         self.discriminator.set_momentum(momentum);
 
-        let mut stages: BTreeMap<String, f64> = BTreeMap::new();
-        let mut clock = Instant::now();
-        let mut lap = |name: &str, stages: &mut BTreeMap<String, f64>| {
-            stages.insert(name.to_string(), clock.elapsed().as_secs_f64());
-            clock = Instant::now();
-        };
+        let mut stages = Stages::start();
         let batch = Batch::draw(&self.shapes, c.batch, c.points, &mut rng, &self.device)?;
         let g = &self.model.generator;
         let out = g.forward(&batch.points, &batch.target_points, &batch.controls, &batch.point_weights, Mode::Train)?;
-        lap("forward", &mut stages);
-        let mut terms: BTreeMap<&str, Tensor> = BTreeMap::new();
-        terms.insert("fit", losses::fitting(&out.deformed_points, &batch.target_points)?);
-
-        // a random shape within the predicted ranges: a = rho L + (1 - rho) R
-        let (b, m) = (c.batch, c.handles);
-        let rho: Vec<f32> = (0..b * m).map(|_| rng.random::<f32>()).collect();
-        let rho = Tensor::from_vec(rho, (b, m), &self.device)?;
-        let lo = out.meta.ranges.narrow(2, 0, 1)?.squeeze(2)?;
-        let hi = out.meta.ranges.narrow(2, 1, 1)?.squeeze(2)?;
-        let sampled_coefficients = ((&rho * &lo)? + ((1.0 - &rho)? * &hi)?)?;
-        let sampled_controls = (&batch.controls + combine(&sampled_coefficients, &out.meta.handles)?)?;
-        let sampled_points = batch.point_weights.matmul(&sampled_controls)?;
-        terms.insert("symmetry", losses::symmetry(&sampled_points)?);
-
-        let sources: Vec<&TrainShape> = batch.sources.iter().map(|&i| &self.shapes[i]).collect();
-        let deformed: Vec<Tensor> = sources
-            .iter()
-            .enumerate()
-            .map(|(j, s)| Ok(s.mesh_weights.matmul(&sampled_controls.get(j)?)?))
-            .collect::<Result<_>>()?;
-        let mesh_terms: Vec<_> = sources.iter().map(|s| &s.terms).collect();
-        terms.insert("laplacian", losses::laplacian(&deformed, &mesh_terms)?);
-        terms.insert("normal", losses::normal(&deformed, &mesh_terms)?);
-        terms.insert("sparsity", losses::sparsity(&out.meta.handles, &out.coefficients)?);
-        terms.insert("covariance", losses::covariance(&out.coefficients)?);
-        terms.insert("decorrelation", losses::decorrelation(&out.ratios)?);
-        terms.insert("orthogonality", losses::orthogonality(&out.meta.handles)?);
-        terms.insert("svd", losses::svd(&out.meta.handles)?);
-
+        stages.lap("forward");
         let mut logged: BTreeMap<String, f64> = BTreeMap::new();
-        // how far the predicted ranges let shapes move: they start near 0 and must grow
-        logged.insert("range_width".into(), scalar(&(&hi - &lo)?.mean_all()?)?);
-        lap("losses", &mut stages);
-        if c.weights.adversarial > 0.0 {
-            let fake = self.render(&deformed, &sources, &mut rng)?;
-            let reals: Vec<&TrainShape> = batch.reals.iter().map(|&i| &self.shapes[i]).collect();
-            let real_vertices: Vec<Tensor> = reals.iter().map(|s| s.vertices.clone()).collect();
-            let real = self.render(&real_vertices, &reals, &mut rng)?;
-            lap("render", &mut stages);
-            // discriminator step on detached renders, soft labels U[0.9, 1] and U[0, 0.1]
-            let real_labels: Vec<f32> = (0..b).map(|_| 0.9 + 0.1 * rng.random::<f32>()).collect();
-            let fake_labels: Vec<f32> = (0..b).map(|_| 0.1 * rng.random::<f32>()).collect();
-            let real_logits = self.discriminator.logits(&real.detach(), Mode::Train)?;
-            let fake_logits = self.discriminator.logits(&fake.detach(), Mode::Train)?;
-            let d_real = losses::bce_with_logits(&real_logits, &Tensor::from_vec(real_labels, (b, 1), &self.device)?)?;
-            let d_fake = losses::bce_with_logits(&fake_logits, &Tensor::from_vec(fake_labels, (b, 1), &self.device)?)?;
-            let d_total = (&d_real + &d_fake)?;
-            self.d_adam.step(&d_total.backward()?)?;
-            let accuracy = accuracy(&real_logits, &fake_logits)?;
-            logged.insert("d_loss".into(), scalar(&d_total)? / 2.0);
-            logged.insert("d_real".into(), scalar(&d_real)?);
-            logged.insert("d_fake".into(), scalar(&d_fake)?);
-            logged.insert("d_accuracy".into(), accuracy);
-            // the generator is judged by the updated discriminator
-            let logits = self.discriminator.logits(&fake, Mode::Train)?;
-            terms.insert(
-                "adversarial",
-                losses::bce_with_logits(&logits, &Tensor::ones((b, 1), candle_core::DType::F32, &self.device)?)?,
-            );
-            lap("discriminator", &mut stages);
+        let (mut terms, deformed) = self.generator_terms(&batch, &out, &mut rng, &mut logged)?;
+        stages.lap("losses");
+        if c.weights.of(Term::Adversarial) > 0.0 {
+            let adversarial = self.discriminator_step(&batch, &deformed, &mut rng, &mut logged, &mut stages)?;
+            terms.push((Term::Adversarial, adversarial));
+            stages.lap("discriminator");
         }
-
-        let w = &c.weights;
-        let weight = |name: &str| match name {
-            "fit" => w.fit,
-            "symmetry" => w.symmetry,
-            "laplacian" => w.laplacian,
-            "normal" => w.normal,
-            "adversarial" => w.adversarial,
-            "svd" => w.svd,
-            "sparsity" => w.sparsity,
-            "orthogonality" => w.orthogonality,
-            "covariance" => w.covariance,
-            "decorrelation" => w.decorrelation,
-            _ => 0.0,
-        };
-        let mut total: Option<Tensor> = None;
-        for (name, t) in &terms {
-            logged.insert((*name).to_string(), scalar(t)?);
-            let wt = weight(name);
-            if wt != 0.0 {
-                let term = (t * wt)?;
-                total = Some(match total {
-                    None => term,
-                    Some(acc) => (acc + term)?,
-                });
-            }
-        }
-        let total = total.ok_or_else(|| Error::InvalidArgument("every loss weight is 0".into()))?;
+        let total = weighted_total(&terms, &c.weights, &mut logged)?;
         let total_value = scalar(&total)?;
         if !total_value.is_finite() {
             return Err(Error::Network(format!(
@@ -285,11 +203,11 @@ impl Trainer {
                 it + 1
             )));
         }
-        logged.insert("total".into(), total_value);
+        logged.insert(log::TOTAL.into(), total_value);
         let grads = total.backward()?;
-        lap("backward", &mut stages);
+        stages.lap("backward");
         self.g_adam.step(&grads)?;
-        lap("adam", &mut stages);
+        stages.lap("adam");
         self.iteration += 1;
         Ok(IterationLog {
             iteration: self.iteration,
@@ -298,8 +216,87 @@ impl Trainer {
             bn_momentum: momentum,
             seconds: start.elapsed().as_secs_f64(),
             losses: logged,
-            stages,
+            stages: stages.seconds,
         })
+    }
+
+    /// Every term of the generator's loss but the adversarial one, and the sources' meshes
+    /// deformed to a shape sampled within the predicted ranges (what the discriminator sees).
+    fn generator_terms(
+        &self,
+        batch: &Batch,
+        out: &GeneratorOutput,
+        rng: &mut ChaCha8Rng,
+        logged: &mut BTreeMap<String, f64>,
+    ) -> Result<(Terms, Vec<Tensor>)> {
+        let mut terms = vec![(Term::Fit, losses::fitting(&out.deformed_points, &batch.target_points)?)];
+
+        // a random shape within the predicted ranges: a = rho L + (1 - rho) R
+        let (b, m) = (self.config.batch, self.config.handles);
+        let rho: Vec<f32> = (0..b * m).map(|_| rng.random::<f32>()).collect();
+        let rho = Tensor::from_vec(rho, (b, m), &self.device)?;
+        let lo = out.meta.ranges.narrow(2, 0, 1)?.squeeze(2)?;
+        let hi = out.meta.ranges.narrow(2, 1, 1)?.squeeze(2)?;
+        let sampled_coefficients = ((&rho * &lo)? + ((1.0 - &rho)? * &hi)?)?;
+        let sampled_controls = (&batch.controls + combine(&sampled_coefficients, &out.meta.handles)?)?;
+        let sampled_points = batch.point_weights.matmul(&sampled_controls)?;
+        terms.push((Term::Symmetry, losses::symmetry(&sampled_points)?));
+
+        let sources: Vec<&TrainShape> = batch.sources.iter().map(|&i| &self.shapes[i]).collect();
+        let deformed: Vec<Tensor> = sources
+            .iter()
+            .enumerate()
+            .map(|(j, s)| Ok(s.mesh_weights.matmul(&sampled_controls.get(j)?)?))
+            .collect::<Result<_>>()?;
+        let mesh_terms: Vec<_> = sources.iter().map(|s| &s.terms).collect();
+        terms.push((Term::Laplacian, losses::laplacian(&deformed, &mesh_terms)?));
+        terms.push((Term::Normal, losses::normal(&deformed, &mesh_terms)?));
+        terms.push((Term::Sparsity, losses::sparsity(&out.meta.handles, &out.coefficients)?));
+        terms.push((Term::Covariance, losses::covariance(&out.coefficients)?));
+        terms.push((Term::Decorrelation, losses::decorrelation(&out.ratios)?));
+        terms.push((Term::Orthogonality, losses::orthogonality(&out.meta.handles)?));
+        terms.push((Term::Svd, losses::svd(&out.meta.handles)?));
+
+        // how far the predicted ranges let shapes move: they start near 0 and must grow
+        logged.insert("range_width".into(), scalar(&(&hi - &lo)?.mean_all()?)?);
+        Ok((terms, deformed))
+    }
+
+    /// Renders the deformed sources and the batch's real shapes, takes one discriminator step on
+    /// them (detached), and returns the adversarial term: the updated discriminator's verdict on
+    /// the fakes, which the generator wants to be "real".
+    fn discriminator_step(
+        &mut self,
+        batch: &Batch,
+        deformed: &[Tensor],
+        rng: &mut ChaCha8Rng,
+        logged: &mut BTreeMap<String, f64>,
+        stages: &mut Stages,
+    ) -> Result<Tensor> {
+        let b = self.config.batch;
+        let sources: Vec<&TrainShape> = batch.sources.iter().map(|&i| &self.shapes[i]).collect();
+        let fake = self.render(deformed, &sources, rng)?;
+        let reals: Vec<&TrainShape> = batch.reals.iter().map(|&i| &self.shapes[i]).collect();
+        let real_vertices: Vec<Tensor> = reals.iter().map(|s| s.vertices.clone()).collect();
+        let real = self.render(&real_vertices, &reals, rng)?;
+        stages.lap("render");
+        // discriminator step on detached renders, soft labels U[0.9, 1] and U[0, 0.1]
+        let real_labels: Vec<f32> = (0..b).map(|_| 0.9 + 0.1 * rng.random::<f32>()).collect();
+        let fake_labels: Vec<f32> = (0..b).map(|_| 0.1 * rng.random::<f32>()).collect();
+        let real_logits = self.discriminator.logits(&real.detach(), Mode::Train)?;
+        let fake_logits = self.discriminator.logits(&fake.detach(), Mode::Train)?;
+        let d_real = losses::bce_with_logits(&real_logits, &Tensor::from_vec(real_labels, (b, 1), &self.device)?)?;
+        let d_fake = losses::bce_with_logits(&fake_logits, &Tensor::from_vec(fake_labels, (b, 1), &self.device)?)?;
+        let d_total = (&d_real + &d_fake)?;
+        self.d_adam.step(&d_total.backward()?)?;
+        let accuracy = accuracy(&real_logits, &fake_logits)?;
+        logged.insert("d_loss".into(), scalar(&d_total)? / 2.0);
+        logged.insert("d_real".into(), scalar(&d_real)?);
+        logged.insert("d_fake".into(), scalar(&d_fake)?);
+        logged.insert("d_accuracy".into(), accuracy);
+        // the generator is judged by the updated discriminator
+        let logits = self.discriminator.logits(&fake, Mode::Train)?;
+        losses::bce_with_logits(&logits, &Tensor::ones((b, 1), candle_core::DType::F32, &self.device)?)
     }
 
     /// Soft silhouettes from fresh random views, as the discriminator takes them.
@@ -310,6 +307,48 @@ impl Trainer {
             .map(|(v, s)| self.rasterizer.silhouette(v, &s.faces, &Camera::random(rng)))
             .collect::<Result<Vec<_>>>()?;
         discriminator_images(&images)
+    }
+}
+
+/// Sum of the weighted terms (those of weight 0 left out); every term's value is logged. The
+/// terms are summed in the order of their names, as every run so far: float addition is not
+/// associative, and a resumed or repeated run must give the same bits.
+fn weighted_total(
+    terms: &[(Term, Tensor)],
+    weights: &LossWeights,
+    logged: &mut BTreeMap<String, f64>,
+) -> Result<Tensor> {
+    let mut by_name: Vec<&(Term, Tensor)> = terms.iter().collect();
+    by_name.sort_by_key(|(term, _)| term.name());
+    let mut total: Option<Tensor> = None;
+    for (term, t) in by_name {
+        logged.insert(term.name().to_string(), scalar(t)?);
+        let wt = weights.of(*term);
+        if wt != 0.0 {
+            let weighted = (t * wt)?;
+            total = Some(match total {
+                None => weighted,
+                Some(acc) => (acc + weighted)?,
+            });
+        }
+    }
+    total.ok_or_else(|| Error::InvalidArgument("every loss weight is 0".into()))
+}
+
+/// Seconds per stage of an iteration, each stage timed from the end of the one before.
+struct Stages {
+    seconds: BTreeMap<String, f64>,
+    clock: Instant,
+}
+
+impl Stages {
+    fn start() -> Stages {
+        Stages { seconds: BTreeMap::new(), clock: Instant::now() }
+    }
+
+    fn lap(&mut self, name: &str) {
+        self.seconds.insert(name.to_string(), self.clock.elapsed().as_secs_f64());
+        self.clock = Instant::now();
     }
 }
 

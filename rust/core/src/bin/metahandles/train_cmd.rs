@@ -5,6 +5,7 @@ use crate::load_split::load_shapes;
 use indicatif::{ProgressBar, ProgressStyle};
 use metahandles::data::Split;
 use metahandles::nets::ModelMetadata;
+use metahandles::train::losses::Term;
 use metahandles::train::trainer::{CHECKPOINT_FILE, LOG_FILE, MODEL_FILE, PLOT_FILE};
 use metahandles::train::{TrainConfig, Trainer};
 use metahandles::Result;
@@ -41,6 +42,10 @@ pub struct Args {
     /// Weight of our decorrelation loss on the ratios r of distinct handles (cpu preset 0.02, paper 0).
     #[arg(long)]
     decorrelation: Option<f64>,
+    /// The weight of any loss term, as TERM=VALUE (repeatable): fit, symmetry, laplacian, normal,
+    /// adversarial, svd, sparsity, orthogonality, covariance, decorrelation.
+    #[arg(long = "weight", value_name = "TERM=VALUE", value_parser = parse_weight)]
+    weights: Vec<(Term, f64)>,
     #[arg(long, default_value_t = 0)]
     seed: u64,
 }
@@ -70,7 +75,10 @@ pub fn run(args: Args) -> Result<()> {
         config.range_scale = v;
     }
     if let Some(v) = args.decorrelation {
-        config.weights.decorrelation = v;
+        config.weights.set(Term::Decorrelation, v);
+    }
+    for &(term, v) in &args.weights {
+        config.weights.set(term, v);
     }
     if let Some(v) = args.checkpoint_every {
         config.checkpoint_every = v;
@@ -104,12 +112,11 @@ pub fn run(args: Args) -> Result<()> {
     bar.reset_eta();
     trainer.run(&mut |r| {
         bar.set_position(r.iteration as u64);
-        let get = |k: &str| r.losses.get(k).copied().unwrap_or(f64::NAN);
         bar.set_message(format!(
             "fit {:.4} sym {:.4} total {:.4} ({:.1} s/it)",
-            get("fit"),
-            get("symmetry"),
-            get("total"),
+            r.term(Term::Fit),
+            r.term(Term::Symmetry),
+            r.total(),
             r.seconds
         ));
         if !bar.is_hidden() {
@@ -121,8 +128,8 @@ pub fn run(args: Args) -> Result<()> {
                 "iteration {}/{}: fit {:.5} total {:.5} ({:.2} s)",
                 r.iteration,
                 config.iterations,
-                get("fit"),
-                get("total"),
+                r.term(Term::Fit),
+                r.total(),
                 r.seconds
             );
         }
@@ -134,4 +141,14 @@ pub fn run(args: Args) -> Result<()> {
         eprintln!("wrote {}", args.out.join(f).display());
     }
     Ok(())
+}
+
+fn parse_weight(s: &str) -> std::result::Result<(Term, f64), String> {
+    let (term, value) = s.split_once('=').ok_or_else(|| format!("{s:?} is not TERM=VALUE"))?;
+    let term: Term = term.parse().map_err(|e: metahandles::Error| e.to_string())?;
+    let value: f64 = value.parse().map_err(|_| format!("{value:?} is not a number"))?;
+    if !(value >= 0.0 && value.is_finite()) {
+        return Err(format!("the weight of {} must be a finite number >= 0", term.name()));
+    }
+    Ok((term, value))
 }

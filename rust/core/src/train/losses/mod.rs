@@ -1,12 +1,17 @@
-//! The paper's training losses (reference-brief.md, section 4; the authors' losses.py,
+//! The paper's training losses (docs/training.md; the authors' losses.py,
 //! laplacian.py and train.py), on candle tensors, batch first, differentiable: fitting and
 //! symmetry on point clouds, normal and cotangent Laplacian on the deformed source meshes,
 //! the disentanglement terms on the meta-handles and coefficients, BCE for the adversarial
 //! term. Their weights default to the authors' code.
 //!
 //! Where autograd would be slow or give NaN, a custom op with a hand-written backward does the
-//! work: the sparse Laplacian, the normal loss, row norms (zero rows), BCE on logits. The ops
-//! compute in f64 for f32 and f64 tensors alike, so the tests check gradients in f64.
+//! work (in `crate::ops`, re-exported here): the sparse Laplacian, the normal loss, row norms
+//! (zero rows), BCE on logits. The ops compute in f64 for f32 and f64 tensors alike, so the
+//! tests check gradients in f64.
+//!
+//! A new term: its function in a module here, a variant of `Term` with a weight field in
+//! `LossWeights` (term.rs: the compiler lists every match to extend), and its line in
+//! `Trainer::generator_terms`.
 
 pub mod chamfer;
 mod handles;
@@ -15,6 +20,7 @@ mod points;
 #[cfg(test)]
 mod real_meshes;
 mod svd;
+mod term;
 #[cfg(test)]
 pub(crate) mod test_util;
 
@@ -27,44 +33,10 @@ pub use handles::{covariance, decorrelation, orthogonality, sparsity};
 pub use mesh_terms::{face_cotangents, CotLaplacian, MeshTerms};
 pub use points::{fitting, symmetry};
 pub use svd::{smallest_eigen, svd};
+pub use term::{LossWeights, Term};
 
 use crate::{Error, Result};
 use candle_core::Tensor;
-
-/// Weights of the terms of the generator's loss (saved with training configs).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct LossWeights {
-    pub fit: f64,
-    pub symmetry: f64,
-    pub laplacian: f64,
-    pub normal: f64,
-    pub adversarial: f64,
-    pub svd: f64,
-    pub sparsity: f64,
-    pub orthogonality: f64,
-    pub covariance: f64,
-    /// Ours, not the authors' (0 by default; configs saved before it read as 0).
-    #[serde(default)]
-    pub decorrelation: f64,
-}
-
-impl Default for LossWeights {
-    /// The authors' train.py (the paper says 0.3 for SVD; their code uses 0.4).
-    fn default() -> Self {
-        LossWeights {
-            fit: 1.0,
-            symmetry: 1.0,
-            laplacian: 3.0,
-            normal: 0.1,
-            adversarial: 0.006,
-            svd: 0.4,
-            sparsity: 0.001,
-            orthogonality: 0.001,
-            covariance: 0.001,
-            decorrelation: 0.0,
-        }
-    }
-}
 
 /// Deformed vertices V'_i = W_i C'_i of each mesh: weights (n_i, K) per mesh, controls (B, K, 3).
 pub fn deform_meshes(weights: &[Tensor], controls: &Tensor) -> Result<Vec<Tensor>> {
@@ -116,14 +88,6 @@ pub(crate) fn check_meshes(deformed: &[Tensor], meshes: &[&MeshTerms], what: &st
 mod tests {
     use super::*;
     use candle_core::{DType, Device};
-
-    #[test]
-    fn default_weights_are_the_authors_code() {
-        let w = LossWeights::default();
-        assert_eq!((w.fit, w.symmetry, w.laplacian, w.normal, w.adversarial), (1.0, 1.0, 3.0, 0.1, 0.006));
-        assert_eq!((w.svd, w.sparsity, w.orthogonality, w.covariance), (0.4, 0.001, 0.001, 0.001));
-        assert_eq!(w.decorrelation, 0.0);
-    }
 
     #[test]
     fn deform_meshes_multiplies_each_mesh_by_its_controls() {
