@@ -11,7 +11,11 @@ pub enum Error {
     #[error("{path}: {message}")]
     Parse { path: String, message: String },
 
-    #[error("{path}: unknown mesh format (expected .obj, .off, .ply, .stl, .gltf, .glb or .mesh)")]
+    #[error(
+        "{path}: unknown mesh format (expected {} or .{})",
+        crate::mesh::Format::extensions(),
+        crate::mesh::MEDIT_EXTENSION
+    )]
     UnknownFormat { path: String },
 
     #[error("invalid mesh: {0}")]

@@ -1,11 +1,10 @@
-//! Importer for a folder of meshes: either flat (every .obj/.off/.ply/.stl/.gltf/.glb in it) or
+//! Importer for a folder of meshes: either flat (every file of a mesh::Format::ALL format) or
 //! ShapeNet's layout (`<id>/models/model_normalized.obj`, Y up: use `Frame::YUp`). Each mesh is
 //! read by crate::mesh, turned into the dataset frame and written to meshes/<name>.obj.
 
 use super::frame::Frame;
-use super::manifest::{Manifest, ShapeEntry, Source};
-use super::objfile::write_obj;
-use super::sweethome3d::MESH_DIR;
+use super::manifest::{Manifest, Source};
+use super::writer::DatasetWriter;
 use crate::mesh::{read, Format};
 use crate::{Error, Result};
 use std::path::{Path, PathBuf};
@@ -41,8 +40,9 @@ pub fn find_meshes(dir: &Path) -> Result<Vec<(String, PathBuf)>> {
     }
     if found.is_empty() {
         return Err(Error::InvalidArgument(format!(
-            "{} holds no mesh file (.obj, .off, .ply, .stl, .gltf, .glb) and no <id>/{SHAPENET_MODEL}",
-            dir.display()
+            "{} holds no mesh file ({}) and no <id>/{SHAPENET_MODEL}",
+            dir.display(),
+            Format::extensions()
         )));
     }
     Ok(found)
@@ -60,8 +60,6 @@ fn file_name(p: &Path) -> String {
 /// Imports every mesh of `dir` into `out` (pending preprocessing). A file that cannot be read
 /// stops the import with its error: nothing is skipped silently.
 pub fn import(dir: &Path, frame: Frame, category: &str, out: &Path, command: &str) -> Result<Manifest> {
-    let meshes = out.join(MESH_DIR);
-    std::fs::create_dir_all(&meshes).map_err(|e| Error::io(&meshes, e))?;
     let frame_name = match frame {
         Frame::ZUp => "z-up",
         Frame::YUp => "y-up",
@@ -71,18 +69,14 @@ pub fn import(dir: &Path, frame: Frame, category: &str, out: &Path, command: &st
         description: format!("{} (frame {frame_name})", dir.display()),
         command: command.into(),
     };
-    let mut manifest = Manifest::new(category, source);
+    let mut writer = DatasetWriter::create(out, category, source)?;
     for (name, path) in find_meshes(dir)? {
         let mut raw = read(&path)?;
         for p in &mut raw.positions {
             *p = frame.to_z_up(*p);
         }
-        let mesh_rel = format!("{MESH_DIR}/{name}.obj");
-        write_obj(&out.join(&mesh_rel), &raw, &[], &format!("From {} (frame {frame_name}), Z up.", path.display()))?;
-        let entry =
-            ShapeEntry::new(name, mesh_rel, path.display().to_string(), raw.positions.len(), raw.polygons.len());
-        manifest.shapes.push(entry);
+        let comment = format!("From {} (frame {frame_name}), Z up.", path.display());
+        writer.add(name, &raw, &[], &comment, path.display().to_string())?;
     }
-    manifest.write(out)?;
-    Ok(manifest)
+    writer.finish()
 }

@@ -13,6 +13,7 @@ pub mod refine;
 pub mod split;
 pub mod sweethome3d;
 pub mod symmetry;
+pub mod writer;
 
 pub use manifest::{Manifest, Settings, ShapeEntry, Source, Status};
 pub use preprocess::{preprocess, PreprocessReport};
@@ -148,6 +149,11 @@ impl Dataset {
     /// Category, sources, settings and every shape's entry (creator, license, params, counts).
     pub fn manifest(&self) -> &Manifest {
         &self.manifest
+    }
+
+    /// Which of the folders (an index into `dirs`) holds shape `name`.
+    pub fn folder_index(&self, name: &str) -> Option<usize> {
+        self.index.get(name).map(|&(d, _)| d)
     }
 
     pub fn dirs(&self) -> &[PathBuf] {

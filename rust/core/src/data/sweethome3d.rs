@@ -8,9 +8,9 @@
 //! ("Living room"), so the furniture kinds are chosen by catalog name (see `Category`).
 
 use super::frame::{bounds, Frame};
-use super::manifest::{Manifest, ShapeEntry, Source, Status};
-use super::objfile::write_obj;
+use super::manifest::{Manifest, Source};
 use super::properties;
+use super::writer::DatasetWriter;
 use crate::mesh::{read_bytes, Format, RawMesh};
 use crate::{Error, Result};
 use std::collections::{BTreeMap, HashMap};
@@ -19,7 +19,6 @@ use std::path::{Path, PathBuf};
 
 pub const DEFAULT_FURNITURE_DIR: &str = "/usr/share/sweethome3d/furniture";
 const CATALOG_FILE: &str = "PluginFurnitureCatalog.properties";
-pub const MESH_DIR: &str = "meshes";
 
 /// One piece of furniture of a catalog.
 #[derive(Debug, Clone, PartialEq)]
@@ -281,14 +280,12 @@ fn shape_name(model: &CatalogModel) -> String {
 /// Imports the selected models of every catalog in `furniture_dir` into `out`: meshes/*.obj
 /// and a manifest with every shape pending (run `preprocess` next).
 pub fn import(furniture_dir: &Path, selection: &Selection, out: &Path, command: &str) -> Result<Manifest> {
-    let meshes = out.join(MESH_DIR);
-    std::fs::create_dir_all(&meshes).map_err(|e| Error::io(&meshes, e))?;
     let source = Source {
         kind: "sweethome3d".into(),
         description: format!("{} ({})", furniture_dir.display(), selection.label()),
         command: command.into(),
     };
-    let mut manifest = Manifest::new(&selection.label(), source);
+    let mut writer = DatasetWriter::create(out, &selection.label(), source)?;
     let mut used: BTreeMap<String, usize> = BTreeMap::new();
     for zip_path in catalog_files(furniture_dir)? {
         let models: Vec<CatalogModel> = read_catalog(&zip_path)?.into_iter().filter(|m| selection.matches(m)).collect();
@@ -304,19 +301,15 @@ pub fn import(furniture_dir: &Path, selection: &Selection, out: &Path, command: 
             if *count > 1 {
                 name = format!("{name}-{count}");
             }
-            let mesh_rel = format!("{MESH_DIR}/{name}.obj");
             let origin = format!("{file_name}:/{}", model.model);
             // A model that cannot be read is listed as failed, with why; the others go on.
             let raw = match load_model(&mut archive, &zip_path, &model) {
                 Ok(raw) => raw,
                 Err(e) => {
-                    let mut entry = ShapeEntry::new(name, mesh_rel, origin, 0, 0);
-                    entry.status = Status::Failed;
-                    entry.error = Some(e.to_string());
+                    let entry = writer.add_failed(name, origin, e.to_string());
                     entry.catalog_name = Some(model.name.clone());
                     entry.creator = Some(model.creator.clone());
                     entry.license = Some(model.license.clone());
-                    manifest.shapes.push(entry);
                     continue;
                 }
             };
@@ -324,24 +317,21 @@ pub fn import(furniture_dir: &Path, selection: &Selection, out: &Path, command: 
                 "{} ({}), by {}. License: {}.\nFrom {file_name}:/{}, Z up, cm, front towards -Y.",
                 model.name, model.id, model.creator, model.license, model.model
             );
-            write_obj(&out.join(&mesh_rel), &raw, &[], &comment)?;
-            let mut entry = ShapeEntry::new(name, mesh_rel, origin, raw.positions.len(), raw.polygons.len());
+            let entry = writer.add(name, &raw, &[], &comment, origin)?;
             entry.catalog_name = Some(model.name.clone());
             entry.creator = Some(model.creator.clone());
             entry.license = Some(model.license.clone());
             entry.size = Some([model.width, model.depth, model.height]);
-            manifest.shapes.push(entry);
         }
     }
-    if manifest.shapes.is_empty() {
+    if writer.is_empty() {
         return Err(Error::InvalidArgument(format!(
             "no model of {} matches {}",
             furniture_dir.display(),
             selection.label()
         )));
     }
-    manifest.write(out)?;
-    Ok(manifest)
+    writer.finish()
 }
 
 #[cfg(test)]

@@ -16,23 +16,44 @@ pub enum Format {
     Glb,
 }
 
+/// The extension of MEDIT's tetrahedral meshes.
+pub const MEDIT_EXTENSION: &str = "mesh";
+
 impl Format {
+    /// Every surface format, in the order lists of them are shown.
+    pub const ALL: [Format; 6] = [Format::Obj, Format::Off, Format::Ply, Format::Stl, Format::Gltf, Format::Glb];
+
+    /// The file extension, lower case, without the dot.
+    pub fn extension(self) -> &'static str {
+        match self {
+            Format::Obj => "obj",
+            Format::Off => "off",
+            Format::Ply => "ply",
+            Format::Stl => "stl",
+            Format::Gltf => "gltf",
+            Format::Glb => "glb",
+        }
+    }
+
+    /// ".obj, .off, .ply, .stl, .gltf, .glb": for messages and help.
+    pub fn extensions() -> String {
+        Format::ALL.iter().map(|f| format!(".{}", f.extension())).collect::<Vec<_>>().join(", ")
+    }
+
     /// The format named by the path's extension, case-insensitively.
     pub fn from_path(path: &Path) -> Result<Format> {
         let extension = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
-        match extension.as_deref() {
-            Some("obj") => Ok(Format::Obj),
-            Some("off") => Ok(Format::Off),
-            Some("ply") => Ok(Format::Ply),
-            Some("stl") => Ok(Format::Stl),
-            Some("gltf") => Ok(Format::Gltf),
-            Some("glb") => Ok(Format::Glb),
-            Some("mesh") => Err(Error::InvalidArgument(format!(
+        let extension = extension.as_deref().unwrap_or_default();
+        if let Some(format) = Format::ALL.into_iter().find(|f| f.extension() == extension) {
+            return Ok(format);
+        }
+        if extension == MEDIT_EXTENSION {
+            return Err(Error::InvalidArgument(format!(
                 "{} is a tetrahedral MEDIT mesh, not a surface mesh: read it with read_medit",
                 path.display()
-            ))),
-            _ => Err(Error::UnknownFormat { path: path.display().to_string() }),
+            )));
         }
+        Err(Error::UnknownFormat { path: path.display().to_string() })
     }
 
     fn name(self) -> &'static str {
@@ -86,6 +107,16 @@ mod tests {
         assert!(matches!(Format::from_path(Path::new("b.fbx")), Err(Error::UnknownFormat { .. })));
         assert!(matches!(Format::from_path(Path::new("noextension")), Err(Error::UnknownFormat { .. })));
         assert!(matches!(Format::from_path(Path::new("t.mesh")), Err(Error::InvalidArgument(_))));
+    }
+
+    #[test]
+    fn every_format_is_found_by_its_extension_and_listed() {
+        for f in Format::ALL {
+            assert_eq!(Format::from_path(Path::new(&format!("a.{}", f.extension()))).unwrap(), f);
+        }
+        assert_eq!(Format::extensions(), ".obj, .off, .ply, .stl, .gltf, .glb");
+        let unknown = Format::from_path(Path::new("b.fbx")).unwrap_err().to_string();
+        assert_eq!(unknown, "b.fbx: unknown mesh format (expected .obj, .off, .ply, .stl, .gltf, .glb or .mesh)");
     }
 
     #[test]

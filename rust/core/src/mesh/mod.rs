@@ -17,7 +17,7 @@ mod stl;
 mod triangulate;
 mod weld;
 
-pub use format::{read, read_bytes, Format};
+pub use format::{read, read_bytes, Format, MEDIT_EXTENSION};
 pub use medit::{read_medit, read_medit_bytes, write_medit, TetMesh};
 pub use prepare::{load, prepare, PrepareReport, PreparedMesh};
 

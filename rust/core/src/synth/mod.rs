@@ -11,9 +11,9 @@ mod tests;
 
 pub use builder::MeshBuilder;
 
-use crate::data::manifest::{Manifest, ShapeEntry, Source};
-use crate::data::objfile::{write_obj, Part};
-use crate::data::sweethome3d::MESH_DIR;
+use crate::data::manifest::{Manifest, Source};
+use crate::data::objfile::Part;
+use crate::data::writer::DatasetWriter;
 use crate::mesh::RawMesh;
 use crate::{Error, Result};
 use rand::SeedableRng;
@@ -81,36 +81,25 @@ pub fn import(kind: Kind, count: usize, seed: u64, out: &Path, command: &str) ->
     if count == 0 {
         return Err(Error::InvalidArgument("--count must be at least 1".into()));
     }
-    let meshes = out.join(MESH_DIR);
-    std::fs::create_dir_all(&meshes).map_err(|e| Error::io(&meshes, e))?;
     let source = Source {
         kind: "synth".into(),
         description: format!("{count} procedural {}s, seed {seed}", kind.name()),
         command: command.into(),
     };
-    let mut manifest = Manifest::new(kind.name(), source);
+    let mut writer = DatasetWriter::create(out, kind.name(), source)?;
     for index in 0..count as u64 {
         let shape = generate(kind, seed, index);
         let name = shape_name(kind, seed, index);
-        let mesh_rel = format!("{MESH_DIR}/{name}.obj");
         let params = serde_json::to_string(&shape.params).unwrap_or_default();
         let comment =
             format!("metahandles procedural {} {index} of seed {seed}, cm, Z up, front -Y.\n{params}", kind.name());
-        write_obj(&out.join(&mesh_rel), &shape.mesh, &shape.parts, &comment)?;
-        let mut entry = ShapeEntry::new(
-            name,
-            mesh_rel,
-            format!("synth {} seed {seed} index {index}", kind.name()),
-            shape.mesh.positions.len(),
-            shape.mesh.polygons.len(),
-        );
+        let origin = format!("synth {} seed {seed} index {index}", kind.name());
+        let entry = writer.add(name, &shape.mesh, &shape.parts, &comment, origin)?;
         entry.creator = Some("metahandles synth".into());
         entry.license = Some("CC0".into());
         let bounds = crate::data::frame::bounds(&shape.mesh.positions);
         entry.size = bounds.map(|(lo, hi)| std::array::from_fn(|k| hi[k] - lo[k]));
         entry.params = shape.params;
-        manifest.shapes.push(entry);
     }
-    manifest.write(out)?;
-    Ok(manifest)
+    writer.finish()
 }

@@ -18,7 +18,7 @@ pub const DEFAULT_MODEL: &str = "addon/models/chair.safetensors";
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// Input mesh (.obj, .off, .ply, .stl, .gltf, .glb).
+    #[arg(help = format!("Input mesh ({})", metahandles::mesh::Format::extensions()))]
     mesh: PathBuf,
     #[command(flatten)]
     common: Common,

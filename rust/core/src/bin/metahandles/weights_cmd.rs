@@ -22,7 +22,7 @@ pub enum MethodName {
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// Input mesh (.obj, .off, .ply, .stl, .gltf, .glb).
+    #[arg(help = format!("Input mesh ({})", metahandles::mesh::Format::extensions()))]
     mesh: PathBuf,
     /// Output .npz.
     #[arg(short, long)]
