@@ -1,5 +1,6 @@
 //! Elements (tets or triangles) and the geometry the CR operator needs from each.
 
+use crate::geometry::dot;
 use crate::{Error, Result};
 
 /// The elements of a mesh on which biharmonic coordinates are computed.
@@ -82,7 +83,7 @@ pub fn simplex_geometry(vertices: &[[f64; 3]], element: &[usize], index: usize) 
     let mut g = [[0.0; 3]; 3];
     for a in 0..d {
         for b in 0..d {
-            g[a][b] = dot(&edges[a], &edges[b]);
+            g[a][b] = dot(edges[a], edges[b]);
         }
     }
     let (inv, det) = match invert_spd(&g, d) {
@@ -91,7 +92,7 @@ pub fn simplex_geometry(vertices: &[[f64; 3]], element: &[usize], index: usize) 
     };
     // det(EᵀE) = (d! * measure)²
     let measure = det.sqrt() / if d == 3 { 6.0 } else { 2.0 };
-    let scale: f64 = edges.iter().take(d).map(|e| dot(e, e)).sum::<f64>() / d as f64;
+    let scale: f64 = edges.iter().take(d).map(|e| dot(*e, *e)).sum::<f64>() / d as f64;
     let reference = if d == 3 { scale * scale.sqrt() } else { scale }; // scale^(d/2)
     if !(measure > 1e-14 * reference) {
         return Err(degenerate(index, d));
@@ -114,10 +115,6 @@ pub fn simplex_geometry(vertices: &[[f64; 3]], element: &[usize], index: usize) 
 fn degenerate(index: usize, d: usize) -> Error {
     let what = if d == 3 { "tetrahedron" } else { "triangle" };
     Error::InvalidMesh(format!("{what} {index} is degenerate (zero {})", if d == 3 { "volume" } else { "area" }))
-}
-
-fn dot(a: &[f64; 3], b: &[f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
 /// Inverse and determinant of a symmetric positive definite 2x2 or 3x3 matrix (cofactors).

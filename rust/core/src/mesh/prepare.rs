@@ -4,8 +4,9 @@
 //! readable): callers that need faces check.
 
 use super::normalize::{bounding_box, diagonal, length};
-use super::triangulate::{cross, Triangulator};
+use super::triangulate::Triangulator;
 use super::{read, weld::weld, Mesh, Normalization, RawMesh};
+use crate::geometry::cross;
 use crate::{Error, Result};
 use std::path::Path;
 

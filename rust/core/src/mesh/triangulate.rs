@@ -4,6 +4,7 @@
 //! polygon earcut cannot cut (one with no area) becomes a fan, whose degenerate triangles the
 //! caller drops.
 
+use crate::geometry::{cross, dot};
 use earcut::Earcut;
 
 /// earcut addresses its nodes with u32 byte offsets and panics past that (about 10^8 corners);
@@ -74,14 +75,6 @@ fn plane(points: impl Iterator<Item = [f64; 3]> + Clone) -> Option<([f64; 3], [f
     let axis = if n[0].abs() < 0.6 { [1.0, 0.0, 0.0] } else { [0.0, 1.0, 0.0] };
     let u = normalized(cross(axis, n))?;
     Some((u, cross(n, u)))
-}
-
-pub(crate) fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-}
-
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
 fn normalized(a: [f64; 3]) -> Option<[f64; 3]> {

@@ -9,20 +9,13 @@
 //! dozen strided passes each way.
 
 use super::storage as cpu;
+use crate::geometry::{cross, dot};
 use crate::train::losses::mesh_terms::{MeshTerms, SourceFaces};
 use crate::Result;
 use candle_core::{CpuStorage, CustomOp1, Layout, Shape, Tensor};
 use std::sync::Arc;
 
 const COS_EPS: f64 = 1e-18;
-
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-}
-
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
 
 /// One face of the packed batch: its vertices (packed indices), deformed edges from corner 0,
 /// deformed normal, source normal, a_src + a_def, and its constant weight omega / (F_i N).

@@ -3,7 +3,7 @@
 //! triangulation.
 
 use crate::data::objfile::Part;
-use crate::geometry::{cross, dot, norm, Vec3};
+use crate::geometry::{add, cross, dot, norm, scale, Vec3};
 use crate::mesh::RawMesh;
 
 /// Longest edge of the parts' quads (cm).
@@ -18,14 +18,6 @@ fn divisions(length: f64) -> usize {
 pub struct MeshBuilder {
     pub mesh: RawMesh,
     pub parts: Vec<Part>,
-}
-
-fn add(a: Vec3, b: Vec3) -> Vec3 {
-    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
-}
-
-fn scale(a: Vec3, s: f64) -> Vec3 {
-    [a[0] * s, a[1] * s, a[2] * s]
 }
 
 pub fn unit(a: Vec3) -> Vec3 {

@@ -8,7 +8,7 @@ use super::model::generator::{Generator, GeneratorConfig};
 use super::model::layers::Mode;
 use super::model::metahandle_net::MetaHandles;
 use super::model::pointnet::GLOBAL_FEATURES;
-use crate::geometry::Vec3;
+use crate::geometry::{add, Vec3};
 use crate::ops::pair::PAIR_FEATURES;
 use crate::{Error, Result};
 use candle_core::{Device, Tensor};
@@ -164,10 +164,6 @@ pub fn deform(vertices: &[Vec3], weights: ArrayView2<'_, f64>, offsets: &[Vec3])
         .zip(weights.rows())
         .map(|(v, w)| std::array::from_fn(|d| v[d] + w.iter().zip(offsets).map(|(w, o)| w * o[d]).sum::<f64>()))
         .collect())
-}
-
-fn add(a: Vec3, b: Vec3) -> Vec3 {
-    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
 }
 
 fn flat(p: &[Vec3]) -> Vec<f32> {

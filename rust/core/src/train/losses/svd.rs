@@ -8,6 +8,7 @@
 //! Where lambda_min is repeated the loss is not differentiable; any unit u of the eigenspace
 //! gives the value and a valid subgradient.
 
+use crate::geometry::{cross, dot};
 use crate::{Error, Result};
 use candle_core::{DType, Tensor};
 
@@ -36,12 +37,8 @@ pub fn smallest_eigen(a: &[[f64; 3]; 3]) -> (f64, [f64; 3]) {
     (u[0] * au[0] + u[1] * au[1] + u[2] * au[2], u)
 }
 
-fn cross(a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-}
-
 fn norm2(a: &[f64; 3]) -> f64 {
-    a[0] * a[0] + a[1] * a[1] + a[2] * a[2]
+    dot(*a, *a)
 }
 
 fn unit(a: [f64; 3]) -> [f64; 3] {
@@ -51,7 +48,7 @@ fn unit(a: [f64; 3]) -> [f64; 3] {
 
 /// A unit vector (nearly) orthogonal to the rows of a rank <= 2 matrix.
 fn null_vector(r: &[[f64; 3]; 3]) -> [f64; 3] {
-    let crosses = [cross(&r[0], &r[1]), cross(&r[0], &r[2]), cross(&r[1], &r[2])];
+    let crosses = [cross(r[0], r[1]), cross(r[0], r[2]), cross(r[1], r[2])];
     let best = crosses.iter().copied().max_by(|a, b| norm2(a).total_cmp(&norm2(b))).expect("three crosses");
     let row = r.iter().copied().max_by(|a, b| norm2(a).total_cmp(&norm2(b))).expect("three rows");
     let big = norm2(&row);
@@ -69,7 +66,7 @@ fn null_vector(r: &[[f64; 3]; 3]) -> [f64; 3] {
     } else {
         [0.0, 0.0, 1.0]
     };
-    unit(cross(&row, &axis))
+    unit(cross(row, axis))
 }
 
 /// Mean over the B * m handles (B, m, K, 3) of lambda_min(M^T M).
@@ -160,7 +157,7 @@ mod tests {
         let pts: Vec<f32> = (0..6)
             .flat_map(|i| {
                 let a = [i as f64 * 0.3 - 0.7, 1.0, (i as f64).cos()];
-                let t = cross(&a, &n);
+                let t = cross(a, n);
                 t.map(|x| x as f32)
             })
             .collect();

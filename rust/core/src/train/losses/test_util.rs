@@ -1,5 +1,6 @@
 //! Shared pieces of the losses' tests: small meshes, seeded noise, gradient checks.
 
+pub use crate::geometry::{cross, norm, sub};
 use crate::Result;
 use candle_core::{DType, Device, Tensor, Var};
 use rand::{RngExt, SeedableRng};
@@ -119,18 +120,6 @@ fn check_gradient_on(
 
 pub type V = Vec<[f64; 3]>;
 pub type F = Vec<[usize; 3]>;
-
-pub fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-
-pub fn norm(a: [f64; 3]) -> f64 {
-    (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
-}
-
-pub fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-}
 
 pub fn rows(t: &Tensor) -> V {
     t.to_dtype(DType::F64).unwrap().to_vec2::<f64>().unwrap().iter().map(|r| [r[0], r[1], r[2]]).collect()
