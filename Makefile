@@ -10,8 +10,9 @@ OUT     := out
 # Pinned test and build tools (bpy 4.5 pins numpy < 2).
 PY_DEPS := maturin==1.16.0 ziglang==0.17.1 numpy==1.26.4 libigl==2.6.3 pytest==9.2.0
 BENCH_DEPS := tetgen==0.8.4
+RUFF := ruff==0.17.5
 
-.PHONY: demo test test-rust test-python test-blender bpy-libs sweethome3d-furniture native cli wheel extension bench clean
+.PHONY: demo lint test test-rust test-python test-blender bpy-libs sweethome3d-furniture native cli wheel extension bench clean
 
 # Blender: the extension zip and the bpy venvs its tests run in (PyPI bpy, CPython 3.11).
 BPY_VERSIONS := 45 50
@@ -28,16 +29,28 @@ demo: cli $(VENV)/.installed
 	mkdir -p $(OUT)
 	$(CLI) weights $(SAMPLE) -o $(OUT)/spot_weights.npz
 	$(PY) tests/tools/summarize_weights.py $(OUT)/spot_weights.npz
-	@test -f addon/models/chair.safetensors || { echo "make demo: addon/models/chair.safetensors is missing (the trained chair model, issue 4)"; exit 1; }
+	@test -f addon/models/chair.safetensors || { echo "make demo: addon/models/chair.safetensors is missing (the trained chair model)"; exit 1; }
 	$(MAKE) bpy-libs extension
 	$(BPY_PY) addon/examples/demo.py --zip $(EXT_ZIP) --out $(OUT)/demo
+
+# The style gate (CI runs it before the tests): rustfmt, clippy with warnings as errors over
+# every crate and target (the pyo3 crate included), ruff with its settings in pyproject.toml.
+lint: $(VENV)/.ruff
+	cargo fmt --all --check
+	cargo clippy --workspace --all-targets --release -- -D warnings
+	$(VENV)/bin/ruff check addon tests rust/python/python
+
+$(VENV)/.ruff: Makefile
+	test -x $(VENV)/bin/pip || python3 -m venv $(VENV)
+	$(VENV)/bin/pip install -q $(RUFF)
+	touch $@
 
 test: test-rust test-python test-blender
 
 test-rust: sweethome3d-furniture
 	cargo test --release --workspace --exclude metahandles-py
 
-# The furniture catalogs the dataset tests import (DESIGN.md, "Data"), installed only when missing.
+# The Sweet Home 3D furniture catalogs the dataset tests import, installed only when missing.
 sweethome3d-furniture:
 	@dpkg -s sweethome3d-furniture >/dev/null 2>&1 || { sudo=$$([ "$$(id -u)" = 0 ] || echo sudo); \
 		$$sudo apt-get update -q && DEBIAN_FRONTEND=noninteractive $$sudo apt-get install -y -q sweethome3d-furniture; }
@@ -55,7 +68,7 @@ test-blender: bpy-libs extension .venv-bpy50/.installed
 	.venv-bpy$*/bin/pip install -q bpy==$(BPY_$*) numpy==1.26.4 pytest==9.2.0
 	touch $@
 
-# System libraries PyPI bpy needs (DESIGN.md), installed only when missing.
+# System libraries PyPI bpy needs (X11, GL), installed only when missing.
 bpy-libs:
 	@missing=$$(for p in $(BPY_LIBS); do dpkg -s $$p >/dev/null 2>&1 || echo $$p; done); \
 	if [ -n "$$missing" ]; then sudo=$$([ "$$(id -u)" = 0 ] || echo sudo); \

@@ -5,7 +5,6 @@ import sys
 
 import numpy as np
 import pytest
-
 from conftest import DATA, ROOT
 
 sys.path.insert(0, str(ROOT))
@@ -75,7 +74,7 @@ def test_variant_files_reread(tmp_path, fmt):
     tris = m["faces"]
     r = MetaHandles(["a"], ["MH00 a"], [0], [[-0.1, 0.1]], V, np.random.default_rng(2).normal(size=(1,) + V.shape) * 0.01)
     paths = export.write_variants(r, 3, 2, tmp_path, fmt, [list(t) for t in tris], tris)
-    for p, (vals, pos) in zip(paths, r.variants(3, 2)):
+    for p, (_values, pos) in zip(paths, r.variants(3, 2)):
         back = metahandles.load_mesh(p)
         got = back["vertices"] * back["scale"] + np.array(back["center"])
         assert np.abs(got[back["vertex_map"]] - pos).max() < 1e-6

@@ -2,8 +2,8 @@
 welded mesh -> control points and biharmonic coordinates W -> meta-handles M and ranges ->
 per-vertex offsets D_i = W M_i, brought back to the local frame and to the caller's vertex order.
 The deformation is then positions = V + sum_i a_i D_i, exactly the model's."""
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 

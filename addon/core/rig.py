@@ -1,12 +1,12 @@
 """The public math of a mesh's meta-handles, free of bpy: set values by name, clamp them to the
 ranges, deform, draw random variants from a seed. ``blender.api.rig(obj)`` builds one from an
 object; scripts can also build one from arrays."""
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Iterable, Mapping, Sequence, Union
 
 import numpy as np
 
-Key = Union[int, str]
+Key = int | str
 
 # Hard limits: the plausible (soft) range widened by its own width on both sides, so sliders can
 # exaggerate up to 3x the predicted range; always including 0, the undeformed mesh.

@@ -30,8 +30,9 @@ def main():
     import numpy as np
 
     ext = extension.load(args.zip)
-    import metahandles
     import mhtest
+
+    import metahandles
 
     model = pathlib.Path(tempfile.mkdtemp()) / "untrained.safetensors"
     metahandles.init_model(seed=0).save(model)
@@ -39,7 +40,7 @@ def main():
     print(f"bpy {bpy.app.version_string}, {os.cpu_count()} cores")
     print("| mesh | vertices | Generate (operator) | weld + W alone (native) | handles alone (network) |")
     print("|---|---|---|---|---|")
-    cases = [(f"box chair {label}", lambda c=cuts, l=label: mhtest.chair(f"chair{l}", cuts=c)) for label, cuts in SIZES.items()]
+    cases = [(f"box chair {label}", lambda c=cuts, name=label: mhtest.chair(f"chair{name}", cuts=c)) for label, cuts in SIZES.items()]
     cases += [(f"fertility x{4 ** k}", lambda k=k: real_mesh(bpy, metahandles, "fertility.off", k)) for k in range(3)]
     for label, make in cases:
         bpy.ops.wm.read_homefile(use_empty=True)

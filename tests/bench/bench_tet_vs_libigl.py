@@ -29,7 +29,7 @@ CASES = [  # (source mesh, TetGen max tet volume in the unit sphere)
 
 
 def read_off(path):
-    rows = [l.split("#")[0].split() for l in open(path)]
+    rows = [line.split("#")[0].split() for line in open(path)]
     rows = [r for r in rows if r]
     start = 1 if rows[0][0].upper() == "OFF" and len(rows[0]) == 1 else 0
     nv, nf = int(rows[start][0]), int(rows[start][1])
@@ -72,10 +72,10 @@ def read_medit(path):
     lines = open(path).read().split("\n")
     i = lines.index("Vertices")
     n = int(lines[i + 1])
-    V = np.array([[float(x) for x in l.split()[:3]] for l in lines[i + 2 : i + 2 + n]])
+    V = np.array([[float(x) for x in line.split()[:3]] for line in lines[i + 2 : i + 2 + n]])
     j = lines.index("Tetrahedra")
     m = int(lines[j + 1])
-    T = np.array([[int(x) for x in l.split()[:4]] for l in lines[j + 2 : j + 2 + m]]) - 1
+    T = np.array([[int(x) for x in line.split()[:4]] for line in lines[j + 2 : j + 2 + m]]) - 1
     return V, T
 
 
@@ -98,14 +98,14 @@ def main(cache):
         mesh, surface = tet_case(cache, source, volume)
         TV, TT = read_medit(mesh)
         out = cache / "out.npz"
-        ours = best_of(REPEAT, lambda: subprocess.run(
-            [CLI, "weights", surface, "--method", "tet", "--tet", mesh, "-o", out], check=True, capture_output=True))
+        command = [CLI, "weights", surface, "--method", "tet", "--tet", mesh, "-o", out]
+        ours = best_of(REPEAT, lambda command=command: subprocess.run(command, check=True, capture_output=True))
         d = np.load(out)
         # the surface vertices are tet vertices 0..n-1, so the control points are libigl's handles
         handles = [[int(h)] for h in d["control_points"]]
         scale, center = float(d["normalization_scale"]), d["normalization_center"]
         assert np.abs(TV[d["control_points"]] - (d["control_positions"] * scale + center)).max() < 1e-9
-        theirs = best_of(REPEAT, lambda: igl.biharmonic_coordinates(TV, TT, handles, 2))
+        theirs = best_of(REPEAT, lambda TV=TV, TT=TT, handles=handles: igl.biharmonic_coordinates(TV, TT, handles, 2))
         W = igl.biharmonic_coordinates(TV, TT, handles, 2)
         diff = np.abs(W[: len(d["weights"])] - d["weights"]).max()
         print(f"| {source} | {len(TV)} | {len(TT)} | {theirs:.3f} | {ours:.3f} | {theirs / ours:.1f}x | {diff:.1e} |", flush=True)

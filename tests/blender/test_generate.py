@@ -10,7 +10,6 @@ from . import mhtest
 from .mhtest import MESHES
 
 
-
 def tol(V):
     """float32 shape key coordinates: a few ulps at the mesh's size."""
     return 2e-6 * max(1.0, float(np.abs(V).max()))

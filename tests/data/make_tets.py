@@ -8,7 +8,11 @@ are tet vertices (what the authors' pipeline feeds the `tet` method: fTetWild's 
 Source meshes are normalized (bounding-box centre, unit sphere) before tetrahedralization.
 """
 import pathlib
-import numpy as np, igl, trimesh, pytetwild
+
+import igl
+import numpy as np
+import pytetwild
+import trimesh
 
 HERE = pathlib.Path(__file__).parent
 SOURCES = {  # name: (file, fTetWild edge length factor)

@@ -59,12 +59,12 @@ fn prepared_dict<'py>(py: Python<'py>, p: &PreparedMesh) -> PyResult<Bound<'py, 
     Ok(d)
 }
 
+/// Vertices (n, 3) and tets (m, 4) as numpy arrays.
+type TetArrays<'py> = (Bound<'py, numpy::PyArray2<f64>>, Bound<'py, numpy::PyArray2<i64>>);
+
 /// Read a MEDIT .mesh tet mesh (fTetWild's output): (vertices (n, 3), tets (m, 4)).
 #[pyfunction]
-fn read_tet_mesh<'py>(
-    py: Python<'py>,
-    path: PathBuf,
-) -> PyResult<(Bound<'py, numpy::PyArray2<f64>>, Bound<'py, numpy::PyArray2<i64>>)> {
+fn read_tet_mesh<'py>(py: Python<'py>, path: PathBuf) -> PyResult<TetArrays<'py>> {
     let t = py.detach(|| mesh::read_medit(&path)).map_err(to_py)?;
     Ok((points_array(py, &t.vertices), rows_array(py, &t.tets)))
 }

@@ -216,7 +216,7 @@ fn join_underdetermined_pieces(grid: &Grid, keep: &mut [bool], snapping: &mut Sn
         let (label, count) = voxelize::pieces(grid, keep);
         let mut members: Vec<Vec<usize>> = vec![Vec::new(); count];
         for (j, &p) in snapping.choice.iter().enumerate() {
-            let mut pieces_here: Vec<usize> = cells_around(grid, p).filter_map(|c| keep[c].then(|| label[c])).collect();
+            let mut pieces_here: Vec<usize> = cells_around(grid, p).filter(|&c| keep[c]).map(|c| label[c]).collect();
             pieces_here.sort_unstable();
             pieces_here.dedup();
             for piece in pieces_here {

@@ -5,6 +5,8 @@ use super::EvalReport;
 use std::fmt::Write;
 
 /// The paper's chair results: CD x100, CotLap x10, COV %, MMD x100; Table S1 sp, cov, ortho, SVD.
+// 6.28 is the paper's CD, not 2 pi
+#[allow(clippy::approx_constant)]
 pub const PAPER_CHAIR: [(&str, f64); 8] = [
     ("cd_x100", 6.28),
     ("cotlap_x10", 5.75),

@@ -1,8 +1,9 @@
 """Type stubs of the native module (rust/python/src). Keep in step with the Rust signatures;
 tests/test_stubs.py checks that every public name here exists and the other way round."""
 
+from collections.abc import Sequence
 from os import PathLike
-from typing import Literal, Sequence, TypedDict
+from typing import Literal, TypedDict
 
 import numpy as np
 import numpy.typing as npt

@@ -46,8 +46,12 @@ pub fn run(args: Args) -> Result<()> {
     Ok(())
 }
 
+/// One run: total seconds, (stage, seconds since start) marks, load seconds, the mesh, lattice
+/// nodes and tets, peak memory.
+type Run = (f64, Vec<(Stage, f64)>, f64, Mesh, usize, usize, f64);
+
 fn case(args: &Args, path: &std::path::Path, name: &str, subdivisions: usize, resolution: usize) -> Result<()> {
-    let mut best: Option<(f64, Vec<(Stage, f64)>, f64, Mesh, usize, usize, f64)> = None;
+    let mut best: Option<Run> = None;
     for _ in 0..args.repeat.max(1) {
         reset_peak_memory();
         let start = Instant::now();

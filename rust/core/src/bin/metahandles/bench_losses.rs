@@ -74,7 +74,8 @@ pub fn run(args: Args) -> Result<()> {
     let ones = Tensor::ones((b, 1), DType::F32, &dev)?;
 
     let (h, a) = (handles.as_tensor(), coefficients.as_tensor());
-    let cases: Vec<(&str, Box<dyn Fn() -> Result<Tensor> + '_>)> = vec![
+    type Case<'a> = (&'a str, Box<dyn Fn() -> Result<Tensor> + 'a>);
+    let cases: Vec<Case<'_>> = vec![
         ("fitting", Box::new(|| losses::fitting(points.as_tensor(), &target))),
         ("symmetry", Box::new(|| losses::symmetry(points.as_tensor()))),
         ("normal", Box::new(|| losses::normal(&deformed_t, &term_refs))),

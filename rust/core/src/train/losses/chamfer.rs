@@ -113,7 +113,7 @@ mod tests {
     fn non_finite_points_still_get_a_neighbour() {
         let mut from = vec![[0.5f32, 0.0, 0.0]; 400];
         from[7] = [f32::NAN, 0.0, 0.0];
-        let to = vec![[0.0f32, 0.0, 0.0], [1.0, 0.0, 0.0]].repeat(100);
+        let to = [[0.0f32, 0.0, 0.0], [1.0, 0.0, 0.0]].repeat(100);
         let idx = nearest_indices(&from, &to);
         assert_eq!(idx.len(), 400);
         assert_eq!(idx[7], 0);
