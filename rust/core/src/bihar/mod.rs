@@ -1,5 +1,5 @@
 //! Biharmonic coordinates, libigl's formulation (`igl::biharmonic_coordinates`, k = 2): the
-//! Crouzeix-Raviart version libigl actually compiles (reference brief, section 1).
+//! Crouzeix-Raviart version libigl actually compiles (docs/weights.md).
 //!
 //! For a tet (or triangle) mesh and one vertex per handle, W (n x c) minimizes
 //! tr(Wᵀ A W) with A = Kᵀ M⁻¹ K, K = L P (CR Laplacian times the facet-averaging operator),

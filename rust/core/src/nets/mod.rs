@@ -1,5 +1,5 @@
 //! The three networks of DeepMetaHandles (CVPR 2021) in candle, with the authors' architecture
-//! (reference-brief.md, section 3): the PointNet encoder, MetaHandleNet (meta-handles and their
+//! (docs/networks.md): the PointNet encoder, MetaHandleNet (meta-handles and their
 //! coefficient ranges), DeformNet (coefficients that fit a source to a target) and the
 //! discriminator; model files; and a fused inference path for one shape on the CPU.
 //!

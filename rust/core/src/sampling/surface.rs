@@ -2,7 +2,7 @@
 //! coordinates of each so per-vertex data (weights) can be interpolated to them.
 //!
 //! True area-weighted sampling (the authors' per-face quota puts the whole rounding deficit on
-//! the last face; see the reference brief, section 2).
+//! the last face; docs/weights.md).
 
 use crate::geometry::{cross, norm, sub, Vec3};
 use crate::{Error, Result};

@@ -1,4 +1,4 @@
-//! Training (issue 4): the authors' losses, Adam with coupled L2, their learning-rate and
+//! Training (docs/training.md): the authors' losses, Adam with coupled L2, their learning-rate and
 //! BatchNorm-momentum schedule and GAN step order, with checkpoints that resume bit for bit,
 //! a JSON-lines log and a loss plot.
 

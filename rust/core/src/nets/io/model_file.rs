@@ -15,7 +15,7 @@ use std::path::Path;
 pub const FORMAT: &str = "metahandles-model";
 /// Bumped when the layout of the tensors or the meaning of a field changes.
 pub const FORMAT_VERSION: u32 = 1;
-/// The frame the networks see (DESIGN.md, conventions).
+/// The frame the networks see (docs/frame.md).
 pub const FRAME: &str = "z-up, x-mirror-symmetric, unit-sphere";
 
 #[derive(Debug, Clone, PartialEq)]
