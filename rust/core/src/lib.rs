@@ -6,6 +6,7 @@ pub mod data;
 pub mod embed;
 pub mod error;
 pub mod eval;
+pub mod fit;
 pub mod geometry;
 pub mod mesh;
 pub mod nets;

@@ -52,7 +52,7 @@ fn mean_fit_error(model: &Model, shapes: &[Shape]) -> f64 {
     for (i, s) in shapes.iter().enumerate() {
         for (j, t) in shapes.iter().enumerate() {
             if i != j {
-                let fit = model.fit(input(s), &t.points).unwrap();
+                let fit = model.predict_fit(input(s), &t.points).unwrap();
                 total += chamfer(&Cloud::new(&fit.deformed_points).unwrap(), &Cloud::new(&t.points).unwrap());
                 n += 1;
             }

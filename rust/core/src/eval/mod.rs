@@ -146,7 +146,7 @@ pub fn evaluate(
     for (i, &(s, t)) in pairs.iter().enumerate() {
         progress("target-driven pairs", i, pairs.len());
         let (src, tar) = (&test[s], &test[t]);
-        let fit = model.fit(input(src), &tar.points)?;
+        let fit = model.predict_fit(input(src), &tar.points)?;
         let target = Cloud::new(&tar.points)?;
         cd += chamfer(&Cloud::new(&fit.deformed_points)?, &target);
         cd0 += chamfer(&Cloud::new(&src.points)?, &target);

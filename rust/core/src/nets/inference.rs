@@ -8,6 +8,7 @@ use super::metahandle_net::MetaHandles;
 use super::model_file::{self, ModelMetadata};
 use super::pair::PAIR_FEATURES;
 use super::pointnet::GLOBAL_FEATURES;
+use crate::fit::{self, FitOptions, FitSource};
 use crate::geometry::Vec3;
 use crate::{Error, Result};
 use candle_core::{Device, Tensor};
@@ -31,10 +32,17 @@ pub struct HandlesResult {
 }
 
 pub struct FitResult {
+    /// One per learned handle.
     pub coefficients: Array1<f64>,
+    /// One per global handle (`fit::GLOBAL_NAMES`): width, depth, height, lift.
+    pub global_coefficients: Array1<f64>,
+    /// Symmetric Chamfer distance of the undeformed and of the deformed samples to the target
+    /// points, in the normalized frame.
+    pub distance_before: f64,
+    pub distance_after: f64,
     pub handles: Array3<f64>,
     pub ranges: Array2<f64>,
-    /// C0 + sum_j a_j M_j (c x 3).
+    /// C0 + sum_j a_j M_j (+ the global handles' offsets) (c x 3).
     pub deformed_controls: Vec<Vec3>,
     /// P + W_pc (C - C0) (p x 3): the deformed surface samples.
     pub deformed_points: Vec<Vec3>,
@@ -118,23 +126,84 @@ impl Model {
         Ok(HandlesResult { handles: handles_array(&mh.handles)?, ranges: ranges_array(&mh.ranges)? })
     }
 
-    /// The coefficients that deform `source` towards `target_points` (p' x 3, any p').
+    /// DeformNet's coefficients that deform `source` towards `target_points` (p' x 3, any p'),
+    /// in one pass: the paper's target-driven deformation, which its evaluation measures.
+    pub fn predict_fit(&self, source: ShapeInput<'_>, target_points: &[Vec3]) -> Result<FitResult> {
+        let (handles, ranges, coefficients) = self.deform_net(&source, target_points)?;
+        let g = crate::fit::GLOBAL_NAMES.len();
+        let offsets = control_offsets(&handles, &coefficients)?;
+        let deformed_points = deform(source.points, source.point_weights, &offsets)?;
+        let tree = crate::fit::chamfer_fit::Nearest::new(target_points);
+        let distance_before = crate::fit::chamfer_fit::chamfer(source.points, &tree);
+        let distance_after = crate::fit::chamfer_fit::chamfer(&deformed_points, &tree);
+        Ok(FitResult {
+            coefficients,
+            global_coefficients: Array1::zeros(g),
+            ranges,
+            handles,
+            distance_before,
+            distance_after,
+            deformed_controls: source.control_positions.iter().zip(&offsets).map(|(c, o)| add(*c, *o)).collect(),
+            deformed_points,
+        })
+    }
+
+    /// The coefficients of the learned and global handles that bring `source` closest to
+    /// `target_points` (symmetric Chamfer distance, inside the sliders' hard limits), starting
+    /// from DeformNet's prediction and from the undeformed shape (`fit/`).
     pub fn fit(&self, source: ShapeInput<'_>, target_points: &[Vec3]) -> Result<FitResult> {
-        let (points, w, key) = self.tensors(&source)?;
+        self.fit_with(source, target_points, FitOptions::default())
+    }
+
+    pub fn fit_with(&self, source: ShapeInput<'_>, target_points: &[Vec3], options: FitOptions) -> Result<FitResult> {
+        let (handles, ranges, predicted) = self.deform_net(&source, target_points)?;
+        let fit_source = FitSource {
+            points: source.points,
+            point_weights: source.point_weights,
+            control_positions: source.control_positions,
+            handles: &handles,
+            ranges: &ranges,
+        };
+        let fitted = fit::fit(&fit_source, target_points, predicted.as_slice(), options)?;
+        let deformed_points = deform(source.points, source.point_weights, &fitted.offsets)?;
+        Ok(FitResult {
+            coefficients: Array1::from(fitted.coefficients),
+            global_coefficients: Array1::from(fitted.global_coefficients),
+            ranges,
+            handles,
+            distance_before: fitted.distance_before,
+            distance_after: fitted.distance_after,
+            deformed_controls: source.control_positions.iter().zip(&fitted.offsets).map(|(c, o)| add(*c, *o)).collect(),
+            deformed_points,
+        })
+    }
+
+    /// Meta-handles, ranges and DeformNet's coefficients for a (source, target) pair.
+    /// The networks see at most the model's `points` samples of each side (the first ones: the
+    /// samples are independent draws), as in training; the fit itself uses them all.
+    fn deform_net(
+        &self,
+        source: &ShapeInput<'_>,
+        target_points: &[Vec3],
+    ) -> Result<(Array3<f64>, Array2<f64>, Array1<f64>)> {
+        let p = self.metadata.points.max(1);
+        let seen = ShapeInput {
+            points: &source.points[..source.points.len().min(p)],
+            point_weights: source.point_weights.slice_move(ndarray::s![..source.point_weights.nrows().min(p), ..]),
+            control_positions: source.control_positions,
+        };
+        let (points, w, key) = self.tensors(&seen)?;
         if target_points.is_empty() || !target_points.iter().flatten().all(|x| x.is_finite()) {
             return Err(Error::InvalidArgument("the target needs at least one point, all finite".into()));
         }
+        let target_seen = &target_points[..target_points.len().min(p)];
         let encoder = self.encoder()?;
         let (meta, global_src) = self.meta_handles(&encoder, &points, &w, &key)?;
-        let global_tar = Tensor::from_vec(encoder.global(&flat(target_points))?, (1, GLOBAL_FEATURES), &Device::Cpu)?;
+        let global_tar = Tensor::from_vec(encoder.global(&flat(target_seen))?, (1, GLOBAL_FEATURES), &Device::Cpu)?;
         let (_, a) = self.generator.deform.forward(&meta, &global_src, &global_tar, &key, Mode::Eval)?;
-        let handles = handles_array(&meta.handles)?;
         let coefficients =
             Array1::from(a.flatten_all()?.to_vec1::<f32>()?.iter().map(|&x| x as f64).collect::<Vec<_>>());
-        let offsets = control_offsets(&handles, &coefficients)?;
-        let deformed_controls = source.control_positions.iter().zip(&offsets).map(|(c, o)| add(*c, *o)).collect();
-        let deformed_points = deform(source.points, source.point_weights, &offsets)?;
-        Ok(FitResult { coefficients, ranges: ranges_array(&meta.ranges)?, handles, deformed_controls, deformed_points })
+        Ok((handles_array(&meta.handles)?, ranges_array(&meta.ranges)?, coefficients))
     }
 }
 

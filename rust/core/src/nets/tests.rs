@@ -331,8 +331,8 @@ fn eval_inference_is_deterministic_and_consistent() {
     assert_eq!(a.handles.dim(), (3, 5, 3));
     assert_eq!(a.ranges.dim(), (3, 2));
     let (t, _, _) = shape_input(50, 5, 2);
-    let f = model.fit(s, &t).unwrap();
-    let f2 = model.fit(s, &t).unwrap();
+    let f = model.predict_fit(s, &t).unwrap();
+    let f2 = model.predict_fit(s, &t).unwrap();
     assert_eq!(f.coefficients, f2.coefficients);
     assert_eq!(f.handles, a.handles);
     // P + W_pc sum_j a_j M_j
@@ -430,7 +430,7 @@ fn fast_inference_equals_the_eval_graph() {
     let (p, w, c) = shape_input(300, 5, 1);
     let (t, _, _) = shape_input(260, 5, 2);
     let s = ShapeInput { points: &p, point_weights: w.view(), control_positions: &c };
-    let fast = model.fit(s, &t).unwrap();
+    let fast = model.predict_fit(s, &t).unwrap();
     let to_t = |v: &[[f64; 3]]| {
         Tensor::from_vec(v.iter().flatten().map(|&x| x as f32).collect::<Vec<_>>(), (1, v.len(), 3), &CPU).unwrap()
     };

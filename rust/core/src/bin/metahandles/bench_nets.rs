@@ -50,7 +50,7 @@ pub fn run(args: Args) -> Result<()> {
         let w = ndarray::Array2::from_shape_vec((args.points, args.control_points), w)
             .map_err(|e| metahandles::Error::Network(e.to_string()))?;
         let shape = ShapeInput { points: &src, point_weights: w.view(), control_positions: &key };
-        let step = || -> Result<()> { model.fit(shape, &tar).map(|_| ()) };
+        let step = || -> Result<()> { model.predict_fit(shape, &tar).map(|_| ()) };
         report("infer_b1", 2, args.runs, step)?;
     }
     if args.batch > 0 && args.train_runs > 0 {

@@ -1,15 +1,21 @@
-//! `metahandles fit SOURCE TARGET --model FILE -o OUT.npz`: the coefficients of SOURCE's
-//! meta-handles that deform it towards TARGET, and SOURCE's deformed vertices in its own units,
-//! frame and vertex order.
+//! `metahandles fit SOURCE TARGET [--model chair] -o OUT.npz`: the coefficients of SOURCE's
+//! meta-handles and global handles that bring it closest to TARGET (symmetric Chamfer distance,
+//! optimized from DeformNet's guess and from the undeformed shape), and SOURCE's deformed
+//! vertices in its own units, frame and vertex order.
 
 use crate::handles_cmd::{add_handles, shape, Common};
 use crate::npz::Npz;
+use metahandles::geometry::sub;
 use metahandles::mesh;
-use metahandles::nets::inference::{control_offsets, deform, HandlesResult};
+use metahandles::nets::inference::{deform, HandlesResult};
 use metahandles::sampling::sample_surface;
 use metahandles::{Error, Result};
 use std::path::PathBuf;
 use std::time::Instant;
+
+/// Surface samples on each side of the fit: enough that the Chamfer distance measures the
+/// shapes rather than the sampling (the networks read the first `points` of the source's).
+pub const FIT_POINTS: usize = 4096;
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -28,28 +34,34 @@ pub fn run(args: Args) -> Result<()> {
     let start = Instant::now();
     let model = args.common.load_model()?;
     let source = mesh::load(&args.source)?;
-    let weights = args.common.weights(&model, &source, &args.source)?;
     let target = mesh::load(&args.target)?;
     if target.mesh.faces.is_empty() {
         return Err(Error::InvalidMesh(format!("{}: the target has no faces to sample", args.target.display())));
     }
-    let target_points =
-        sample_surface(&target.mesh.vertices, &target.mesh.faces, model.metadata.points, args.common.seed)?.points;
+    let weights = args.common.weights(&model, &source, &args.source, FIT_POINTS)?;
+    let target_points = sample_surface(&target.mesh.vertices, &target.mesh.faces, FIT_POINTS, args.common.seed)?.points;
     let fit = model.fit(shape(&weights), &target_points)?;
     // V' = V + W (C - C0) in the normalized frame, then back to the file's frame and order.
-    let offsets = control_offsets(&fit.handles, &fit.coefficients)?;
+    let offsets: Vec<_> =
+        fit.deformed_controls.iter().zip(&weights.control_positions).map(|(c, c0)| sub(*c, *c0)).collect();
     let moved = deform(&source.mesh.vertices, weights.weights.view(), &offsets)?;
     let file_vertices: Vec<[f64; 3]> =
         source.vertex_map.iter().map(|&v| source.normalization.invert(moved[v])).collect();
     let mut npz = Npz::create(&args.output)?;
     npz.add("coefficients", &fit.coefficients)?;
+    npz.add("global_coefficients", &fit.global_coefficients)?;
+    npz.add("distance_before", &ndarray::arr0(fit.distance_before))?;
+    npz.add("distance_after", &ndarray::arr0(fit.distance_after))?;
     npz.add_points("deformed_vertices", &file_vertices)?;
-    add_handles(&mut npz, &HandlesResult { handles: fit.handles, ranges: fit.ranges })?;
+    add_handles(&mut npz, &HandlesResult { handles: fit.handles, ranges: fit.ranges }, &weights)?;
     npz.finish()?;
     eprintln!(
-        "wrote {}: {} vertices, {:.2} s",
+        "wrote {}: {} vertices; fitted: Chamfer distance {:.5} -> {:.5} ({:.2}x); {:.2} s",
         args.output.display(),
         file_vertices.len(),
+        fit.distance_before,
+        fit.distance_after,
+        fit.distance_after / fit.distance_before.max(f64::MIN_POSITIVE),
         start.elapsed().as_secs_f64()
     );
     Ok(())

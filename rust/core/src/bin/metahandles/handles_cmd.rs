@@ -5,16 +5,14 @@ use crate::npz::Npz;
 use crate::progress::StageSpinner;
 use crate::weights_cmd::add_weights;
 use metahandles::embed::lattice::DEFAULT_RESOLUTION;
+use metahandles::fit;
 use metahandles::mesh::{self, PreparedMesh};
 use metahandles::nets::inference::HandlesResult;
 use metahandles::nets::{Model, ShapeInput};
 use metahandles::weights::{compute_weights_with_progress, ControlPoints, Method, WeightOptions, Weights};
-use metahandles::{Error, Result};
+use metahandles::Result;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-
-/// Where the shipped chair model lives (relative to the repository root or the extension).
-pub const DEFAULT_MODEL: &str = "addon/models/chair.safetensors";
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -30,9 +28,9 @@ pub struct Args {
 /// What `handles` and `fit` share: the model and how the weights are computed.
 #[derive(clap::Args)]
 pub struct Common {
-    /// Model file (.safetensors).
-    #[arg(long, default_value = DEFAULT_MODEL)]
-    pub model: PathBuf,
+    /// A shipped model by name (chair, table) or a model file (.safetensors).
+    #[arg(long, default_value = "chair")]
+    pub model: String,
     /// Lattice cells along the longest side of the bounding box.
     #[arg(long, default_value_t = DEFAULT_RESOLUTION)]
     pub resolution: usize,
@@ -43,23 +41,16 @@ pub struct Common {
 
 impl Common {
     pub fn load_model(&self) -> Result<Model> {
-        if !self.model.exists() {
-            let hint = if self.model == Path::new(DEFAULT_MODEL) {
-                " (no model ships yet: train one, or pass --model FILE)"
-            } else {
-                ""
-            };
-            return Err(Error::InvalidArgument(format!("model file {} does not exist{hint}", self.model.display())));
-        }
-        Model::load(&self.model)
+        Model::load_named(&self.model)
     }
 
-    /// Weights with the model's control point and sample counts.
-    pub fn weights(&self, model: &Model, prepared: &PreparedMesh, label: &Path) -> Result<Weights> {
+    /// Weights with the model's control point count and `points` surface samples (at least
+    /// the model's: the networks read the first ones).
+    pub fn weights(&self, model: &Model, prepared: &PreparedMesh, label: &Path, points: usize) -> Result<Weights> {
         let options = WeightOptions {
             method: Method::Lattice { resolution: self.resolution },
             control_points: ControlPoints::Count(model.metadata.control_points),
-            points: model.metadata.points,
+            points: points.max(model.metadata.points),
             seed: self.seed,
         };
         let spinner = StageSpinner::new(&label.display().to_string());
@@ -73,20 +64,26 @@ pub fn shape(w: &Weights) -> ShapeInput<'_> {
     ShapeInput { points: &w.points, point_weights: w.point_weights.view(), control_positions: &w.control_positions }
 }
 
-pub fn add_handles(npz: &mut Npz, h: &HandlesResult) -> Result<()> {
+/// The learned handles and ranges, and the global handles (`fit::GLOBAL_NAMES`, in that order)
+/// over the same control points.
+pub fn add_handles(npz: &mut Npz, h: &HandlesResult, w: &Weights) -> Result<()> {
     npz.add("handles", &h.handles)?;
-    npz.add("ranges", &h.ranges)
+    npz.add("ranges", &h.ranges)?;
+    let (center, floor) = fit::center_and_floor(&w.points);
+    let globals = fit::global_handles(&w.control_positions, center, floor);
+    npz.add("global_handles", &globals.handles)?;
+    npz.add("global_ranges", &globals.ranges)
 }
 
 pub fn run(args: Args) -> Result<()> {
     let start = Instant::now();
     let model = args.common.load_model()?;
     let prepared = mesh::load(&args.mesh)?;
-    let weights = args.common.weights(&model, &prepared, &args.mesh)?;
+    let weights = args.common.weights(&model, &prepared, &args.mesh, model.metadata.points)?;
     let handles = model.predict_handles(shape(&weights))?;
     let mut npz = Npz::create(&args.output)?;
     add_weights(&mut npz, &prepared, &weights)?;
-    add_handles(&mut npz, &handles)?;
+    add_handles(&mut npz, &handles, &weights)?;
     npz.finish()?;
     eprintln!(
         "wrote {}: {} meta-handles over {} control points, {:.2} s",

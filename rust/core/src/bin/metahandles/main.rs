@@ -2,6 +2,7 @@
 //! only parses arguments and reports errors.
 
 mod bench;
+mod bench_fit;
 mod bench_losses;
 mod bench_nets;
 mod bench_render;
@@ -38,6 +39,8 @@ enum Command {
     Handles(handles_cmd::Args),
     /// Fit a source mesh to a target with the source's meta-handles: coefficients and deformed vertices.
     Fit(fit_cmd::Args),
+    /// How well and how fast `fit` works: held-out pairs against simpler fits, a self-fit, a timing.
+    BenchFit(bench_fit::Args),
     /// Time and memory of the networks: inference for one shape and one training step.
     BenchNets(bench_nets::Args),
     /// Time of the soft silhouette rasterizer (forward and backward) on meshes.
@@ -68,6 +71,7 @@ fn main() -> ExitCode {
         Command::Bench(args) => bench::run(args),
         Command::Handles(args) => handles_cmd::run(args),
         Command::Fit(args) => fit_cmd::run(args),
+        Command::BenchFit(args) => bench_fit::run(args),
         Command::BenchNets(args) => bench_nets::run(args),
         Command::BenchRender(args) => bench_render::run(args),
         Command::Preview(args) => preview_cmd::run(args),
