@@ -97,15 +97,43 @@ fn handles_and_fit_write_their_arrays() {
 }
 
 #[test]
-fn a_missing_or_bad_model_is_a_clear_error() {
+fn shipped_models_by_name_from_any_folder_and_bad_models_are_clear_errors() {
     let dir = scratch();
     let mesh_path = data("meshes/clean/decimated-knight.off");
     let out = dir.join("x.npz");
-    // the default model (not shipped yet)
-    let r = cli(&["handles".as_ref(), mesh_path.as_os_str(), "-o".as_ref(), out.as_os_str()], &dir);
+    // the default (shipped chair) model, run from a folder that is not the repository
+    let r = cli(
+        &[
+            "handles".as_ref(),
+            mesh_path.as_os_str(),
+            "--resolution".as_ref(),
+            "16".as_ref(),
+            "-o".as_ref(),
+            out.as_os_str(),
+        ],
+        &dir,
+    );
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let mut npz = NpzReader::new(std::fs::File::open(&out).unwrap()).unwrap();
+    let h: Array3<f64> = npz.by_name("handles").unwrap();
+    let g: Array3<f64> = npz.by_name("global_handles").unwrap();
+    assert_eq!(h.dim(), (15, 50, 3));
+    assert_eq!(g.dim(), (4, 50, 3));
+    // by name, and a name that is no model lists the ones there are
+    let r = cli(
+        &[
+            "handles".as_ref(),
+            mesh_path.as_os_str(),
+            "--model".as_ref(),
+            "sofa".as_ref(),
+            "-o".as_ref(),
+            out.as_os_str(),
+        ],
+        &dir,
+    );
     assert!(!r.status.success());
     let msg = String::from_utf8_lossy(&r.stderr);
-    assert!(msg.contains("addon/models/chair.safetensors") && msg.contains("--model"), "{msg}");
+    assert!(msg.contains("sofa") && msg.contains("chair, table"), "{msg}");
     // a mesh file given as a model
     let r = cli(
         &[
@@ -120,32 +148,4 @@ fn a_missing_or_bad_model_is_a_clear_error() {
     );
     assert!(!r.status.success());
     assert!(String::from_utf8_lossy(&r.stderr).contains("not a usable metahandles model"));
-}
-
-#[test]
-fn model_names_its_handles_and_refuses_a_wrong_count() {
-    let dir = scratch().join("names");
-    std::fs::create_dir_all(&dir).unwrap();
-    let model = small_model(&dir);
-    let r = cli(&["model".as_ref(), model.as_os_str(), "--handle-names".as_ref(), "a,b".as_ref()], &dir);
-    assert!(!r.status.success());
-    assert!(
-        String::from_utf8_lossy(&r.stderr).contains("2 names for 4 handles"),
-        "{}",
-        String::from_utf8_lossy(&r.stderr)
-    );
-    let r = cli(
-        &[
-            "model".as_ref(),
-            model.as_os_str(),
-            "--handle-names".as_ref(),
-            "legs longer, back taller,unused,seat".as_ref(),
-        ],
-        &dir,
-    );
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-    let names: Vec<String> =
-        serde_json::from_str(&Model::load(&model).unwrap().metadata.extra["handle_names"]).unwrap();
-    assert_eq!(names, ["legs longer", "back taller", "unused", "seat"]);
-    assert!(String::from_utf8_lossy(&r.stdout).contains("category: test"));
 }

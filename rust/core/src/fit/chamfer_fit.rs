@@ -1,12 +1,15 @@
 //! Coefficients that bring a linearly deformed point set closest to a target, in the symmetric
 //! Chamfer distance, inside box limits.
 //!
-//! The moved points are P'(a) = P + sum_j a_j D_j. With the nearest neighbours held fixed, the
-//! Chamfer distance is a convex quadratic in a, whose box-constrained minimum coordinate descent
-//! finds exactly; then the neighbours are found again (k-d trees) and the step repeats. Each
-//! quadratic is an upper bound of the Chamfer distance that touches it at the current a (nearest
-//! neighbours minimize every term), so the distance never rises from one step to the next: a fit
-//! never ends worse than where it started.
+//! The moved points are P'(a) = P + sum_j a_j D_j. The objective is the Chamfer distance plus a
+//! small stiffness times the mean squared displacement of the points, lambda |P'(a) - P|^2 / p:
+//! without it the fit chases sampling noise (a shape fitted to a fresh sample of its own
+//! surface moved coefficients by 0.15). With the nearest neighbours held fixed, the objective
+//! is a convex quadratic in a, whose box-constrained minimum coordinate descent finds exactly;
+//! then the neighbours are found again (k-d trees) and the step repeats. Each quadratic is an
+//! upper bound of the objective that touches it at the current a (nearest neighbours minimize
+//! every term), so the objective never rises from one step to the next: a fit never ends worse
+//! than where it started.
 
 use crate::geometry::Vec3;
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
@@ -82,11 +85,15 @@ pub struct Problem<'a> {
     fields: Vec<f64>,
     limits: Vec<(f64, f64)>,
     target: &'a Nearest,
+    /// lambda G1 with G1 = sum_i D(i)^T D(i) / p: the stiffness term is a^T stiffness a.
+    stiffness: Vec<f64>,
 }
 
 pub struct Solution {
     pub coefficients: Vec<f64>,
+    /// The Chamfer distance at the solution, and the objective (with the stiffness term).
     pub distance: f64,
+    pub objective: f64,
     pub steps: usize,
 }
 
@@ -95,7 +102,13 @@ const RELATIVE_TOLERANCE: f64 = 1e-4;
 
 impl<'a> Problem<'a> {
     /// `fields[j]` is D_j over `points`; `limits[j]` bounds a_j.
-    pub fn new(points: &'a [Vec3], fields: &[Vec<Vec3>], limits: Vec<(f64, f64)>, target: &'a Nearest) -> Problem<'a> {
+    pub fn new(
+        points: &'a [Vec3],
+        fields: &[Vec<Vec3>],
+        limits: Vec<(f64, f64)>,
+        target: &'a Nearest,
+        stiffness: f64,
+    ) -> Problem<'a> {
         let k = fields.len();
         let mut flat = vec![0.0; points.len() * 3 * k];
         for (j, field) in fields.iter().enumerate() {
@@ -105,7 +118,22 @@ impl<'a> Problem<'a> {
                 }
             }
         }
-        Problem { points, fields: flat, limits, target }
+        let p = points.len().max(1) as f64;
+        let mut g1 = vec![0.0; k * k];
+        for row in flat.chunks_exact(k.max(1)) {
+            for (r, &fr) in row.iter().enumerate() {
+                for (c, &fc) in row.iter().enumerate() {
+                    g1[r * k + c] += stiffness * fr * fc / p;
+                }
+            }
+        }
+        Problem { points, fields: flat, limits, target, stiffness: g1 }
+    }
+
+    /// a^T (lambda G1) a.
+    fn stiffness_term(&self, a: &[f64]) -> f64 {
+        let k = self.len();
+        (0..k).map(|r| a[r] * (0..k).map(|c| self.stiffness[r * k + c] * a[c]).sum::<f64>()).sum()
     }
 
     pub fn len(&self) -> usize {
@@ -136,23 +164,26 @@ impl<'a> Problem<'a> {
     pub fn solve(&self, start: &[f64], free: &[bool], max_steps: usize) -> Solution {
         let mut a: Vec<f64> = start.iter().zip(&self.limits).map(|(&x, &(lo, hi))| x.clamp(lo, hi)).collect();
         let mut matching = Matching::new(&self.moved(&a), self.target);
+        let mut objective = matching.distance + self.stiffness_term(&a);
         let mut steps = 0;
         while steps < max_steps {
             let next = self.step(&matching, &a, free);
             let next_matching = Matching::new(&self.moved(&next), self.target);
+            let next_objective = next_matching.distance + self.stiffness_term(&next);
             steps += 1;
             // the bound guarantees no rise up to rounding; keep the better one regardless
-            if !(next_matching.distance < matching.distance) {
+            if !(next_objective < objective) {
                 break;
             }
-            let gain = matching.distance - next_matching.distance;
+            let gain = objective - next_objective;
             a = next;
             matching = next_matching;
-            if gain <= RELATIVE_TOLERANCE * matching.distance {
+            objective = next_objective;
+            if gain <= RELATIVE_TOLERANCE * objective {
                 break;
             }
         }
-        Solution { coefficients: a, distance: matching.distance, steps }
+        Solution { coefficients: a, distance: matching.distance, objective, steps }
     }
 
     /// The exact minimum of the quadratic upper bound at `a` (the matching's neighbours fixed).
@@ -206,6 +237,7 @@ impl<'a> Problem<'a> {
                 g[r * k + c] = g[c * k + r];
             }
         }
+        g.iter_mut().zip(&self.stiffness).for_each(|(g, s)| *g += s);
         box_quadratic_minimum(&g, &h, a, &self.limits, free)
     }
 }
@@ -277,7 +309,7 @@ mod tests {
         let target: Vec<Vec3> =
             points.iter().map(|p| [p[0] + truth[0] * (p[0] - 0.5), p[1], p[2] + truth[1]]).collect();
         let tree = Nearest::new(&target);
-        let problem = Problem::new(&points, &[stretch, shift], vec![(-1.0, 1.0); 2], &tree);
+        let problem = Problem::new(&points, &[stretch, shift], vec![(-1.0, 1.0); 2], &tree, 0.0);
         let s = problem.solve(&[0.0, 0.0], &[true, true], 100);
         assert!(s.distance < 1e-12, "{}", s.distance);
         assert!((s.coefficients[0] - truth[0]).abs() < 1e-6 && (s.coefficients[1] - truth[1]).abs() < 1e-6);
@@ -292,11 +324,11 @@ mod tests {
         let target: Vec<Vec3> = points.iter().map(|p| [p[0] * 1.7 + 0.2, p[1] - 0.3, p[2] * 0.2]).collect();
         let tree = Nearest::new(&target);
         let limits = vec![(-0.1, 0.2), (-0.05, 0.05), (-1.0, 0.0)];
-        let problem = Problem::new(&points, &fields, limits.clone(), &tree);
+        let problem = Problem::new(&points, &fields, limits.clone(), &tree, 0.01);
         let start = [0.05, 0.0, -0.5];
-        let before = chamfer(&problem.moved(&start), &tree);
+        let before = chamfer(&problem.moved(&start), &tree) + problem.stiffness_term(&start);
         let s = problem.solve(&start, &[true; 3], 50);
-        assert!(s.distance <= before);
+        assert!(s.objective <= before);
         assert!(s.coefficients.iter().zip(&limits).all(|(a, (lo, hi))| lo <= a && a <= hi));
         assert_eq!(s.distance, chamfer(&problem.moved(&s.coefficients), &tree));
     }
@@ -307,7 +339,7 @@ mod tests {
         let fields: Vec<Vec<Vec3>> =
             (0..2).map(|j| points.iter().map(|p| [p[1] * j as f64, p[0], (p[2] + 1.0) * 0.5]).collect()).collect();
         let tree = Nearest::new(&points);
-        let problem = Problem::new(&points, &fields, vec![(-1.0, 1.0); 2], &tree);
+        let problem = Problem::new(&points, &fields, vec![(-1.0, 1.0); 2], &tree, 0.0);
         let s = problem.solve(&[0.0, 0.0], &[true, true], 50);
         assert_eq!(s.coefficients, vec![0.0, 0.0]);
         assert_eq!(s.distance, 0.0);

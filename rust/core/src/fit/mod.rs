@@ -18,18 +18,24 @@ use chamfer_fit::{chamfer, Nearest, Problem};
 pub use global::{center_and_floor, global_handles, hard_limits, GlobalHandles, GLOBAL_NAMES};
 use ndarray::{Array2, Array3, ArrayView2};
 
+/// Chosen on training shapes (never the held-out ones): the smallest weight at which a shape
+/// fitted to a fresh sample of its own surface stays within 1e-3 in every coefficient.
+pub const STIFFNESS: f64 = 0.05;
+
 /// Which handles the fit may move.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FitOptions {
     pub learned: bool,
     pub global: bool,
     /// Nearest-neighbour rounds per start.
     pub max_steps: usize,
+    /// Weight of the mean squared displacement against the Chamfer distance (`chamfer_fit.rs`).
+    pub stiffness: f64,
 }
 
 impl Default for FitOptions {
     fn default() -> Self {
-        FitOptions { learned: true, global: true, max_steps: 40 }
+        FitOptions { learned: true, global: true, max_steps: 40, stiffness: STIFFNESS }
     }
 }
 
@@ -92,30 +98,29 @@ pub fn fit(source: &FitSource<'_>, target: &[Vec3], predicted: Option<&[f64]>, o
     let limits: Vec<(f64, f64)> = ranges.rows().into_iter().map(|r| hard_limits(r[0], r[1])).collect();
     let fields: Vec<Vec<Vec3>> = (0..m + g).map(|j| field(source.point_weights, &all, j)).collect();
     let tree = Nearest::new(target);
-    let problem = Problem::new(source.points, &fields, limits, &tree);
+    let problem = Problem::new(source.points, &fields, limits, &tree, options.stiffness);
 
     let zero = vec![0.0; m + g];
     let distance_before = chamfer(source.points, &tree);
     let learned_free: Vec<bool> = (0..m + g).map(|j| if j < m { options.learned } else { options.global }).collect();
     let global_free: Vec<bool> = (0..m + g).map(|j| j >= m && options.global).collect();
-    let mut best = (zero.clone(), distance_before);
-    let mut consider = |a: Vec<f64>, d: f64| {
-        if d < best.1 {
-            best = (a, d);
+    // candidates by objective; the undeformed shape is one (objective = distance_before)
+    let mut best = (zero.clone(), distance_before, distance_before);
+    let mut consider = |s: &chamfer_fit::Solution| {
+        if s.objective < best.2 {
+            best = (s.coefficients.clone(), s.distance, s.objective);
         }
     };
     let stretched = problem.solve(&zero, &global_free, options.max_steps);
-    consider(stretched.coefficients.clone(), stretched.distance);
+    consider(&stretched);
     if options.learned {
-        let all_from_stretch = problem.solve(&stretched.coefficients, &learned_free, options.max_steps);
-        consider(all_from_stretch.coefficients, all_from_stretch.distance);
+        consider(&problem.solve(&stretched.coefficients, &learned_free, options.max_steps));
         if let Some(pred) = predicted {
             let start: Vec<f64> = pred.iter().copied().chain(std::iter::repeat_n(0.0, g)).collect();
-            let from_net = problem.solve(&start, &learned_free, options.max_steps);
-            consider(from_net.coefficients, from_net.distance);
+            consider(&problem.solve(&start, &learned_free, options.max_steps));
         }
     }
-    let (a, distance_after) = best;
+    let (a, distance_after, _) = best;
     let offsets = (0..c).map(|k| std::array::from_fn(|d| (0..m + g).map(|j| a[j] * all[[j, k, d]]).sum())).collect();
     Ok(Fitted {
         coefficients: a[..m].to_vec(),

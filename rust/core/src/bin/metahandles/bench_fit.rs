@@ -40,6 +40,12 @@ pub struct Args {
     vertices: usize,
     #[arg(long, default_value_t = 3)]
     runs: usize,
+    /// Pairs from the training split instead (to choose settings without looking at held-out shapes).
+    #[arg(long)]
+    train_split: bool,
+    /// The fit's stiffness (default: the library's).
+    #[arg(long, default_value_t = metahandles::fit::STIFFNESS)]
+    stiffness: f64,
 }
 
 struct Half {
@@ -89,16 +95,18 @@ const METHODS: [&str; 5] = ["undeformed", "per-axis stretch", "global handles", 
 pub fn run(args: Args) -> Result<()> {
     let model = Model::load_named(&args.model)?;
     if !args.data.is_empty() {
-        let (test, _) = load_shapes(&args.data, Split::Test)?;
-        quality(&model, &test, args.pairs)?;
-        if let Some(first) = test.first() {
-            self_fit(&model, first)?;
+        let split = if args.train_split { Split::Train } else { Split::Test };
+        let (shapes, _) = load_shapes(&args.data, split)?;
+        let options = FitOptions { stiffness: args.stiffness, ..FitOptions::default() };
+        quality(&model, &shapes, args.pairs, options)?;
+        for s in shapes.iter().take(3) {
+            self_fit(&model, s, options)?;
         }
     }
     timing(&model, &args)
 }
 
-fn quality(model: &Model, test: &[Shape], max_pairs: usize) -> Result<()> {
+fn quality(model: &Model, test: &[Shape], max_pairs: usize, options: FitOptions) -> Result<()> {
     let n = test.len();
     let all: Vec<(usize, usize)> = (0..n).flat_map(|i| (0..n).filter(move |&j| j != i).map(move |j| (i, j))).collect();
     if all.is_empty() {
@@ -110,14 +118,14 @@ fn quality(model: &Model, test: &[Shape], max_pairs: usize) -> Result<()> {
     let mut sums = [0.0; METHODS.len()];
     let mut ratios: Vec<[f64; METHODS.len()]> = Vec::new();
     let mut worse = 0;
-    let globals = FitOptions { learned: false, ..FitOptions::default() };
+    let globals = FitOptions { learned: false, ..options };
     let start = Instant::now();
     for &(i, j) in &pairs {
         let (s, t) = (&test[i], &test[j]);
         let ((s_even, s_odd), (t_even, t_odd)) = (&halves[i], &halves[j]);
         let eval_target = Nearest::new(&t_odd.points);
         let cd = |p: &[Vec3]| chamfer(p, &eval_target);
-        let full = model.fit(input(s, s_even), &t_even.points)?;
+        let full = model.fit_with(input(s, s_even), &t_even.points, options)?;
         if full.distance_after > full.distance_before {
             worse += 1;
         }
@@ -159,9 +167,10 @@ fn quality(model: &Model, test: &[Shape], max_pairs: usize) -> Result<()> {
     Ok(())
 }
 
-fn self_fit(model: &Model, s: &Shape) -> Result<()> {
-    let all = Half { points: s.points.clone(), weights: s.point_weights.clone() };
-    let fit = model.fit(input(s, &all), &s.points)?;
+/// The even samples fitted to the odd ones: the same surface, sampled afresh.
+fn self_fit(model: &Model, s: &Shape, options: FitOptions) -> Result<()> {
+    let (even, odd) = (half(s, 0), half(s, 1));
+    let fit = model.fit_with(input(s, &even), &odd.points, options)?;
     let moved = deform(&s.vertices, s.weights.view(), &offsets(&fit, s))?;
     let (lo, hi) = bounds(&s.vertices);
     let diagonal = metahandles::geometry::norm(sub(hi, lo));
