@@ -10,6 +10,7 @@ pub mod fit;
 pub mod geometry;
 pub mod mesh;
 pub mod nets;
+pub mod ops;
 pub mod render;
 pub mod sampling;
 pub mod synth;

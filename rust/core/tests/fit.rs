@@ -6,7 +6,7 @@ use metahandles::data::sweethome3d::{self, Selection, DEFAULT_FURNITURE_DIR};
 use metahandles::fit::FitOptions;
 use metahandles::geometry::{distance, norm, sub, Vec3};
 use metahandles::mesh;
-use metahandles::nets::inference::deform;
+use metahandles::nets::infer::deform;
 use metahandles::nets::{FitResult, Model, ShapeInput};
 use metahandles::sampling::sample_surface;
 use metahandles::weights::{compute_weights, ControlPoints, Method, WeightOptions, Weights};

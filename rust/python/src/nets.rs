@@ -3,9 +3,9 @@
 
 use crate::convert::{points, points_array, Points};
 use crate::errors::to_py;
-use metahandles::nets::inference::{FitResult, HandlesResult};
-use metahandles::nets::model_file;
-use metahandles::nets::torch_import::import_checkpoint as import;
+use metahandles::nets::infer::{FitResult, HandlesResult};
+use metahandles::nets::io::model_file;
+use metahandles::nets::io::torch_import::import_checkpoint as import;
 use metahandles::nets::{GeneratorConfig, Model as CoreModel, ModelMetadata, ShapeInput};
 use ndarray::Array2;
 use numpy::{AllowTypeChange, IntoPyArray, PyArrayLike2};
@@ -18,6 +18,8 @@ use std::path::PathBuf;
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Model>()?;
     m.add_function(wrap_pyfunction!(load_model, m)?)?;
+    m.add_function(wrap_pyfunction!(shipped_models, m)?)?;
+    m.add_function(wrap_pyfunction!(global_handles, m)?)?;
     m.add_function(wrap_pyfunction!(init_model, m)?)?;
     m.add_function(wrap_pyfunction!(import_checkpoint, m)?)?;
     Ok(())
@@ -59,6 +61,17 @@ fn handles_dict<'py>(py: Python<'py>, h: HandlesResult) -> PyResult<Bound<'py, P
     Ok(d)
 }
 
+fn fit_dict(py: Python<'_>, f: FitResult) -> PyResult<Bound<'_, PyDict>> {
+    let d = handles_dict(py, HandlesResult { handles: f.handles, ranges: f.ranges })?;
+    d.set_item("coefficients", f.coefficients.into_pyarray(py))?;
+    d.set_item("global_coefficients", f.global_coefficients.into_pyarray(py))?;
+    d.set_item("distance_before", f.distance_before)?;
+    d.set_item("distance_after", f.distance_after)?;
+    d.set_item("deformed_controls", points_array(py, &f.deformed_controls))?;
+    d.set_item("deformed_points", points_array(py, &f.deformed_points))?;
+    Ok(d)
+}
+
 #[pymethods]
 impl Model {
     /// The model file's metadata: strings, with the counts as ints.
@@ -90,8 +103,12 @@ impl Model {
         handles_dict(py, h)
     }
 
-    /// Coefficients fitting the source shape to the target's surface points (q, 3), with the
-    /// source's handles, ranges, deformed control points and deformed surface points.
+    /// Fits the source shape to the target's surface points (q, 3): the coefficients of the
+    /// learned handles (m,) and of the global handles (4,: wider, deeper, taller, lift) that
+    /// minimize the symmetric Chamfer distance inside the sliders' hard limits, the source's
+    /// handles and ranges, its deformed control points and surface points, and the Chamfer
+    /// distance before and after (`distance_before`, `distance_after`; normalized frame).
+    /// The networks read the first `metadata["points"]` samples; the fit uses them all.
     fn fit<'py>(
         &self,
         py: Python<'py>,
@@ -103,11 +120,23 @@ impl Model {
         let s = Shape::new(&points, &point_weights, &control_positions)?;
         let t = crate::convert::points("target_points", &target_points)?;
         let f: FitResult = py.detach(|| self.inner.fit(s.input(), &t)).map_err(to_py)?;
-        let d = handles_dict(py, HandlesResult { handles: f.handles, ranges: f.ranges })?;
-        d.set_item("coefficients", f.coefficients.into_pyarray(py))?;
-        d.set_item("deformed_controls", points_array(py, &f.deformed_controls))?;
-        d.set_item("deformed_points", points_array(py, &f.deformed_points))?;
-        Ok(d)
+        fit_dict(py, f)
+    }
+
+    /// DeformNet's one-pass coefficients for the same pair (the paper's target-driven
+    /// deformation, learned handles only), in the same dict as `fit`.
+    fn predict_fit<'py>(
+        &self,
+        py: Python<'py>,
+        points: Points<'py>,
+        point_weights: Weights<'py>,
+        control_positions: Points<'py>,
+        target_points: Points<'py>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let s = Shape::new(&points, &point_weights, &control_positions)?;
+        let t = crate::convert::points("target_points", &target_points)?;
+        let f: FitResult = py.detach(|| self.inner.predict_fit(s.input(), &t)).map_err(to_py)?;
+        fit_dict(py, f)
     }
 
     /// Write the model (.safetensors); `metadata` updates the text fields (category,
@@ -139,10 +168,39 @@ impl Model {
     }
 }
 
-/// Read a model file (.safetensors), checking its metadata and every tensor.
+/// A shipped model by name (`shipped_models()`: "chair", "table") or a model file
+/// (.safetensors) by path, checking its metadata and every tensor.
 #[pyfunction]
 fn load_model(py: Python<'_>, path: PathBuf) -> PyResult<Model> {
-    Ok(Model { inner: py.detach(|| CoreModel::load(&path)).map_err(to_py)? })
+    let name = path.to_string_lossy().into_owned();
+    Ok(Model { inner: py.detach(|| CoreModel::load_named(&name)).map_err(to_py)? })
+}
+
+/// The names of the models built into the module.
+#[pyfunction]
+fn shipped_models() -> Vec<&'static str> {
+    metahandles::nets::io::shipped::names()
+}
+
+/// The global handles of a shape (wider, deeper, taller, lift): offsets of its control
+/// positions (4, c, 3) per unit coefficient, affine maps that the weights reproduce exactly,
+/// their soft ranges (4, 2) and names. Width and depth stretch about the middle of `points`,
+/// height about their lowest point, so what stands on the floor stays on it.
+#[pyfunction]
+fn global_handles<'py>(
+    py: Python<'py>,
+    points: Points<'py>,
+    control_positions: Points<'py>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let p = crate::convert::points("points", &points)?;
+    let c = crate::convert::points("control_positions", &control_positions)?;
+    let (center, floor) = metahandles::fit::center_and_floor(&p);
+    let g = metahandles::fit::global_handles(&c, center, floor);
+    let d = PyDict::new(py);
+    d.set_item("handles", g.handles.into_pyarray(py))?;
+    d.set_item("ranges", g.ranges.into_pyarray(py))?;
+    d.set_item("names", metahandles::fit::GLOBAL_NAMES.to_vec())?;
+    Ok(d)
 }
 
 /// Fresh, untrained weights (PyTorch's default initialisation), seeded.

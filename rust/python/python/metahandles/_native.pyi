@@ -91,10 +91,21 @@ class Model:
         point_weights: npt.ArrayLike,
         control_positions: npt.ArrayLike,
         target_points: npt.ArrayLike,
-    ) -> dict[str, FloatArray]: ...  # coefficients, handles, ranges, deformed_controls, deformed_points
+    ) -> dict[str, FloatArray | float]: ...  # coefficients, global_coefficients, distance_before, distance_after, handles, ranges, deformed_controls, deformed_points
+    def predict_fit(
+        self,
+        points: npt.ArrayLike,
+        point_weights: npt.ArrayLike,
+        control_positions: npt.ArrayLike,
+        target_points: npt.ArrayLike,
+    ) -> dict[str, FloatArray | float]: ...  # DeformNet's one pass, same keys as fit
     def save(self, path: str | PathLike[str], metadata: dict[str, str] | None = None) -> None: ...
 
-def load_model(path: str | PathLike[str]) -> Model: ...
+def load_model(path: str | PathLike[str]) -> Model: ...  # a shipped model's name, or a path
+def shipped_models() -> list[str]: ...
+def global_handles(
+    points: npt.ArrayLike, control_positions: npt.ArrayLike
+) -> dict[str, FloatArray | list[str]]: ...  # handles (4, c, 3), ranges (4, 2), names
 def init_model(
     seed: int = 0, control_points: int = 50, handles: int = 15, points: int = 4096, category: str = "untrained"
 ) -> Model: ...

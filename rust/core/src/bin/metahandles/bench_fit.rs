@@ -7,13 +7,13 @@
 //! distance is measured on the odd ones, so no method is scored on the points it was fitted to.
 //! Also a self-fit (a shape to its own samples) and the time of one fit on a refined mesh.
 
-use crate::splits::load_shapes;
+use crate::load_split::load_shapes;
 use metahandles::data::refine::refine_until;
 use metahandles::data::{Shape, Split};
 use metahandles::fit::chamfer_fit::{chamfer, Nearest};
 use metahandles::fit::FitOptions;
 use metahandles::geometry::{sub, Vec3};
-use metahandles::nets::inference::deform;
+use metahandles::nets::infer::deform;
 use metahandles::nets::{FitResult, Model, ShapeInput};
 use metahandles::sampling::sample_surface;
 use metahandles::weights::{compute_weights, ControlPoints, Method, WeightOptions};

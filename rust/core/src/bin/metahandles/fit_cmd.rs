@@ -7,7 +7,7 @@ use crate::handles_cmd::{add_handles, shape, Common};
 use crate::npz::Npz;
 use metahandles::geometry::sub;
 use metahandles::mesh;
-use metahandles::nets::inference::{deform, HandlesResult};
+use metahandles::nets::infer::{deform, HandlesResult};
 use metahandles::sampling::sample_surface;
 use metahandles::{Error, Result};
 use std::path::PathBuf;

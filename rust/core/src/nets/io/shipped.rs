@@ -1,7 +1,7 @@
 //! The trained models that ship with metahandles, built into the library, so the CLI and the
 //! Python module find them by name wherever they run, with no path to the repository.
 
-use super::inference::Model;
+use super::super::infer::Model;
 use super::model_file;
 use crate::{Error, Result};
 use candle_core::Device;
@@ -9,8 +9,8 @@ use std::path::Path;
 
 /// Each shipped model's name (its category) and file.
 const SHIPPED: [(&str, &[u8]); 2] = [
-    ("chair", include_bytes!("../../../../addon/models/chair.safetensors")),
-    ("table", include_bytes!("../../../../addon/models/table.safetensors")),
+    ("chair", include_bytes!("../../../../../addon/models/chair.safetensors")),
+    ("table", include_bytes!("../../../../../addon/models/table.safetensors")),
 ];
 
 /// The names `load_named` takes besides paths.
