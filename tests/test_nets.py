@@ -40,16 +40,43 @@ def test_handles_and_ranges(model):
     assert np.array_equal(out["handles"], again["handles"])  # eval mode is deterministic
 
 
-def test_fit(model):
+def test_predict_fit(model):
     pts, w, c0 = inputs()
     target, _, _ = inputs(seed=2)
-    f = model.fit(pts, w, c0, target)
+    f = model.predict_fit(pts, w, c0, target)
     assert f["coefficients"].shape == (M,)
     lo, hi = np.minimum(*f["ranges"].T), np.maximum(*f["ranges"].T)
     assert np.all(f["coefficients"] >= lo - 1e-6) and np.all(f["coefficients"] <= hi + 1e-6)
+    assert np.array_equal(f["global_coefficients"], np.zeros(4))
     offsets = np.einsum("j,jkd->kd", f["coefficients"], f["handles"])
     np.testing.assert_allclose(f["deformed_controls"], c0 + offsets, atol=1e-12)
     np.testing.assert_allclose(f["deformed_points"], pts + w @ offsets, atol=1e-12)
+
+
+def test_fit_optimizes_with_learned_and_global_handles(model):
+    pts, w, c0 = inputs()
+    target, _, _ = inputs(seed=2)
+    f = model.fit(pts, w, c0, target)
+    assert f["coefficients"].shape == (M,) and f["global_coefficients"].shape == (4,)
+    assert 0 <= f["distance_after"] <= f["distance_before"]
+    g = mh.global_handles(pts, c0)
+    assert g["names"] == ["wider", "deeper", "taller", "lift"] and g["handles"].shape == (4, C, 3)
+    offsets = np.einsum("j,jkd->kd", f["coefficients"], f["handles"]) + np.einsum(
+        "j,jkd->kd", f["global_coefficients"], g["handles"]
+    )
+    np.testing.assert_allclose(f["deformed_controls"], c0 + offsets, atol=1e-9)
+    np.testing.assert_allclose(f["deformed_points"], pts + w @ offsets, atol=1e-9)
+    # a self-fit (the same samples) stays put
+    same = model.fit(pts, w, c0, pts)
+    assert np.abs(same["coefficients"]).max() < 1e-3 and np.abs(same["global_coefficients"]).max() < 1e-3
+
+
+def test_shipped_models_by_name():
+    assert mh.shipped_models() == ["chair", "table"]
+    chair = mh.load_model("chair")
+    assert chair.metadata["category"] == "chair" and chair.metadata["handles"] == 15
+    with pytest.raises(ValueError, match="chair, table"):
+        mh.load_model("sofa")
 
 
 def test_wrong_inputs_are_value_errors(model):

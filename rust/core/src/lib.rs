@@ -20,6 +20,8 @@
 //! 10. [`render`]: the soft silhouettes the discriminator sees; previews, contact sheets, plots.
 //! 11. [`train`]: the losses (typed `Term`s), Adam, the schedule, checkpoints, the training loop.
 //! 12. [`eval`]: the paper's metrics on held-out shapes, what each handle does, reports.
+//! 13. [`fit`]: a source fitted to a target: learned and global handles, Chamfer distance
+//!     minimized inside the sliders' limits.
 //!
 //! Shared by all: [`geometry`] (3-D vector helpers) and [`error`] (the one error type, mapped
 //! once onto Python exceptions).
@@ -40,6 +42,7 @@ pub mod ops;
 pub mod render;
 pub mod train;
 pub mod eval;
+pub mod fit;
 pub mod geometry;
 pub mod error;
 

@@ -5,8 +5,9 @@ embedding of any mesh. Arrays in, arrays out (numpy, float64 / int64); the GIL i
 the core works. Errors are ``MeshError`` (a mesh or mesh file that cannot be used),
 ``SolveError`` (weights that cannot be determined), ``ModelError`` (a model file
 that cannot be used), ``ValueError`` (bad arguments) and
-``OSError`` (files), each with a message that says what to do. ``load_model`` /
-``init_model`` give a ``Model`` whose ``predict_handles`` and ``fit`` run the networks.
+``OSError`` (files), each with a message that says what to do. ``load_model`` (a
+shipped model by name, ``shipped_models()``, or a file) / ``init_model`` give a ``Model`` whose
+``predict_handles`` runs the networks and whose ``fit`` optimizes a source towards a target.
 """
 
 from ._native import (
@@ -21,12 +22,14 @@ from ._native import (
     compute_weights,
     control_points,
     import_checkpoint,
+    global_handles,
     init_model,
     load_mesh,
     load_model,
     prepare_mesh,
     read_tet_mesh,
     sample_surface,
+    shipped_models,
     write_tet_mesh,
 )
 
@@ -42,11 +45,13 @@ __all__ = [
     "compute_weights",
     "control_points",
     "import_checkpoint",
+    "global_handles",
     "init_model",
     "load_mesh",
     "load_model",
     "prepare_mesh",
     "read_tet_mesh",
     "sample_surface",
+    "shipped_models",
     "write_tet_mesh",
 ]

@@ -2,4 +2,5 @@
 //! into them.
 
 pub mod model_file;
+pub mod shipped;
 pub mod torch_import;
