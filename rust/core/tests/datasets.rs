@@ -3,6 +3,8 @@
 //! procedural shapes through preprocessing, determinism, resume, pruning, the face budget,
 //! the split, several folders at once, folders of meshes, and bad input.
 
+mod common;
+
 use metahandles::data::frame::{bounds, Frame};
 use metahandles::data::sweethome3d::{self, Category, Selection, DEFAULT_FURNITURE_DIR};
 use metahandles::data::{folder, preprocess, Dataset, Manifest, Settings, Split, Status};
@@ -318,7 +320,7 @@ fn several_folders_open_as_one_dataset() {
 
 #[test]
 fn folders_of_meshes_flat_and_shapenet() {
-    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/data/meshes/clean");
+    let data = common::mesh("clean");
     let out = TempDir::new("flat");
     let m = folder::import(&data, Frame::ZUp, "mixed", &out.0, "test").unwrap();
     assert!(m.shapes.iter().any(|s| s.name == "spot") && m.shapes.iter().any(|s| s.name == "bunny"));
@@ -390,7 +392,7 @@ fn the_dataset_command_imports_preprocesses_and_resumes() {
     let out = TempDir::new("cli");
     let dir = out.join("synth");
     let run = |args: &[&str]| {
-        let o = std::process::Command::new(env!("CARGO_BIN_EXE_metahandles")).args(args).output().unwrap();
+        let o = common::cli(args);
         (o.status.success(), String::from_utf8_lossy(&o.stderr).into_owned())
     };
     let small = ["--control-points", "20", "--resolution", "16", "--points", "256"];

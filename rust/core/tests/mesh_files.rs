@@ -1,11 +1,14 @@
 //! Every real mesh under tests/data/meshes loads, or fails with a clear error, and what loads
 //! agrees with independent counts and with the other encodings of the same model.
 
+mod common;
+
+use metahandles::geometry::{add, cross, dot, norm, sub};
 use metahandles::mesh::{load, prepare, read, read_bytes, read_medit, write_medit, Format, PreparedMesh, RawMesh};
 use std::path::{Path, PathBuf};
 
 fn data() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/data/meshes")
+    common::data("meshes")
 }
 
 fn mesh_files() -> Vec<PathBuf> {
@@ -316,24 +319,4 @@ fn ftetwild_medit_files_read_and_round_trip() {
     let again = read_medit(&copy);
     std::fs::remove_file(&copy).unwrap();
     assert!(again.unwrap() == mesh, "write_medit then read_medit changed the mesh");
-}
-
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    std::array::from_fn(|k| a[k] - b[k])
-}
-
-fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    std::array::from_fn(|k| a[k] + b[k])
-}
-
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    (0..3).map(|k| a[k] * b[k]).sum()
-}
-
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-}
-
-fn norm(a: [f64; 3]) -> f64 {
-    dot(a, a).sqrt()
 }

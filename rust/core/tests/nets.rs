@@ -1,14 +1,14 @@
 //! Tests of the networks on small sizes: shapes, the factored and fused layers against the
 //! plain formulation (values and gradients), finite differences, model files.
 
-use super::infer::{Model, ShapeInput};
-use super::io::model_file::{self, ModelMetadata};
-use super::model::discriminator::Discriminator;
-use super::model::generator::{Generator, GeneratorConfig};
-use super::model::layers::Mode;
-use crate::ops::pair::PairBlock;
-use crate::Error;
 use candle_core::{DType, Device, Tensor, Var};
+use metahandles::nets::infer::{Model, ShapeInput};
+use metahandles::nets::io::model_file::{self, ModelMetadata};
+use metahandles::nets::model::discriminator::Discriminator;
+use metahandles::nets::model::generator::{Generator, GeneratorConfig};
+use metahandles::nets::model::layers::Mode;
+use metahandles::ops::pair::PairBlock;
+use metahandles::Error;
 use ndarray::Array2;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -59,7 +59,7 @@ fn plain_pair(pb: &PairBlock, d: &Tensor, w: &Tensor, key: &Tensor, mode: Mode) 
 
 /// A pair block with non-trivial BN parameters and running statistics.
 fn pair_block(seed: u64) -> PairBlock {
-    let mut store = super::model::param_store::ParamStore::new(seed, &CPU);
+    let mut store = metahandles::nets::model::param_store::ParamStore::new(seed, &CPU);
     let pb = PairBlock::new(&mut store).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(seed + 1);
     for bn in [&pb.bn21, &pb.bn22] {
@@ -261,8 +261,10 @@ fn training_step_reaches_every_parameter() {
     for e in g.store.entries() {
         let got = grads.get(e.var.as_tensor());
         match e.kind {
-            super::model::param_store::Kind::Parameter => assert!(got.is_some(), "{} has no gradient", e.name),
-            super::model::param_store::Kind::Buffer => assert!(got.is_none(), "{} has a gradient", e.name),
+            metahandles::nets::model::param_store::Kind::Parameter => {
+                assert!(got.is_some(), "{} has no gradient", e.name)
+            }
+            metahandles::nets::model::param_store::Kind::Buffer => assert!(got.is_none(), "{} has a gradient", e.name),
         }
     }
     let after = g.store.get("bn22.running_mean").unwrap().var.as_tensor();
@@ -336,7 +338,7 @@ fn eval_inference_is_deterministic_and_consistent() {
     assert_eq!(f.coefficients, f2.coefficients);
     assert_eq!(f.handles, a.handles);
     // P + W_pc sum_j a_j M_j
-    let off = super::infer::control_offsets(&f.handles, &f.coefficients).unwrap();
+    let off = metahandles::nets::infer::control_offsets(&f.handles, &f.coefficients).unwrap();
     for (i, q) in f.deformed_points.iter().enumerate() {
         for d in 0..3 {
             let e = p[i][d] + (0..5).map(|k| w[[i, k]] * off[k][d]).sum::<f64>();
@@ -453,8 +455,8 @@ fn fused_batch_norm_equals_the_formula() {
     let x0 = rand_tensor(&mut rng, &[700, 9], -1.0, 3.0);
     let r = rand_tensor(&mut rng, &[700, 9], -1.0, 1.0);
     let run = |fused: bool| {
-        let mut store = super::model::param_store::ParamStore::new(1, &CPU);
-        let bn = super::model::layers::BatchNorm::new(&mut store, "bn", 9).unwrap();
+        let mut store = metahandles::nets::model::param_store::ParamStore::new(1, &CPU);
+        let bn = metahandles::nets::model::layers::BatchNorm::new(&mut store, "bn", 9).unwrap();
         bn.weight.set(&rand_tensor(&mut ChaCha8Rng::seed_from_u64(2), &[9], -1.0, 2.0)).unwrap();
         bn.bias.set(&rand_tensor(&mut ChaCha8Rng::seed_from_u64(3), &[9], -1.0, 1.0)).unwrap();
         let x = Var::from_tensor(&x0).unwrap();

@@ -1,15 +1,13 @@
 //! The public CLI of the networks: `handles` and `fit` on a real mesh with a small model file.
 
+mod common;
+
+use common::{cli_in as cli, data};
 use metahandles::mesh;
 use metahandles::nets::{GeneratorConfig, Model, ModelMetadata};
 use ndarray::{Array1, Array2, Array3};
 use ndarray_npy::NpzReader;
 use std::path::{Path, PathBuf};
-use std::process::Command;
-
-fn data(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/data").join(rel)
-}
 
 fn scratch() -> PathBuf {
     let d = std::env::temp_dir().join(format!("metahandles-nets-cli-{}", std::process::id()));
@@ -23,10 +21,6 @@ fn small_model(dir: &Path) -> PathBuf {
     let path = dir.join("small.safetensors");
     model.save(&path).unwrap();
     path
-}
-
-fn cli(args: &[&std::ffi::OsStr], cwd: &Path) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_metahandles")).args(args).current_dir(cwd).output().unwrap()
 }
 
 #[test]

@@ -1,15 +1,8 @@
 //! The CLI's picture commands: `preview` (a contact sheet PNG) and `bench-render` (timings).
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod common;
 
-fn mesh(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/data/meshes").join(rel)
-}
-
-fn cli(args: &[&std::ffi::OsStr]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_metahandles")).args(args).output().unwrap()
-}
+use common::{cli, mesh};
 
 #[test]
 fn preview_writes_a_sheet_of_meshes_by_azimuths() {

@@ -2,15 +2,17 @@
 //! records how it was made and how it scored, names every handle, and predicts usable ranges on
 //! new shapes of its category through the CLI.
 
+mod common;
+
 use metahandles::nets::Model;
 use metahandles::synth::{self, Kind};
 use ndarray::Array2;
 use ndarray_npy::NpzReader;
-use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::ffi::OsStr;
+use std::path::PathBuf;
 
 fn models() -> Vec<PathBuf> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../addon/models");
+    let dir = common::repo().join("addon/models");
     let mut found: Vec<PathBuf> = std::fs::read_dir(&dir)
         .unwrap()
         .map(|e| e.unwrap().path())
@@ -71,15 +73,15 @@ fn shipped_models_give_every_named_handle_a_range_around_the_rest_shape() {
             serde_json::from_str(&Model::load(&path).unwrap().metadata.extra["handle_names"]).unwrap();
         for entry in &manifest.shapes {
             let out = dir.join(format!("{}.npz", entry.name));
-            let r = Command::new(env!("CARGO_BIN_EXE_metahandles"))
-                .arg("handles")
-                .arg(shapes.join(&entry.mesh))
-                .arg("--model")
-                .arg(&path)
-                .arg("-o")
-                .arg(&out)
-                .output()
-                .unwrap();
+            let mesh = shapes.join(&entry.mesh);
+            let r = common::cli(&[
+                OsStr::new("handles"),
+                mesh.as_os_str(),
+                "--model".as_ref(),
+                path.as_os_str(),
+                "-o".as_ref(),
+                out.as_os_str(),
+            ]);
             assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
             let ranges: Array2<f64> =
                 NpzReader::new(std::fs::File::open(&out).unwrap()).unwrap().by_name("ranges").unwrap();

@@ -1,8 +1,8 @@
 //! The generator's shapes have the parameters they claim: each one is measured back from the
 //! parts' vertices.
 
-use super::*;
-use crate::geometry::{norm, sub};
+use metahandles::geometry::{norm, sub};
+use metahandles::synth::*;
 
 fn part_vertices(shape: &SynthShape, prefix: &str) -> Vec<Vec<[f64; 3]>> {
     shape

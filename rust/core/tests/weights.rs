@@ -2,17 +2,16 @@
 //! precision, identity at the control points), determinism, robustness, and never a silent
 //! singular solve.
 
+mod common;
+
+use common::data;
 use metahandles::bihar::{biharmonic_coordinates, Elements};
 use metahandles::embed::lattice::Lattice;
 use metahandles::mesh::{self, Mesh};
 use metahandles::weights::{compute_weights, ControlPoints, Method, WeightOptions, Weights};
 use metahandles::Error;
 use ndarray::Array2;
-use std::path::{Path, PathBuf};
-
-fn data(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/data").join(rel)
-}
+use std::path::PathBuf;
 
 fn meshes_in(folder: &str) -> Vec<PathBuf> {
     let mut v: Vec<PathBuf> = std::fs::read_dir(data(folder)).unwrap().map(|e| e.unwrap().path()).collect();

@@ -25,6 +25,3 @@ impl From<candle_core::Error> for Error {
         Error::Network(e.to_string())
     }
 }
-
-#[cfg(test)]
-mod tests;

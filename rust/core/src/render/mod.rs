@@ -16,8 +16,3 @@ pub use contact_sheet::contact_sheet;
 pub use image::{write_png, Channels, Image};
 pub use plot::plot_losses;
 pub use preview::{Colouring, Preview};
-
-#[cfg(test)]
-mod preview_tests;
-#[cfg(test)]
-mod silhouette_tests;

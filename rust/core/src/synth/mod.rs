@@ -6,8 +6,6 @@
 mod builder;
 pub mod chair;
 pub mod table;
-#[cfg(test)]
-mod tests;
 
 pub use builder::MeshBuilder;
 
