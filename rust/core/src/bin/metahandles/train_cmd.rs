@@ -42,9 +42,7 @@ pub struct Args {
     /// Weight of our decorrelation loss on the ratios r of distinct handles (cpu preset 0.02, paper 0).
     #[arg(long)]
     decorrelation: Option<f64>,
-    /// The weight of any loss term, as TERM=VALUE (repeatable): fit, symmetry, laplacian, normal,
-    /// adversarial, svd, sparsity, orthogonality, covariance, decorrelation.
-    #[arg(long = "weight", value_name = "TERM=VALUE", value_parser = parse_weight)]
+    #[arg(long = "weight", value_name = "TERM=VALUE", value_parser = parse_weight, help = weight_help())]
     weights: Vec<(Term, f64)>,
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -141,6 +139,12 @@ pub fn run(args: Args) -> Result<()> {
         eprintln!("wrote {}", args.out.join(f).display());
     }
     Ok(())
+}
+
+/// The help of --weight, listing the terms.
+fn weight_help() -> String {
+    let names: Vec<&str> = Term::ALL.iter().map(|t| t.name()).collect();
+    format!("The weight of any loss term, as TERM=VALUE (repeatable): {}", names.join(", "))
 }
 
 fn parse_weight(s: &str) -> std::result::Result<(Term, f64), String> {
