@@ -27,6 +27,18 @@ pub enum Error {
     #[error("{path}: not a usable metahandles model: {message}")]
     Model { path: String, message: String },
 
+    /// An output that could not be written; the file at `path` is as it was before.
+    #[error("cannot write {path}: {reason}; the file was left as it was")]
+    Write { path: String, reason: String },
+
+    /// A job that needs more memory than this machine has free, refused before allocating.
+    #[error("{0}")]
+    OutOfMemory(String),
+
+    /// An output that came out NaN or infinite, refused before it is written or returned.
+    #[error("{0}")]
+    NotFinite(String),
+
     /// A failure inside the networks' tensor code (candle).
     #[error("network computation failed: {0}")]
     Network(String),

@@ -148,6 +148,10 @@ pub fn compute_weights_with_progress(
     on_stage(Stage::SurfaceSamples);
     let samples = sample_surface(&mesh.vertices, &mesh.faces, options.points, options.seed)?;
     let point_weights = samples.interpolate(&mesh.faces, &weights);
+    crate::finite::check("the weights", &weights)?;
+    crate::finite::check("the surface samples' weights", &point_weights)?;
+    crate::finite::check_points("the control positions", &control_positions)?;
+    crate::finite::check_points("the surface samples", &samples.points)?;
     Ok(Weights { control_points, control_positions, weights, points: samples.points, point_weights, lattice })
 }
 

@@ -1,9 +1,10 @@
-//! Core errors as Python exceptions: bad arguments are ValueError, unreadable files OSError,
-//! and the rest subclasses of MetahandlesError, with the core's message.
+//! Core errors as Python exceptions: bad arguments are ValueError, unreadable or unwritable
+//! files OSError, jobs too large for the machine's memory MemoryError, and the rest subclasses
+//! of MetahandlesError, with the core's message.
 
 use metahandles::Error;
 use pyo3::create_exception;
-use pyo3::exceptions::{PyException, PyOSError, PyValueError};
+use pyo3::exceptions::{PyException, PyMemoryError, PyOSError, PyValueError};
 use pyo3::prelude::*;
 
 create_exception!(metahandles, MetahandlesError, PyException, "Base class of metahandles' errors.");
@@ -28,6 +29,8 @@ pub fn to_py(e: Error) -> PyErr {
         Error::InvalidArgument(_) => PyValueError::new_err(message),
         Error::Solve(_) => SolveError::new_err(message),
         Error::Model { .. } => ModelError::new_err(message),
-        Error::Network(_) => MetahandlesError::new_err(message),
+        Error::Write { .. } => PyOSError::new_err(message),
+        Error::OutOfMemory(_) => PyMemoryError::new_err(message),
+        Error::Network(_) | Error::NotFinite(_) => MetahandlesError::new_err(message),
     }
 }

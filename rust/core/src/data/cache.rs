@@ -2,7 +2,6 @@
 //! metadata (the settings key it was computed with, the mesh's hash, counts, weight range,
 //! generative parameters as JSON).
 
-use super::manifest::write_atomic;
 use super::Shape;
 use crate::{Error, Result};
 use ndarray::Array2;
@@ -72,7 +71,7 @@ pub fn write(path: &Path, shape: &Shape, info: &CacheInfo) -> Result<()> {
     .collect();
     let bytes = safetensors::serialize(views, Some(metadata))
         .map_err(|e| Error::InvalidArgument(format!("cannot encode shape {}: {e}", shape.name)))?;
-    write_atomic(path, &bytes)
+    crate::files::write(path, &bytes)
 }
 
 /// The metadata alone (the header is read, not the arrays); None when the file is missing or
@@ -139,7 +138,7 @@ fn info_from(meta: &HashMap<String, String>) -> std::result::Result<CacheInfo, S
 }
 
 pub fn read(path: &Path) -> Result<(Shape, CacheInfo)> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let bytes = crate::files::read(path)?;
     let bad = |m: String| Error::parse(path, m);
     let (_, header) = SafeTensors::read_metadata(&bytes).map_err(|e| bad(format!("not a safetensors file ({e})")))?;
     let meta = header.metadata().clone().unwrap_or_default();

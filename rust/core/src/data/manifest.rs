@@ -218,7 +218,7 @@ impl Manifest {
 
     pub fn read(dir: &Path) -> Result<Manifest> {
         let path = dir.join(MANIFEST_FILE);
-        let bytes = std::fs::read(&path).map_err(|e| Error::io(&path, e))?;
+        let bytes = crate::files::read(&path)?;
         let manifest: Manifest =
             serde_json::from_slice(&bytes).map_err(|e| Error::parse(&path, format!("not a dataset manifest ({e})")))?;
         if manifest.format != FORMAT || manifest.version != VERSION {
@@ -242,19 +242,10 @@ impl Manifest {
         let path = dir.join(MANIFEST_FILE);
         let text = serde_json::to_string_pretty(self)
             .map_err(|e| Error::InvalidArgument(format!("cannot encode the manifest: {e}")))?;
-        write_atomic(&path, text.as_bytes())
+        crate::files::write(&path, text.as_bytes())
     }
 
     pub fn shape(&self, name: &str) -> Option<&ShapeEntry> {
         self.shapes.iter().find(|s| s.name == name)
     }
-}
-
-/// Writes `path.tmp` and renames it over `path`.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    let tmp = std::path::PathBuf::from(tmp);
-    std::fs::write(&tmp, bytes).map_err(|e| Error::io(&tmp, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
 }

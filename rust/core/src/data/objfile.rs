@@ -1,7 +1,6 @@
 //! Writes the imported meshes of a dataset folder as OBJ (readable by any tool, read back by
 //! crate::mesh). Coordinates use Rust's shortest round-trip formatting, so nothing is lost.
 
-use super::manifest::write_atomic;
 use crate::mesh::RawMesh;
 use crate::Result;
 use std::fmt::Write;
@@ -32,7 +31,7 @@ pub fn write_obj(path: &Path, mesh: &RawMesh, parts: &[Part], comment: &str) -> 
         }
         text.push('\n');
     }
-    write_atomic(path, text.as_bytes())
+    crate::files::write(path, text.as_bytes())
 }
 
 #[cfg(test)]

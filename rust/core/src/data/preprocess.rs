@@ -99,7 +99,7 @@ fn process_one(dir: &Path, settings: &Settings, entry: &mut ShapeEntry) -> bool 
 
 fn process_or_fail(dir: &Path, settings: &Settings, entry: &mut ShapeEntry) -> Result<bool> {
     let mesh_path = dir.join(&entry.mesh);
-    let bytes = std::fs::read(&mesh_path).map_err(|e| Error::io(&mesh_path, e))?;
+    let bytes = crate::files::read(&mesh_path)?;
     let mesh_hash = format!("{:016x}", stable_hash(&bytes, 0));
     let cache_rel = format!("{CACHE_DIR}/{}.safetensors", entry.name);
     let cache_path = dir.join(&cache_rel);

@@ -155,14 +155,16 @@ pub fn catalog_files(dir: &Path) -> Result<Vec<PathBuf>> {
 }
 
 fn open_zip(path: &Path) -> Result<zip::ZipArchive<std::fs::File>> {
-    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let (file, _) = crate::files::open(path)?;
     zip::ZipArchive::new(file).map_err(|e| Error::parse(path, format!("not a zip archive ({e})")))
 }
 
 fn read_entry(archive: &mut zip::ZipArchive<std::fs::File>, zip_path: &Path, name: &str) -> Result<Vec<u8>> {
     let mut entry = archive.by_name(name).map_err(|e| Error::parse(zip_path, format!("{name}: {e}")))?;
-    let mut bytes = Vec::with_capacity(entry.size() as usize);
-    entry.read_to_end(&mut bytes).map_err(|e| Error::parse(zip_path, format!("{name}: {e}")))?;
+    // The declared size bounds the read (a damaged or hostile archive may inflate without end).
+    let size = entry.size();
+    let mut bytes = Vec::with_capacity(usize::try_from(size).unwrap_or(0).min(1 << 28));
+    entry.by_ref().take(size).read_to_end(&mut bytes).map_err(|e| Error::parse(zip_path, format!("{name}: {e}")))?;
     Ok(bytes)
 }
 

@@ -51,7 +51,7 @@ impl Format {
 /// external buffers are found relative to it.
 pub fn read(path: &Path) -> Result<RawMesh> {
     let format = Format::from_path(path)?;
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let bytes = crate::files::read(path)?;
     let base = path.parent();
     parse(&bytes, format, base).map_err(|message| Error::parse(path, message))
 }

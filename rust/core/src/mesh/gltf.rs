@@ -15,7 +15,7 @@ use ::gltf::json::{self, validation::Validate as _};
 use ::gltf::{buffer::Source, mesh::Mode, Accessor, Document, Node, Primitive, Semantic};
 use base64::Engine as _;
 use std::borrow::Cow;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Column-major, as glTF stores matrices.
 type Matrix = [[f64; 4]; 4];
@@ -23,6 +23,7 @@ type Matrix = [[f64; 4]; 4];
 /// `base` is the folder external buffer files are relative to; None when reading from memory.
 pub(crate) fn parse(bytes: &[u8], base: Option<&Path>) -> Result<RawMesh, String> {
     let (document, blob) = document(bytes)?;
+    check_images(&document, base)?;
     let buffers = load_buffers(&document, blob, base)?;
     let mut mesh = RawMesh::default();
     for (node, world) in instances(&document)? {
@@ -111,21 +112,82 @@ fn load_buffers(document: &Document, mut blob: Option<Vec<u8>>, base: Option<&Pa
 }
 
 fn read_uri(uri: &str, base: Option<&Path>) -> Result<Vec<u8>, String> {
-    let shown: String = uri.chars().take(60).collect();
     if let Some(data) = uri.strip_prefix("data:") {
         let (_, payload) = data.split_once(";base64,").ok_or("only base64 data URIs are supported")?;
         return base64::engine::general_purpose::STANDARD
             .decode(payload)
             .map_err(|e| format!("buffer data URI is not valid base64: {e}"));
     }
-    if uri.contains(':') {
-        return Err(format!("buffer URI '{shown}' is neither a relative file nor a data URI"));
-    }
+    let relative = relative_path("buffer", uri)?;
     let base = base.ok_or_else(|| {
-        format!("the buffer is the external file '{shown}', which cannot be found from bytes in memory: read the .gltf from its path")
+        format!(
+            "the buffer is the external file '{}', which cannot be found from bytes in memory: read the .gltf from its path",
+            shown(uri)
+        )
     })?;
-    let path = base.join(percent_decode(uri).ok_or_else(|| format!("buffer URI '{shown}' is not UTF-8 once decoded"))?);
-    std::fs::read(&path).map_err(|e| format!("cannot read buffer file {}: {e}", path.display()))
+    let path = base.join(relative);
+    let inside = confined("buffer", uri, base, &path)
+        .map_err(|e| e.unwrap_or_else(|io| format!("cannot read buffer file {}: {io}", path.display())))?;
+    crate::files::read(&inside).map_err(|e| format!("buffer file: {e}"))
+}
+
+/// Images are never read (only geometry is), but they follow the buffers' rule: a file in the
+/// asset's folder (it may be missing) or a data URI.
+fn check_images(document: &Document, base: Option<&Path>) -> Result<(), String> {
+    for image in document.images() {
+        let ::gltf::image::Source::Uri { uri, .. } = image.source() else {
+            continue;
+        };
+        if uri.starts_with("data:") {
+            continue;
+        }
+        let relative = relative_path("image", uri)?;
+        if let Some(base) = base {
+            match confined("image", uri, base, &base.join(relative)) {
+                Ok(_) | Err(Err(_)) => {}
+                Err(Ok(outside)) => return Err(outside),
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The file a relative URI names, percent-decoded; an absolute path, a URI with a scheme
+/// (`file:`, `https:`) or a drive letter is refused.
+fn relative_path(what: &str, uri: &str) -> Result<String, String> {
+    let rule = "a glTF file may only use files in its own folder (relative URIs) or data URIs";
+    if uri.contains(':') {
+        return Err(format!("{what} URI '{}' is neither a relative file nor a data URI: {rule}", shown(uri)));
+    }
+    let decoded =
+        percent_decode(uri).ok_or_else(|| format!("{what} URI '{}' is not UTF-8 once decoded", shown(uri)))?;
+    if decoded.starts_with('/') || decoded.starts_with('\\') || decoded.contains('\0') {
+        return Err(format!("{what} URI '{}' is an absolute path: {rule}", shown(uri)));
+    }
+    Ok(decoded)
+}
+
+/// `path` after resolving `..` and symbolic links, when it lies inside `base` (resolved too).
+/// Err(Ok(message)) when it lies outside; Err(Err(io)) when it cannot be resolved (missing).
+fn confined(what: &str, uri: &str, base: &Path, path: &Path) -> Result<PathBuf, Result<String, std::io::Error>> {
+    let base = if base.as_os_str().is_empty() { Path::new(".") } else { base };
+    let folder = base.canonicalize().map_err(Err)?;
+    let resolved = path.canonicalize().map_err(Err)?;
+    if resolved.starts_with(&folder) {
+        Ok(resolved)
+    } else {
+        Err(Ok(format!(
+            "{what} URI '{}' resolves to {}, outside the glTF file's folder {}: a glTF file may only use files in its own folder",
+            shown(uri),
+            resolved.display(),
+            folder.display()
+        )))
+    }
+}
+
+/// A URI for messages, cut short.
+fn shown(uri: &str) -> String {
+    uri.chars().take(60).collect()
 }
 
 /// URIs are percent-encoded (`my%20model.bin`).

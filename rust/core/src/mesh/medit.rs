@@ -15,7 +15,7 @@ pub struct TetMesh {
 }
 
 pub fn read_medit(path: &Path) -> Result<TetMesh> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let bytes = crate::files::read(path)?;
     parse(&bytes).map_err(|message| Error::parse(path, message))
 }
 
@@ -32,9 +32,8 @@ pub fn write_medit(path: &Path, mesh: &TetMesh) -> Result<()> {
             plural(mesh.vertices.len(), "vertex", "vertices")
         )));
     }
-    let file = std::fs::File::create(path).map_err(|e| Error::io(path, e))?;
-    let mut out = std::io::BufWriter::new(file);
-    let written = (|| -> std::io::Result<()> {
+    crate::files::write_with(path, |file| {
+        let mut out = std::io::BufWriter::new(file);
         writeln!(out, "MeshVersionFormatted 1\n\nDimension 3\n\nVertices\n{}", mesh.vertices.len())?;
         for [x, y, z] in &mesh.vertices {
             writeln!(out, "{x} {y} {z} 0")?;
@@ -45,8 +44,7 @@ pub fn write_medit(path: &Path, mesh: &TetMesh) -> Result<()> {
         }
         writeln!(out, "\nEnd")?;
         out.flush()
-    })();
-    written.map_err(|e| Error::io(path, e))
+    })
 }
 
 pub(crate) fn parse(bytes: &[u8]) -> Result<TetMesh, String> {

@@ -49,6 +49,8 @@ impl Generator {
         if config.handles == 0 || config.control_points == 0 {
             return Err(Error::InvalidArgument("a model needs at least one handle and one control point".into()));
         }
+        crate::limits::check_count("handles", config.handles, crate::limits::MAX_HANDLES)?;
+        crate::limits::check_count("control points", config.control_points, crate::limits::MAX_CONTROL_POINTS)?;
         let mut store = ParamStore::new(seed, device);
         let encoder = PointNet::new(&mut store)?;
         let meta = MetaHandleNet::new(&mut store, config.handles)?;

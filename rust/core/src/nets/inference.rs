@@ -144,7 +144,11 @@ pub fn control_offsets(handles: &Array3<f64>, coefficients: &Array1<f64>) -> Res
     if coefficients.len() != m {
         return Err(Error::InvalidArgument(format!("{} coefficients for {m} handles", coefficients.len())));
     }
-    Ok((0..c).map(|k| std::array::from_fn(|d| (0..m).map(|j| coefficients[j] * handles[[j, k, d]]).sum())).collect())
+    crate::finite::check("the coefficients", coefficients)?;
+    let offsets: Vec<Vec3> =
+        (0..c).map(|k| std::array::from_fn(|d| (0..m).map(|j| coefficients[j] * handles[[j, k, d]]).sum())).collect();
+    crate::finite::check_points("the control point offsets", &offsets)?;
+    Ok(offsets)
 }
 
 /// V + W (C - C0): vertices (n x 3) moved by control offsets (c x 3) through their weights (n x c).
@@ -157,11 +161,13 @@ pub fn deform(vertices: &[Vec3], weights: ArrayView2<'_, f64>, offsets: &[Vec3])
             offsets.len()
         )));
     }
-    Ok(vertices
+    let moved: Vec<Vec3> = vertices
         .iter()
         .zip(weights.rows())
         .map(|(v, w)| std::array::from_fn(|d| v[d] + w.iter().zip(offsets).map(|(w, o)| w * o[d]).sum::<f64>()))
-        .collect())
+        .collect();
+    crate::finite::check_points("the deformed vertices", &moved)?;
+    Ok(moved)
 }
 
 fn add(a: Vec3, b: Vec3) -> Vec3 {
@@ -176,11 +182,13 @@ fn flat(p: &[Vec3]) -> Vec<f32> {
 fn handles_array(t: &Tensor) -> Result<Array3<f64>> {
     let (_, m, k, _) = t.dims4()?;
     let v: Vec<f64> = t.flatten_all()?.to_vec1::<f32>()?.iter().map(|&x| x as f64).collect();
+    crate::finite::check("the meta-handles", &v)?;
     Array3::from_shape_vec((m, k, 3), v).map_err(|e| Error::Network(e.to_string()))
 }
 
 fn ranges_array(t: &Tensor) -> Result<Array2<f64>> {
     let (_, m, _) = t.dims3()?;
     let v: Vec<f64> = t.flatten_all()?.to_vec1::<f32>()?.iter().map(|&x| x as f64).collect();
+    crate::finite::check("the handles' ranges", &v)?;
     Array2::from_shape_vec((m, 2), v).map_err(|e| Error::Network(e.to_string()))
 }

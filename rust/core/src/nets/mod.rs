@@ -22,6 +22,7 @@ pub mod model_file;
 pub mod pair;
 pub mod params;
 pub mod pointnet;
+pub mod self_test;
 pub mod torch_import;
 
 pub use generator::{Generator, GeneratorConfig, GeneratorOutput};

@@ -4,7 +4,7 @@
 //! foreign file is an error that says which, never a panic.
 
 use super::generator::{Generator, GeneratorConfig};
-use crate::{Error, Result};
+use crate::{limits, Error, Result};
 use candle_core::safetensors::Load;
 use candle_core::{DType, Device, Tensor};
 use safetensors::SafeTensors;
@@ -140,8 +140,15 @@ impl ModelMetadata {
                 .map(|(k, v)| (k.clone(), v.clone()))
                 .collect(),
         };
-        if meta.handles == 0 || meta.control_points == 0 {
-            return Err(bad("metadata says 0 handles or 0 control points".into()));
+        // Networks and shapes are sized from these counts: bound them before anything is.
+        for (key, value, max) in [
+            ("handles", meta.handles, limits::MAX_HANDLES),
+            ("control_points", meta.control_points, limits::MAX_CONTROL_POINTS),
+            ("points", meta.points, limits::MAX_POINTS),
+        ] {
+            if value == 0 || value > max {
+                return Err(bad(format!("metadata {key:?} is {value}, outside 1 to {max}")));
+            }
         }
         if meta.frame != FRAME {
             return Err(bad(format!("its frame is {:?}; this metahandles uses {FRAME:?}", meta.frame)));
@@ -160,15 +167,17 @@ pub fn save(path: &Path, generator: &Generator, meta: &ModelMetadata) -> Result<
     }
     let tensors: Vec<(String, Tensor)> =
         generator.store.entries().iter().map(|e| (e.name.clone(), e.var.as_tensor().clone())).collect();
-    safetensors::serialize_to_file(tensors, Some(meta.to_map()), path).map_err(|e| match e {
-        safetensors::SafeTensorError::IoError(io) => Error::io(path, io),
-        other => Error::Network(format!("cannot write {}: {other}", path.display())),
-    })
+    let bytes = safetensors::serialize(tensors, Some(meta.to_map()))
+        .map_err(|e| Error::Network(format!("cannot encode the model {}: {e}", path.display())))?;
+    crate::files::write(path, &bytes)
 }
+
+/// The last layer of the basis head: 3 x handles output channels.
+const BASIS_TENSOR: &str = "conv33.weight";
 
 /// Reads and validates a model file.
 pub fn load(path: &Path, device: &Device) -> Result<(Generator, ModelMetadata)> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let bytes = crate::files::read(path)?;
     load_bytes(&bytes, path, device)
 }
 
@@ -178,6 +187,15 @@ pub fn load_bytes(bytes: &[u8], path: &Path, device: &Device) -> Result<(Generat
     let map = header.metadata().clone().unwrap_or_default();
     let meta = ModelMetadata::from_map(&map, path)?;
     let st = SafeTensors::deserialize(bytes).map_err(|e| bad(format!("damaged or truncated ({e})")))?;
+    // The handle count sizes the network: it must be the one the tensors hold.
+    let basis = st.tensor(BASIS_TENSOR).map_err(|_| bad(format!("tensor {BASIS_TENSOR} is missing")))?;
+    if basis.shape().first() != Some(&(3 * meta.handles)) {
+        return Err(bad(format!(
+            "metadata says {} handles, but tensor {BASIS_TENSOR} has shape {:?} (3 x handles rows)",
+            meta.handles,
+            basis.shape()
+        )));
+    }
     let generator = Generator::new(meta.config(), 0, device)?;
     generator.meta.set_range_scale(meta.range_scale);
     let mut expected = std::collections::HashSet::new();
@@ -194,6 +212,7 @@ pub fn load_bytes(bytes: &[u8], path: &Path, device: &Device) -> Result<(Generat
     if let Some(extra) = st.names().into_iter().find(|n| !expected.contains(n)) {
         return Err(bad(format!("unexpected tensor {extra} (a different network?)")));
     }
+    super::self_test::check(&generator, &meta).map_err(bad)?;
     Ok((generator, meta))
 }
 

@@ -15,9 +15,7 @@ use std::path::Path;
 /// Reads a checkpoint into a model with `metadata` (its handle count is taken from the file).
 pub fn import_checkpoint(path: &Path, metadata: ModelMetadata) -> Result<Model> {
     let bad = |message: String| Error::Model { path: path.display().to_string(), message };
-    if let Err(e) = std::fs::metadata(path) {
-        return Err(Error::io(path, e));
-    }
+    crate::files::open(path)?;
     let pth = ["model_state_dict", "state_dict"]
         .iter()
         .find_map(|k| PthTensors::new(path, Some(k)).ok().filter(|p| !p.tensor_infos().is_empty()))
@@ -49,5 +47,6 @@ pub fn import_checkpoint(path: &Path, metadata: ModelMetadata) -> Result<Model> 
         },
         ..metadata
     };
+    super::self_test::check(&generator, &metadata).map_err(bad)?;
     Ok(Model { generator, metadata })
 }

@@ -95,18 +95,24 @@ impl Image {
 /// Writes an image as an 8-bit PNG.
 pub fn write_png(path: &Path, image: &Image) -> Result<()> {
     image.check()?;
-    let file = std::fs::File::create(path).map_err(|e| Error::io(path, e))?;
-    let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), image.width as u32, image.height as u32);
+    let mut out = crate::files::AtomicFile::create(path)?;
+    let mut encoder = png::Encoder::new(std::io::BufWriter::new(out.file()), image.width as u32, image.height as u32);
     encoder.set_color(match image.channels {
         Channels::Gray => png::ColorType::Grayscale,
         Channels::Rgb => png::ColorType::Rgb,
         Channels::Rgba => png::ColorType::Rgba,
     });
     encoder.set_depth(png::BitDepth::Eight);
-    let failed = |e: png::EncodingError| Error::io(path, std::io::Error::other(e.to_string()));
-    let mut writer = encoder.write_header().map_err(failed)?;
-    writer.write_image_data(&image.data).map_err(failed)?;
-    writer.finish().map_err(failed)
+    let written = encoder.write_header().and_then(|mut writer| {
+        writer.write_image_data(&image.data)?;
+        writer.finish()
+    });
+    let io = |e: png::EncodingError| match e {
+        png::EncodingError::IoError(io) => io,
+        other => std::io::Error::other(other.to_string()),
+    };
+    written.map_err(|e| out.error(&io(e)))?;
+    out.commit()
 }
 
 #[cfg(test)]

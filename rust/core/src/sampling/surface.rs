@@ -17,6 +17,12 @@ pub struct SurfaceSamples {
 }
 
 pub fn sample_surface(vertices: &[Vec3], faces: &[[usize; 3]], count: usize, seed: u64) -> Result<SurfaceSamples> {
+    if count > crate::limits::MAX_POINTS {
+        return Err(Error::InvalidArgument(format!(
+            "{count} surface samples asked for: at most {} are taken",
+            crate::limits::MAX_POINTS
+        )));
+    }
     let mut cumulative = Vec::with_capacity(faces.len());
     let mut total = 0.0;
     for f in faces {

@@ -47,17 +47,14 @@ pub fn save(path: &Path, state: &TrainState<'_>, iteration: usize, config: &Trai
     .into_iter()
     .map(|(k, v)| (k.to_string(), v))
     .collect();
-    let tmp = path.with_extension("safetensors.tmp");
-    safetensors::serialize_to_file(tensors, Some(meta), &tmp).map_err(|e| match e {
-        safetensors::SafeTensorError::IoError(io) => Error::io(&tmp, io),
-        other => Error::Network(format!("cannot write {}: {other}", tmp.display())),
-    })?;
-    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
+    let bytes = safetensors::serialize(tensors, Some(meta))
+        .map_err(|e| Error::Network(format!("cannot encode the checkpoint {}: {e}", path.display())))?;
+    crate::files::write(path, &bytes)
 }
 
 /// The config saved in a checkpoint, without loading the tensors.
 pub fn read_config(path: &Path) -> Result<TrainConfig> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let bytes = crate::files::read(path)?;
     let (meta, _) = header(&bytes, path)?;
     config_of(&meta, path)
 }
@@ -65,7 +62,7 @@ pub fn read_config(path: &Path) -> Result<TrainConfig> {
 /// Restores `state` from `path`; returns the iteration to continue from.
 pub fn load(path: &Path, state: &mut TrainState<'_>, device: &Device) -> Result<usize> {
     let bad = |message: String| Error::Model { path: path.display().to_string(), message };
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let bytes = crate::files::read(path)?;
     let (meta, st) = header(&bytes, path)?;
     let number = |key: &str| -> Result<u64> {
         meta.get(key)

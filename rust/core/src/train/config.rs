@@ -119,6 +119,11 @@ impl TrainConfig {
         if self.points == 0 || self.iterations == 0 || self.handles == 0 || self.control_points == 0 {
             return bad("points, iterations, handles and control points must be positive");
         }
+        use crate::limits::{check_count, MAX_BATCH, MAX_CONTROL_POINTS, MAX_HANDLES, MAX_POINTS};
+        check_count("the batch", self.batch, MAX_BATCH)?;
+        check_count("points", self.points, MAX_POINTS)?;
+        check_count("handles", self.handles, MAX_HANDLES)?;
+        check_count("control points", self.control_points, MAX_CONTROL_POINTS)?;
         if !(self.range_scale > 0.0 && self.range_scale.is_finite()) {
             return bad("the range scale must be positive");
         }

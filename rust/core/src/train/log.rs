@@ -39,7 +39,7 @@ impl TrainLog {
             text.push_str(&serde_json::to_string(r).map_err(|e| Error::Network(e.to_string()))?);
             text.push('\n');
         }
-        std::fs::write(path, text).map_err(|e| Error::io(path, e))?;
+        crate::files::write(path, text.as_bytes())?;
         Ok(TrainLog { path: path.to_path_buf() })
     }
 
@@ -52,7 +52,8 @@ impl TrainLog {
 
 /// Every record of a log file; a torn last line (a run killed mid-write) is ignored.
 pub fn read(path: &Path) -> Result<Vec<IterationLog>> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let bytes = crate::files::read(path)?;
+    let text = String::from_utf8_lossy(&bytes);
     let lines: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).collect();
     let mut out = Vec::with_capacity(lines.len());
     for (i, line) in lines.iter().enumerate() {

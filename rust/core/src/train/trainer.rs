@@ -53,6 +53,14 @@ impl Trainer {
     /// but for the iteration count), else started fresh.
     pub fn open(config: TrainConfig, shapes: &[Shape], metadata: ModelMetadata, dir: &Path) -> Result<Trainer> {
         config.validate()?;
+        // The encoder's 1024-channel layer alone holds batch x points x 1024 floats for each of
+        // the source, target and real shapes: a floor under the run's memory.
+        let floor = (config.batch as u64) * (config.points as u64) * 1024 * 4 * 3;
+        crate::limits::check_free_memory(
+            &format!("training with batch {} and {} points", config.batch, config.points),
+            floor,
+            "use a smaller batch or fewer points",
+        )?;
         if shapes.len() < 2 {
             return Err(Error::InvalidArgument(format!(
                 "training needs at least 2 shapes, the data has {}",

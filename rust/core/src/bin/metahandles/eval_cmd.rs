@@ -60,8 +60,8 @@ pub fn run(args: Args) -> Result<()> {
     let markdown = eval::report::markdown(&report);
     let json = serde_json::to_string_pretty(&report).map_err(|e| Error::Network(e.to_string()))?;
     let (md_path, json_path) = (args.out.join("report.md"), args.out.join("report.json"));
-    std::fs::write(&md_path, &markdown).map_err(|e| Error::io(&md_path, e))?;
-    std::fs::write(&json_path, &json).map_err(|e| Error::io(&json_path, e))?;
+    metahandles::files::write(&md_path, markdown.as_bytes())?;
+    metahandles::files::write(&json_path, json.as_bytes())?;
     let sheets = args.sheets.min(test.len());
     for i in 0..sheets {
         let shape = &test[i * test.len() / sheets];

@@ -61,6 +61,9 @@ fn main() -> ExitCode {
     #[cfg(unix)]
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+        // A write past the file size limit then fails with an error we report (and the old
+        // output stays), instead of the signal killing the process mid-write.
+        libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
     }
     let cli = Cli::parse();
     let result = match cli.command {

@@ -1,29 +1,34 @@
-//! Writing the weights file (.npz: float64 and int64 arrays, as numpy reads them).
+//! Writing the output files (.npz: float64 and int64 arrays, as numpy reads them), atomically:
+//! the arrays go to a temporary file that replaces OUT only once it is whole and synced, so a
+//! failed write (disk full, a file size limit) leaves the previous OUT as it was. Float arrays
+//! are checked finite before they are written.
 
+use metahandles::files::AtomicFile;
 use metahandles::geometry::Vec3;
-use metahandles::{Error, Result};
+use metahandles::{finite, Error, Result};
 use ndarray::{Array1, Array2};
-use ndarray_npy::{NpzWriter, WritableElement};
+use ndarray_npy::{NpzWriter, WritableElement, WriteNpzError};
 use std::fs::File;
 use std::path::Path;
 
 pub struct Npz {
-    path: String,
+    out: AtomicFile,
     writer: NpzWriter<File>,
 }
 
 impl Npz {
     pub fn create(path: &Path) -> Result<Npz> {
-        let file = File::create(path).map_err(|e| Error::io(path, e))?;
-        Ok(Npz { path: path.display().to_string(), writer: NpzWriter::new(file) })
+        let mut out = AtomicFile::create(path)?;
+        // A second handle on the temporary file: the zip writer owns one, `out` syncs and
+        // renames through the other.
+        let file = out.file().try_clone().map_err(|e| out.error(&e))?;
+        Ok(Npz { out, writer: NpzWriter::new(file) })
     }
 
-    pub fn add<A: WritableElement, D: ndarray::Dimension>(
-        &mut self,
-        name: &str,
-        a: &ndarray::Array<A, D>,
-    ) -> Result<()> {
-        self.writer.add_array(name, a).map_err(|e| self.error(e))
+    /// A float64 array, refused when it holds NaN or infinite values.
+    pub fn add<D: ndarray::Dimension>(&mut self, name: &str, a: &ndarray::Array<f64, D>) -> Result<()> {
+        finite::check(&format!("the output array {name:?}"), a)?;
+        self.add_array(name, a)
     }
 
     pub fn add_points(&mut self, name: &str, points: &[Vec3]) -> Result<()> {
@@ -32,20 +37,42 @@ impl Npz {
     }
 
     pub fn add_indices(&mut self, name: &str, indices: &[usize]) -> Result<()> {
-        self.add(name, &Array1::from_iter(indices.iter().map(|&i| i as i64)))
+        self.add_array(name, &Array1::from_iter(indices.iter().map(|&i| i as i64)))
     }
 
     pub fn add_triangles(&mut self, name: &str, faces: &[[usize; 3]]) -> Result<()> {
         let a = Array2::from_shape_fn((faces.len(), 3), |(i, k)| faces[i][k] as i64);
-        self.add(name, &a)
+        self.add_array(name, &a)
     }
 
     pub fn finish(self) -> Result<()> {
-        let path = self.path.clone();
-        self.writer.finish().map(|_| ()).map_err(|e| Error::Parse { path, message: format!("cannot write: {e}") })
+        let Npz { out, writer } = self;
+        let file = writer.finish().map_err(|e| out.error(&io_error(e)))?;
+        drop(file);
+        out.commit()
     }
 
-    fn error(&self, e: impl std::fmt::Display) -> Error {
-        Error::Parse { path: self.path.clone(), message: format!("cannot write: {e}") }
+    fn add_array<A: WritableElement, D: ndarray::Dimension>(
+        &mut self,
+        name: &str,
+        a: &ndarray::Array<A, D>,
+    ) -> Result<()> {
+        let written = self.writer.add_array(name, a);
+        written.map_err(|e| -> Error { self.out.error(&io_error(e)) })
     }
+}
+
+/// The I/O failure underneath the zip writer's error, so the message says it in plain words.
+fn io_error(e: WriteNpzError) -> std::io::Error {
+    let mut cause: Option<&(dyn std::error::Error + 'static)> = Some(&e);
+    while let Some(c) = cause {
+        if let Some(io) = c.downcast_ref::<std::io::Error>() {
+            return match io.raw_os_error() {
+                Some(code) => std::io::Error::from_raw_os_error(code),
+                None => std::io::Error::new(io.kind(), io.to_string()),
+            };
+        }
+        cause = c.source();
+    }
+    std::io::Error::other(e.to_string())
 }
