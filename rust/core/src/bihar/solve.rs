@@ -222,8 +222,21 @@ fn factor_and_solve(
     let (nested, minimum_degree) = (nested?, minimum_degree?);
     let factor = if minimum_degree.len_val() < nested.len_val() { minimum_degree } else { nested };
     let par = faer::get_global_parallelism();
-    let mut l_values = vec![0.0; factor.len_val()];
-    let mut mem = MemBuffer::new(factor.factorize_numeric_llt_scratch::<f64>(par, Default::default()));
+    // The factor is the largest allocation of the pipeline, and its exact size is known here.
+    let scratch = factor.factorize_numeric_llt_scratch::<f64>(par, Default::default());
+    let factor_bytes = (factor.len_val() as u64).saturating_mul(8).saturating_add(scratch.size_bytes() as u64);
+    crate::limits::check_free_memory(
+        &format!("the weights system's Cholesky factor ({} nonzeros)", factor.len_val()),
+        factor_bytes,
+        "use a lower lattice resolution or a coarser tet mesh",
+    )?;
+    let mut l_values = crate::limits::zeroed::<f64>("the weights system's Cholesky factor", factor.len_val())?;
+    let mut mem = MemBuffer::try_new(scratch).map_err(|_| {
+        Error::OutOfMemory(format!(
+            "the Cholesky factorization needs {} of scratch memory, which this machine cannot allocate",
+            crate::limits::human(scratch.size_bytes() as u64)
+        ))
+    })?;
     let llt = factor
         .factorize_numeric_llt(
             &mut l_values,

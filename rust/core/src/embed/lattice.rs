@@ -6,6 +6,7 @@
 //! interpolated weights keep partition of unity and linear precision exactly: W C0 = V.
 
 use super::grid::Grid;
+use super::memory;
 use super::tet::orient_positive;
 use super::voxelize;
 use crate::geometry::{affine_rank, distance, Vec3};
@@ -62,9 +63,13 @@ impl Lattice {
             )));
         }
         let (lo, hi) = bounding_box(vertices);
-        let grid = Grid::around(lo, hi, resolution);
-        let mut keep = voxelize::band(&grid, vertices, faces);
-        voxelize::fill_inside(&grid, &mut keep);
+        let (grid, mut keep) = memory::cells(lo, hi, vertices, faces, resolution);
+        let controls = control_vertices.len();
+        let needed = memory::estimate(memory::node_count(&grid, &keep), controls);
+        memory::check(needed, resolution, crate::limits::available_memory(), |r| {
+            let (grid, keep) = memory::cells(lo, hi, vertices, faces, r.max(2));
+            memory::estimate(memory::node_count(&grid, &keep), controls)
+        })?;
         let mut snapping = Snapping::new(&grid, vertices, control_vertices)?;
         let bridges = join_underdetermined_pieces(&grid, &mut keep, &mut snapping)?;
 

@@ -155,7 +155,7 @@ mod tests {
         img.data.pop();
         assert!(matches!(write_png(Path::new("/tmp/never.png"), &img), Err(Error::InvalidArgument(_))));
         let ok = Image::filled(2, 2, &[0]).unwrap();
-        assert!(matches!(write_png(Path::new("/nonexistent/dir/x.png"), &ok), Err(Error::Io { .. })));
+        assert!(matches!(write_png(Path::new("/nonexistent/dir/x.png"), &ok), Err(Error::Write { .. })));
         assert!(Image::filled(2, 2, &[0, 0]).is_err());
         assert!(Image::from_unit(2, 2, &[0.0; 3]).is_err());
     }
