@@ -111,6 +111,7 @@ pub fn compute_weights_with_progress(
         )));
     }
     check_mesh(mesh)?;
+    check_sizes(mesh, options)?;
     on_stage(Stage::ControlPoints);
     let control_points = match &options.control_points {
         ControlPoints::Count(c) => farthest_point_sampling(&mesh.vertices, &mesh.faces, *c)?,
@@ -153,6 +154,23 @@ pub fn compute_weights_with_progress(
     crate::finite::check_points("the control positions", &control_positions)?;
     crate::finite::check_points("the surface samples", &samples.points)?;
     Ok(Weights { control_points, control_positions, weights, points: samples.points, point_weights, lattice })
+}
+
+/// The counts asked for, bounded, and W (n x c) and W_pc (p x c) within free memory.
+fn check_sizes(mesh: &Mesh, options: &WeightOptions<'_>) -> Result<()> {
+    use crate::limits::{check_count, check_free_memory, MAX_CONTROL_POINTS, MAX_POINTS};
+    check_count("points", options.points, MAX_POINTS)?;
+    let c = match &options.control_points {
+        ControlPoints::Count(c) => *c,
+        ControlPoints::Vertices(v) => v.len(),
+    };
+    check_count("control points", c, MAX_CONTROL_POINTS)?;
+    let (n, p) = (mesh.vertices.len() as u64, options.points as u64);
+    check_free_memory(
+        &format!("weights for {n} vertices and {p} points over {c} control points"),
+        (n + p) * c as u64 * 8 * 2,
+        "use fewer control points or points",
+    )
 }
 
 /// Meshes from `mesh::prepare` pass; arrays handed in directly (Python, Blender) are checked.

@@ -77,10 +77,10 @@ pub fn write(path: &Path, shape: &Shape, info: &CacheInfo) -> Result<()> {
 /// The metadata alone (the header is read, not the arrays); None when the file is missing or
 /// shorter than its header says.
 pub fn read_info(path: &Path) -> Result<Option<CacheInfo>> {
-    let mut file = match std::fs::File::open(path) {
-        Ok(f) => f,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-        Err(e) => return Err(Error::io(path, e)),
+    let mut file = match crate::files::open(path) {
+        Ok((f, _)) => f,
+        Err(Error::Io { source, .. }) if source.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => return Err(e),
     };
     let mut len = [0u8; 8];
     file.read_exact(&mut len).map_err(|e| Error::io(path, e))?;

@@ -620,6 +620,74 @@ mod tests {
         assert!(error(web).contains("neither a relative file nor a data URI"));
     }
 
+    /// A folder holding `inside.bin` (a triangle), with `outside.bin` beside it.
+    fn asset_folder(name: &str) -> PathBuf {
+        let root = std::env::temp_dir().join(format!("metahandles-gltf-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        std::fs::create_dir_all(root.join("asset")).unwrap();
+        std::fs::write(root.join("asset/inside.bin"), floats(&TRIANGLE)).unwrap();
+        std::fs::write(root.join("outside.bin"), floats(&TRIANGLE)).unwrap();
+        root
+    }
+
+    fn with_buffer_uri(uri: &str) -> Vec<u8> {
+        format!(
+            r#"{{"asset":{{"version":"2.0"}},"buffers":[{{"byteLength":36,"uri":"{uri}"}}],
+               "bufferViews":[{{"buffer":0,"byteLength":36}}],
+               "accessors":[{{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3"}}],
+               "meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}}}}]}}],"nodes":[{{"mesh":0}}]}}"#
+        )
+        .into_bytes()
+    }
+
+    #[test]
+    fn buffer_files_stay_in_the_assets_folder() {
+        let root = asset_folder("buffers");
+        let base = root.join("asset");
+        assert_eq!(parse(&with_buffer_uri("inside.bin"), Some(&base)).unwrap().positions.len(), 3);
+        assert_eq!(parse(&with_buffer_uri("./inside.bin"), Some(&base)).unwrap().positions.len(), 3);
+        let outside = parse(&with_buffer_uri("../outside.bin"), Some(&base)).unwrap_err();
+        assert!(outside.starts_with("buffer URI '../outside.bin' resolves to"), "{outside}");
+        assert!(outside.contains("outside the glTF file's folder"), "{outside}");
+        let encoded = parse(&with_buffer_uri("%2E%2E/outside.bin"), Some(&base)).unwrap_err();
+        assert!(encoded.contains("outside the glTF file's folder"), "{encoded}");
+        let absolute = root.join("outside.bin").display().to_string();
+        let error = parse(&with_buffer_uri(&absolute), Some(&base)).unwrap_err();
+        assert!(error.contains("is an absolute path"), "{error}");
+        assert!(parse(&with_buffer_uri("/dev/zero"), Some(&base)).unwrap_err().contains("is an absolute path"));
+        assert!(parse(&with_buffer_uri("file:///etc/passwd"), Some(&base)).unwrap_err().contains("neither a relative"));
+        // Symbolic links inside the folder that lead out of it, to a file or to a device.
+        std::os::unix::fs::symlink(root.join("outside.bin"), base.join("link.bin")).unwrap();
+        std::os::unix::fs::symlink("/dev/zero", base.join("zero.bin")).unwrap();
+        for link in ["link.bin", "zero.bin"] {
+            let error = parse(&with_buffer_uri(link), Some(&base)).unwrap_err();
+            assert!(error.contains("outside the glTF file's folder"), "{error}");
+        }
+        // A link that stays inside is fine.
+        std::os::unix::fs::symlink(base.join("inside.bin"), base.join("alias.bin")).unwrap();
+        assert_eq!(parse(&with_buffer_uri("alias.bin"), Some(&base)).unwrap().positions.len(), 3);
+        let _ = std::fs::remove_dir_all(&root);
+    }
+
+    #[test]
+    fn image_uris_follow_the_same_rule() {
+        let root = asset_folder("images");
+        let base = root.join("asset");
+        let with_image = |uri: &str| {
+            let mut json = String::from_utf8(with_buffer_uri("inside.bin")).unwrap();
+            json.pop();
+            json + &format!(r#","images":[{{"uri":"{uri}"}}]}}"#)
+        };
+        // Images are not read: a missing one is fine, one outside the folder is not.
+        assert!(parse(with_image("missing.png").as_bytes(), Some(&base)).is_ok());
+        assert!(parse(with_image("data:image/png;base64,AAAA").as_bytes(), Some(&base)).is_ok());
+        let error = parse(with_image("../outside.bin").as_bytes(), Some(&base)).unwrap_err();
+        assert!(error.starts_with("image URI '../outside.bin' resolves to"), "{error}");
+        assert!(parse(with_image("/etc/passwd").as_bytes(), Some(&base)).unwrap_err().contains("absolute path"));
+        assert!(parse(with_image("https://example.com/a.png").as_bytes(), Some(&base)).is_err());
+        let _ = std::fs::remove_dir_all(&root);
+    }
+
     #[test]
     fn position_accessor_out_of_range() {
         // Regression (fuzz_gltf): gltf-json's validation panicked indexing the missing accessor.

@@ -4,8 +4,10 @@ The native core (Rust) computes control points and biharmonic coordinates on a v
 embedding of any mesh. Arrays in, arrays out (numpy, float64 / int64); the GIL is released while
 the core works. Errors are ``MeshError`` (a mesh or mesh file that cannot be used),
 ``SolveError`` (weights that cannot be determined), ``ModelError`` (a model file
-that cannot be used), ``ValueError`` (bad arguments) and
-``OSError`` (files), each with a message that says what to do. ``load_model`` /
+that cannot be used, or whose outputs overflow), ``ValueError`` (bad arguments, counts past
+their limits, special files), ``MemoryError`` (a job larger than the machine's free memory,
+refused before it starts) and ``OSError`` (files; a failed write leaves the old file), each
+with a message that says what to do. ``load_model`` /
 ``init_model`` give a ``Model`` whose ``predict_handles`` and ``fit`` run the networks.
 """
 
