@@ -96,7 +96,12 @@ fn models_that_overflow_are_refused_at_load() {
     let bad = dir.join("bad.safetensors");
     doctored(&model, &bad, &[("range_scale", "1e308")], |_, _| {});
     let error = load_error(&bad);
-    assert!(error.ends_with("its ranges on a test shape are not finite (NaN or infinite): the weights or range_scale overflow"), "{error}");
+    assert!(
+        error.ends_with(
+            "its ranges on a test shape are not finite (NaN or infinite): the weights or range_scale overflow"
+        ),
+        "{error}"
+    );
     doctored(&model, &bad, &[], |name, data| {
         if name == "conv33.weight" {
             for chunk in data.chunks_exact_mut(4) {
@@ -117,7 +122,10 @@ fn init_and_training_sizes_are_bounded() {
         Model::init(GeneratorConfig { control_points, handles }, 0, ModelMetadata::default()).err().unwrap().to_string()
     };
     assert_eq!(init(100_000_000, 50), "invalid argument: handles is 100000000: it must be between 1 and 1024");
-    assert_eq!(init(15, 1_000_000_000), "invalid argument: control points is 1000000000: it must be between 1 and 10000");
+    assert_eq!(
+        init(15, 1_000_000_000),
+        "invalid argument: control points is 1000000000: it must be between 1 and 10000"
+    );
     let dir = scratch("train-sizes");
     let open = |config: TrainConfig| Trainer::open(config, &[], ModelMetadata::default(), &dir).err().unwrap();
     let e = open(TrainConfig { batch: 100_000, ..TrainConfig::cpu() });
@@ -218,7 +226,14 @@ fn a_failed_write_keeps_the_old_output_and_says_why() {
     let names: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
     assert_eq!(names, vec![std::ffi::OsString::from("w.npz")], "a temporary file was left behind");
     // Without the limit the same command replaces the file.
-    let r = cli(&["weights".as_ref(), mesh.as_os_str(), "-o".as_ref(), out.as_os_str(), "--resolution".as_ref(), "16".as_ref()]);
+    let r = cli(&[
+        "weights".as_ref(),
+        mesh.as_os_str(),
+        "-o".as_ref(),
+        out.as_os_str(),
+        "--resolution".as_ref(),
+        "16".as_ref(),
+    ]);
     assert!(r.status.success(), "{}", stderr(&r));
     assert!(std::fs::read(&out).unwrap().starts_with(b"PK"));
     let _ = std::fs::remove_dir_all(&dir);

@@ -9,11 +9,12 @@ use metahandles::{finite, Error, Result};
 use ndarray::{Array1, Array2};
 use ndarray_npy::{NpzWriter, WritableElement, WriteNpzError};
 use std::fs::File;
+use std::io::{Seek, SeekFrom, Write};
 use std::path::Path;
 
 pub struct Npz {
     out: AtomicFile,
-    writer: NpzWriter<File>,
+    writer: NpzWriter<Latched>,
 }
 
 impl Npz {
@@ -22,7 +23,7 @@ impl Npz {
         // A second handle on the temporary file: the zip writer owns one, `out` syncs and
         // renames through the other.
         let file = out.file().try_clone().map_err(|e| out.error(&e))?;
-        Ok(Npz { out, writer: NpzWriter::new(file) })
+        Ok(Npz { out, writer: NpzWriter::new(Latched { file, failed: None }) })
     }
 
     /// A float64 array, refused when it holds NaN or infinite values.
@@ -59,6 +60,62 @@ impl Npz {
     ) -> Result<()> {
         let written = self.writer.add_array(name, a);
         written.map_err(|e| -> Error { self.out.error(&io_error(e)) })
+    }
+}
+
+/// The temporary file as the zip writer sees it. Once a write has failed, later writes and
+/// seeks only move a cursor, without touching the file: the zip writer, dropped on the error
+/// path, then finishes quietly instead of printing its own raw error (the failure is reported
+/// once, by `Npz`, and the temporary file is removed).
+struct Latched {
+    file: File,
+    /// After a failure: the cursor and the end of what the zip writer believes it wrote.
+    failed: Option<(u64, u64)>,
+}
+
+impl Latched {
+    fn latch<T>(&mut self, result: std::io::Result<T>) -> std::io::Result<T> {
+        if result.is_err() && self.failed.is_none() {
+            let at = self.file.stream_position().unwrap_or(0);
+            let end = self.file.metadata().map(|m| m.len()).unwrap_or(at).max(at);
+            self.failed = Some((at, end));
+        }
+        result
+    }
+}
+
+impl Write for Latched {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        if let Some((at, end)) = &mut self.failed {
+            *at += buf.len() as u64;
+            *end = (*end).max(*at);
+            return Ok(buf.len());
+        }
+        let written = self.file.write(buf);
+        self.latch(written)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        if self.failed.is_some() {
+            return Ok(());
+        }
+        let flushed = self.file.flush();
+        self.latch(flushed)
+    }
+}
+
+impl Seek for Latched {
+    fn seek(&mut self, to: SeekFrom) -> std::io::Result<u64> {
+        if let Some((at, end)) = &mut self.failed {
+            *at = match to {
+                SeekFrom::Start(n) => n,
+                SeekFrom::Current(d) => at.saturating_add_signed(d),
+                SeekFrom::End(d) => end.saturating_add_signed(d),
+            };
+            return Ok(*at);
+        }
+        let at = self.file.seek(to);
+        self.latch(at)
     }
 }
 
