@@ -12,6 +12,7 @@ pub mod geometry;
 pub mod limits;
 pub mod mesh;
 pub mod nets;
+pub mod ops;
 pub mod render;
 pub mod sampling;
 pub mod synth;

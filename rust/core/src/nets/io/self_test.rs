@@ -2,9 +2,9 @@
 //! still overflow on the way (weights of 3e38, a range scale of 1e308): such a model gives NaN
 //! or infinite handles, ranges and deformations for every shape, so it is refused at load.
 
-use super::generator::Generator;
-use super::layers::Mode;
 use super::model_file::ModelMetadata;
+use crate::nets::model::generator::Generator;
+use crate::nets::model::layers::Mode;
 use candle_core::{Device, Tensor};
 
 /// Ok when the meta-handles, ranges, coefficients and deformed points of the test shape are
