@@ -27,6 +27,8 @@ def test_huge_counts_are_value_errors(spot):
         mh.init_model(handles=10**8)
     with pytest.raises(ValueError, match="control points is 1000000000"):
         mh.init_model(control_points=10**9)
+    with pytest.raises(ValueError, match="points is 1000000000000: it must be between 1 and 4194304"):
+        mh.init_model(points=10**12)
     with pytest.raises(ValueError, match="points is 1000000000: it must be between 1 and 4194304"):
         mh.compute_weights(spot["vertices"], spot["faces"], points=10**9)
 

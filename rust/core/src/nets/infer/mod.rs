@@ -51,6 +51,7 @@ impl Model {
     /// Fresh (untrained) weights, seeded: for tests and as the start of training.
     pub fn init(config: GeneratorConfig, seed: u64, metadata: ModelMetadata) -> Result<Model> {
         let metadata = ModelMetadata { handles: config.handles, control_points: config.control_points, ..metadata };
+        crate::limits::check_count("points", metadata.points, crate::limits::MAX_POINTS)?;
         let generator = Generator::new(config, seed, &Device::Cpu)?;
         generator.meta.set_range_scale(metadata.range_scale);
         Ok(Model { generator, metadata })
