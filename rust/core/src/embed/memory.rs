@@ -7,9 +7,10 @@
 //! a 642-vertex icosphere, spot, bunny and truck at resolutions 24, 32, 48 and 64 (2.5k to 156k
 //! nodes, 19 MB to 2.3 GB), 50 control points. The sparse Cholesky factor of the biharmonic
 //! system dominates; under nested dissection its fill grows as nodes^(4/3). The fit is within
-//! 0.83x to 1.1x of the measured peak above 10k nodes (the icosphere at 64: 2.25 GB estimated,
-//! 2.32 GB measured) and over-estimates small lattices; at resolution 128 the icosphere's 1.1M
-//! nodes come to about 31 GB.
+//! 0.83x to 1.1x of the measured peak above 10k nodes (the icosphere at 64: 2.24 GB estimated,
+//! 2.32 GB measured) and over-estimates small lattices. Checked beyond the fit: the icosphere at
+//! 80 (297k nodes) estimates 5.21 GB and peaked at 5.12 GB. At 128 its 1.2M nodes come to about
+//! 32 GB.
 
 use super::grid::Grid;
 use super::voxelize;
