@@ -23,8 +23,10 @@
 //! 13. [`fit`]: a source fitted to a target: learned and global handles, Chamfer distance
 //!     minimized inside the sliders' limits.
 //!
-//! Shared by all: [`geometry`] (3-D vector helpers) and [`error`] (the one error type, mapped
-//! once onto Python exceptions).
+//! Shared by all: [`geometry`] (3-D vector helpers), [`error`] (the one error type, mapped
+//! once onto Python exceptions), [`files`] (regular-file reads bounded by size, atomic writes),
+//! [`limits`] (counts and free memory, checked before allocating) and [`finite`] (outputs
+//! checked finite before they are written or returned).
 //!
 //! Where things go: a mesh format is a reader in `mesh/` and a variant of `mesh::Format`; a loss
 //! term is a function in `train/losses/` and a variant of `train::losses::Term`; a custom op
@@ -45,5 +47,8 @@ pub mod eval;
 pub mod fit;
 pub mod geometry;
 pub mod error;
+pub mod files;
+pub mod limits;
+pub mod finite;
 
 pub use error::{Error, Result};

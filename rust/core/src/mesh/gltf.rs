@@ -15,7 +15,7 @@ use ::gltf::json::{self, validation::Validate as _};
 use ::gltf::{buffer::Source, mesh::Mode, Accessor, Document, Node, Primitive, Semantic};
 use base64::Engine as _;
 use std::borrow::Cow;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Column-major, as glTF stores matrices.
 type Matrix = [[f64; 4]; 4];
@@ -23,6 +23,7 @@ type Matrix = [[f64; 4]; 4];
 /// `base` is the folder external buffer files are relative to; None when reading from memory.
 pub(crate) fn parse(bytes: &[u8], base: Option<&Path>) -> Result<RawMesh, String> {
     let (document, blob) = document(bytes)?;
+    check_images(&document, base)?;
     let buffers = load_buffers(&document, blob, base)?;
     let mut mesh = RawMesh::default();
     for (node, world) in instances(&document)? {
@@ -111,21 +112,82 @@ fn load_buffers(document: &Document, mut blob: Option<Vec<u8>>, base: Option<&Pa
 }
 
 fn read_uri(uri: &str, base: Option<&Path>) -> Result<Vec<u8>, String> {
-    let shown: String = uri.chars().take(60).collect();
     if let Some(data) = uri.strip_prefix("data:") {
         let (_, payload) = data.split_once(";base64,").ok_or("only base64 data URIs are supported")?;
         return base64::engine::general_purpose::STANDARD
             .decode(payload)
             .map_err(|e| format!("buffer data URI is not valid base64: {e}"));
     }
-    if uri.contains(':') {
-        return Err(format!("buffer URI '{shown}' is neither a relative file nor a data URI"));
-    }
+    let relative = relative_path("buffer", uri)?;
     let base = base.ok_or_else(|| {
-        format!("the buffer is the external file '{shown}', which cannot be found from bytes in memory: read the .gltf from its path")
+        format!(
+            "the buffer is the external file '{}', which cannot be found from bytes in memory: read the .gltf from its path",
+            shown(uri)
+        )
     })?;
-    let path = base.join(percent_decode(uri).ok_or_else(|| format!("buffer URI '{shown}' is not UTF-8 once decoded"))?);
-    std::fs::read(&path).map_err(|e| format!("cannot read buffer file {}: {e}", path.display()))
+    let path = base.join(relative);
+    let inside = confined("buffer", uri, base, &path)
+        .map_err(|e| e.unwrap_or_else(|io| format!("cannot read buffer file {}: {io}", path.display())))?;
+    crate::files::read(&inside).map_err(|e| format!("buffer file: {e}"))
+}
+
+/// Images are never read (only geometry is), but they follow the buffers' rule: a file in the
+/// asset's folder (it may be missing) or a data URI.
+fn check_images(document: &Document, base: Option<&Path>) -> Result<(), String> {
+    for image in document.images() {
+        let ::gltf::image::Source::Uri { uri, .. } = image.source() else {
+            continue;
+        };
+        if uri.starts_with("data:") {
+            continue;
+        }
+        let relative = relative_path("image", uri)?;
+        if let Some(base) = base {
+            match confined("image", uri, base, &base.join(relative)) {
+                Ok(_) | Err(Err(_)) => {}
+                Err(Ok(outside)) => return Err(outside),
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The file a relative URI names, percent-decoded; an absolute path, a URI with a scheme
+/// (`file:`, `https:`) or a drive letter is refused.
+fn relative_path(what: &str, uri: &str) -> Result<String, String> {
+    let rule = "a glTF file may only use files in its own folder (relative URIs) or data URIs";
+    if uri.contains(':') {
+        return Err(format!("{what} URI '{}' is neither a relative file nor a data URI: {rule}", shown(uri)));
+    }
+    let decoded =
+        percent_decode(uri).ok_or_else(|| format!("{what} URI '{}' is not UTF-8 once decoded", shown(uri)))?;
+    if decoded.starts_with('/') || decoded.starts_with('\\') || decoded.contains('\0') {
+        return Err(format!("{what} URI '{}' is an absolute path: {rule}", shown(uri)));
+    }
+    Ok(decoded)
+}
+
+/// `path` after resolving `..` and symbolic links, when it lies inside `base` (resolved too).
+/// Err(Ok(message)) when it lies outside; Err(Err(io)) when it cannot be resolved (missing).
+fn confined(what: &str, uri: &str, base: &Path, path: &Path) -> Result<PathBuf, Result<String, std::io::Error>> {
+    let base = if base.as_os_str().is_empty() { Path::new(".") } else { base };
+    let folder = base.canonicalize().map_err(Err)?;
+    let resolved = path.canonicalize().map_err(Err)?;
+    if resolved.starts_with(&folder) {
+        Ok(resolved)
+    } else {
+        Err(Ok(format!(
+            "{what} URI '{}' resolves to {}, outside the glTF file's folder {}: a glTF file may only use files in its own folder",
+            shown(uri),
+            resolved.display(),
+            folder.display()
+        )))
+    }
+}
+
+/// A URI for messages, cut short.
+fn shown(uri: &str) -> String {
+    uri.chars().take(60).collect()
 }
 
 /// URIs are percent-encoded (`my%20model.bin`).
@@ -556,6 +618,74 @@ mod tests {
         assert_eq!(error(short), "buffer 0 has 3 bytes, fewer than its declared 30 (truncated file?)");
         let web = br#"{"asset":{"version":"2.0"},"buffers":[{"byteLength":3,"uri":"https://example.com/a.bin"}]}"#;
         assert!(error(web).contains("neither a relative file nor a data URI"));
+    }
+
+    /// A folder holding `inside.bin` (a triangle), with `outside.bin` beside it.
+    fn asset_folder(name: &str) -> PathBuf {
+        let root = std::env::temp_dir().join(format!("metahandles-gltf-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        std::fs::create_dir_all(root.join("asset")).unwrap();
+        std::fs::write(root.join("asset/inside.bin"), floats(&TRIANGLE)).unwrap();
+        std::fs::write(root.join("outside.bin"), floats(&TRIANGLE)).unwrap();
+        root
+    }
+
+    fn with_buffer_uri(uri: &str) -> Vec<u8> {
+        format!(
+            r#"{{"asset":{{"version":"2.0"}},"buffers":[{{"byteLength":36,"uri":"{uri}"}}],
+               "bufferViews":[{{"buffer":0,"byteLength":36}}],
+               "accessors":[{{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3"}}],
+               "meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}}}}]}}],"nodes":[{{"mesh":0}}]}}"#
+        )
+        .into_bytes()
+    }
+
+    #[test]
+    fn buffer_files_stay_in_the_assets_folder() {
+        let root = asset_folder("buffers");
+        let base = root.join("asset");
+        assert_eq!(parse(&with_buffer_uri("inside.bin"), Some(&base)).unwrap().positions.len(), 3);
+        assert_eq!(parse(&with_buffer_uri("./inside.bin"), Some(&base)).unwrap().positions.len(), 3);
+        let outside = parse(&with_buffer_uri("../outside.bin"), Some(&base)).unwrap_err();
+        assert!(outside.starts_with("buffer URI '../outside.bin' resolves to"), "{outside}");
+        assert!(outside.contains("outside the glTF file's folder"), "{outside}");
+        let encoded = parse(&with_buffer_uri("%2E%2E/outside.bin"), Some(&base)).unwrap_err();
+        assert!(encoded.contains("outside the glTF file's folder"), "{encoded}");
+        let absolute = root.join("outside.bin").display().to_string();
+        let error = parse(&with_buffer_uri(&absolute), Some(&base)).unwrap_err();
+        assert!(error.contains("is an absolute path"), "{error}");
+        assert!(parse(&with_buffer_uri("/dev/zero"), Some(&base)).unwrap_err().contains("is an absolute path"));
+        assert!(parse(&with_buffer_uri("file:///etc/passwd"), Some(&base)).unwrap_err().contains("neither a relative"));
+        // Symbolic links inside the folder that lead out of it, to a file or to a device.
+        std::os::unix::fs::symlink(root.join("outside.bin"), base.join("link.bin")).unwrap();
+        std::os::unix::fs::symlink("/dev/zero", base.join("zero.bin")).unwrap();
+        for link in ["link.bin", "zero.bin"] {
+            let error = parse(&with_buffer_uri(link), Some(&base)).unwrap_err();
+            assert!(error.contains("outside the glTF file's folder"), "{error}");
+        }
+        // A link that stays inside is fine.
+        std::os::unix::fs::symlink(base.join("inside.bin"), base.join("alias.bin")).unwrap();
+        assert_eq!(parse(&with_buffer_uri("alias.bin"), Some(&base)).unwrap().positions.len(), 3);
+        let _ = std::fs::remove_dir_all(&root);
+    }
+
+    #[test]
+    fn image_uris_follow_the_same_rule() {
+        let root = asset_folder("images");
+        let base = root.join("asset");
+        let with_image = |uri: &str| {
+            let mut json = String::from_utf8(with_buffer_uri("inside.bin")).unwrap();
+            json.pop();
+            json + &format!(r#","images":[{{"uri":"{uri}"}}]}}"#)
+        };
+        // Images are not read: a missing one is fine, one outside the folder is not.
+        assert!(parse(with_image("missing.png").as_bytes(), Some(&base)).is_ok());
+        assert!(parse(with_image("data:image/png;base64,AAAA").as_bytes(), Some(&base)).is_ok());
+        let error = parse(with_image("../outside.bin").as_bytes(), Some(&base)).unwrap_err();
+        assert!(error.starts_with("image URI '../outside.bin' resolves to"), "{error}");
+        assert!(parse(with_image("/etc/passwd").as_bytes(), Some(&base)).unwrap_err().contains("absolute path"));
+        assert!(parse(with_image("https://example.com/a.png").as_bytes(), Some(&base)).is_err());
+        let _ = std::fs::remove_dir_all(&root);
     }
 
     #[test]

@@ -64,6 +64,9 @@ fn main() -> ExitCode {
     #[cfg(unix)]
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+        // A write past the file size limit then fails with an error we report (and the old
+        // output stays), instead of the signal killing the process mid-write.
+        libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
     }
     let cli = Cli::parse();
     let result = match cli.command {
@@ -84,7 +87,13 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e}");
+            // The core names the lattice resolution as the Python keyword does; here it is an option.
+            let text = e.to_string();
+            let text = match e {
+                metahandles::Error::OutOfMemory(_) if text.starts_with("resolution ") => format!("--{text}"),
+                _ => text,
+            };
+            eprintln!("error: {text}");
             ExitCode::FAILURE
         }
     }

@@ -2,5 +2,6 @@
 //! into them.
 
 pub mod model_file;
+pub mod self_test;
 pub mod shipped;
 pub mod torch_import;
