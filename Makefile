@@ -14,7 +14,8 @@ BENCH_DEPS := tetgen==0.8.4
 .PHONY: demo test test-rust test-python test-blender bpy-libs sweethome3d-furniture native cli wheel extension bench clean
 
 # Blender: the extension zip and the bpy venvs its tests run in (PyPI bpy, CPython 3.11).
-BPY_VERSIONS := 45 50
+BPY_VERSIONS := 42 45 50
+BPY_42  := 4.2.23
 BPY_45  := 4.5.15
 BPY_50  := 5.0.1
 BPY_PY  := .venv-bpy45/bin/python

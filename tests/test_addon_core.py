@@ -1,6 +1,8 @@
-"""The add-on's bpy-free core (addon/core), in the plain venv: frames, handle names, the rig math
-and the variant files (re-read with the native readers)."""
+"""The add-on's bpy-free core (addon/core), in the plain venv: frames, handle names, the rig math,
+atomic files, model files found by name, path and hash."""
+import hashlib
 import json
+import struct
 import sys
 
 import numpy as np
@@ -9,7 +11,7 @@ import pytest
 from conftest import DATA, ROOT
 
 sys.path.insert(0, str(ROOT))
-from addon.core import export, frames, models, pipeline  # noqa: E402
+from addon.core import files, frames, models, pipeline  # noqa: E402
 from addon.core.rig import MetaHandles, hard_limits  # noqa: E402
 
 
@@ -66,21 +68,68 @@ def test_random_values_reproducible_and_in_range():
     assert (a >= r.ranges[:, 0]).all() and (a <= r.ranges[:, 1]).all()
 
 
-@pytest.mark.parametrize("fmt", export.FORMATS)
-def test_variant_files_reread(tmp_path, fmt):
-    import metahandles
+def test_atomic_text_write_keeps_the_old_file_on_failure(tmp_path):
+    path = tmp_path / "values.json"
+    files.write_text(path, "old")
+    with pytest.raises(TypeError):
+        files.write_text(path, 3)  # fails mid-write
+    assert path.read_text() == "old" and [p.name for p in tmp_path.iterdir()] == ["values.json"]
+    files.write_text(path, "new")
+    assert path.read_text() == "new"
 
-    m = metahandles.load_mesh(DATA / "meshes" / "clean" / "suzanne.obj")
-    V = m["vertices"]
-    tris = m["faces"]
-    r = MetaHandles(["a"], ["MH00 a"], [0], [[-0.1, 0.1]], V, np.random.default_rng(2).normal(size=(1,) + V.shape) * 0.01)
-    paths = export.write_variants(r, 3, 2, tmp_path, fmt, [list(t) for t in tris], tris)
-    for p, (vals, pos) in zip(paths, r.variants(3, 2)):
-        back = metahandles.load_mesh(p)
-        got = back["vertices"] * back["scale"] + np.array(back["center"])
-        assert np.abs(got[back["vertex_map"]] - pos).max() < 1e-6
-    meta = json.loads((tmp_path / "variant_values.json").read_text())
-    assert meta["seed"] == 3 and list(meta["variants"][0]["values"]) == ["a"]
+
+def test_staging_moves_whole_files_or_none(tmp_path):
+    with files.Staging(tmp_path) as st:
+        (st.path / "a.obj").write_text("a")
+        (st.path / "a.mtl").write_text("m")
+        assert st.commit() == [tmp_path / "a.mtl", tmp_path / "a.obj"]
+        (st.path / "b.obj").write_text("half")  # never committed
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.mtl", "a.obj"]
+
+
+def model_dir(tmp_path):
+    d = tmp_path / "models"
+    d.mkdir()
+    header = json.dumps({"__metadata__": {"control_points": "50", "category": "chair"}}).encode()
+    for name, tail in (("chair", b"1"), ("table", b"2")):
+        (d / f"{name}.safetensors").write_bytes(struct.pack("<Q", len(header)) + header + tail)
+    return d
+
+
+def test_model_header_and_control_points(tmp_path):
+    d = model_dir(tmp_path)
+    assert models.header(d / "chair.safetensors")["category"] == "chair"
+    assert models.control_point_count(d / "chair.safetensors") == 50
+    (tmp_path / "bad").write_bytes(struct.pack("<Q", 10**12) + b"{}")
+    with pytest.raises(ValueError, match="not a model file"):
+        models.header(tmp_path / "bad")
+
+
+def test_model_references_are_portable(tmp_path):
+    d = model_dir(tmp_path)
+    chair = d / "chair.safetensors"
+    ref = models.reference(chair, d)
+    assert ref == {"name": "chair", "path": "", "relative": "", "sha256": hashlib.sha256(chair.read_bytes()).hexdigest()}
+    assert models.locate(ref, models_dir=d) == chair
+    # a user's file: by path, then relative to the .blend, then beside it
+    mine = tmp_path / "blend" / "mine.safetensors"
+    mine.parent.mkdir()
+    mine.write_bytes(b"mine")
+    ref = models.reference(mine, d, relative="//mine.safetensors")
+    assert ref["path"] == str(mine) and ref["name"] == ""
+    moved = tmp_path / "elsewhere"
+    mine.parent.rename(moved)
+    assert models.locate(ref, str(moved), d) == moved / "mine.safetensors"
+    with pytest.raises(LookupError, match="is not on this machine; available models: chair, table"):
+        models.locate(ref, str(tmp_path), d)
+    (moved / "mine.safetensors").write_bytes(b"other")
+    with pytest.raises(LookupError, match="has changed"):
+        models.locate(ref, str(moved), d)
+    # a shipped model renamed: found by its hash
+    renamed = dict(models.reference(chair, d), name="old name")
+    assert models.locate(renamed, models_dir=d) == chair
+    with pytest.raises(LookupError, match="no model named 'sofa'; available models: chair, table"):
+        models.by_name("sofa", d)
 
 
 def test_pipeline_offsets_in_local_frame(tmp_path):

@@ -32,5 +32,8 @@ def remove_fcurve(id_data, fcurve):
     act.fcurves.remove(fcurve)
 
 
+GROUP = "Meta-Handles"  # the action group of the sliders' F-curves
+
+
 def prop_path(prop: str) -> str:
     return f'["{prop}"]'

@@ -9,16 +9,17 @@ def triangles(mesh) -> np.ndarray:
     return tri.reshape(-1, 3)
 
 
-def polygons(mesh) -> list[np.ndarray]:
-    loops = np.empty(len(mesh.loops), dtype=np.int64)
-    mesh.loops.foreach_get("vertex_index", loops)
-    starts = np.empty(len(mesh.polygons), dtype=np.int64)
-    mesh.polygons.foreach_get("loop_start", starts)
-    return np.split(loops, starts[1:]) if len(starts) else []
-
-
 def selected_vertices(mesh) -> np.ndarray:
     sel = np.zeros(len(mesh.vertices), dtype=bool)
     mesh.vertices.foreach_get("select", sel)
     return np.flatnonzero(sel)
 
+
+
+def selected_count(mesh) -> int:
+    """Selected vertices, in Edit Mode too (where the mesh's own flags are stale)."""
+    if mesh.is_editmode:
+        return mesh.total_vert_sel
+    sel = np.zeros(len(mesh.vertices), dtype=bool)
+    mesh.vertices.foreach_get("select", sel)
+    return int(sel.sum())

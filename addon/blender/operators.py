@@ -1,8 +1,13 @@
 """The operators (``bpy.ops.metahandles.*``), acting on the active object. Each one checks and
 computes everything first and writes Blender data only once nothing can fail any more: a failing
-operator reports why and changes nothing. All of them support undo."""
+operator reports why and changes nothing. All of them support undo. Operators that only set values
+(Reset, Randomize, presets) do no work in proportion to the mesh beyond one comparison of the
+Basis with the mesh, and key the sliders that are animated, so a frame change keeps the result."""
 import json
 import math
+import os
+import time
+import traceback
 from pathlib import Path
 
 import bpy
@@ -14,12 +19,13 @@ from . import animation, api, meshdata, rigging, store
 from .rigging import UserError
 
 UP_ITEMS = [(a, a, f"The mesh's {a} axis points up") for a in frames.UP_AXES]
+MAX_RESOLUTION = pipeline.MAX_RESOLUTION
 
 
 def _errors():
     import metahandles
 
-    return (UserError, metahandles.MetahandlesError, ValueError, OSError, KeyError)
+    return (UserError, metahandles.MetahandlesError, ValueError, OSError, LookupError, MemoryError)
 
 
 class _Operator(bpy.types.Operator):
@@ -31,6 +37,10 @@ class _Operator(bpy.types.Operator):
         except _errors() as e:
             self.report({"ERROR"}, _text(e))
             return {"CANCELLED"}
+        except Exception as e:  # a bug of ours: reported, never a raw traceback in the artist's face
+            traceback.print_exc()
+            self.report({"ERROR"}, f"unexpected {type(e).__name__} in {self.bl_label}: {e} (details in the console)")
+            return {"CANCELLED"}
         if message:
             self.report({"INFO"}, message)
         return {"FINISHED"}
@@ -38,6 +48,13 @@ class _Operator(bpy.types.Operator):
 
 def _text(e) -> str:
     return e.args[0] if isinstance(e, KeyError) and e.args else str(e)
+
+
+def keyed_note(keyed, frame) -> str:
+    """What the report adds when animated sliders were keyed (a frame change keeps the values)."""
+    if not keyed:
+        return ""
+    return f"; keyed {len(keyed)} animated slider{'s' if len(keyed) != 1 else ''} at frame {frame}"
 
 
 def mesh_object(obj):
@@ -52,19 +69,37 @@ def mesh_object(obj):
     return obj
 
 
+def _looks_like_path(choice: str) -> bool:
+    return "/" in choice or "\\" in choice or choice.endswith(".safetensors")
+
+
 def model_path(choice: str) -> Path:
+    """A shipped model by name (empty: the first), or a model file."""
     if choice == "":
         found = models.bundled()
         if not found:
             raise UserError(f"no bundled model in {models.MODELS_DIR}: choose a model file")
         return found[0][1]
-    for cat, path in models.bundled():
-        if choice == cat:
-            return path
-    path = Path(bpy.path.abspath(choice))
+    if not _looks_like_path(choice):
+        return models.by_name(choice)
+    path = api.absolute(choice, "model file")
     if not path.is_file():
-        raise UserError(f"model file not found: {path}")
+        raise UserError(f"model file not found: {path} (available models: {models.available()})")
     return path
+
+
+def model_reference(path: Path) -> dict:
+    relative = ""
+    if bpy.data.filepath:
+        try:
+            relative = bpy.path.relpath(str(path))
+        except ValueError:  # another drive
+            relative = ""
+    return models.reference(path, relative=relative if relative.startswith("//") else "")
+
+
+def blend_dir() -> str:
+    return os.path.dirname(bpy.data.filepath) if bpy.data.filepath else ""
 
 
 def source_positions(obj) -> np.ndarray:
@@ -75,15 +110,29 @@ def source_positions(obj) -> np.ndarray:
     return store.positions(obj.data)
 
 
-class _Progress:
-    def __init__(self, wm):
-        self.wm = wm
+def selection_problem(mesh, needed: int) -> str | None:
+    """"select 50 vertices (12 selected)" until exactly the model's count is selected."""
+    n = meshdata.selected_count(mesh)
+    return None if n == needed else f"select {needed} vertices ({n} selected)"
+
+
+class Progress:
+    """The window manager's progress bar, and a console line per stage with its time."""
+
+    def __init__(self, wm, name):
+        self.wm, self.name = wm, name
+        self.t0 = self.t = time.perf_counter()
         wm.progress_begin(0, 100)
 
     def __call__(self, fraction, what):
+        now = time.perf_counter()
+        print(f"Meta-Handles: {self.name}: {what} ({100 * fraction:.0f}%, {now - self.t0:.2f} s)", flush=True)
+        self.t = now
         self.wm.progress_update(int(100 * fraction))
 
-    def end(self):
+    def end(self, done=""):
+        if done:
+            print(f"Meta-Handles: {self.name}: {done} in {time.perf_counter() - self.t0:.2f} s", flush=True)
         self.wm.progress_end()
 
 
@@ -93,11 +142,13 @@ class METAHANDLES_OT_generate(_Operator):
 
     bl_idname = "metahandles.generate"
     bl_label = "Generate"
-    model: StringProperty(name="Model", description="A bundled model's category (chair) or a model file path; empty: the first bundled model")
-    control_points: IntProperty(name="Control points", default=50, min=4, max=1000,
-                                description="Control points placed automatically (the model's own count)")
-    use_selected: BoolProperty(name="Selected vertices", default=False, description="Control points at the vertices selected in Edit Mode")
-    resolution: IntProperty(name="Resolution", default=0, min=0, max=256, description="Lattice resolution (0: default)")
+    model: StringProperty(name="Model", description="A shipped model's name (chair) or a model file path; empty: the first shipped model")
+    control_points: IntProperty(name="Control points", default=0, min=0, max=100000,
+                                description="Control points placed automatically: the model's own count (0: that count)")
+    use_selected: BoolProperty(name="Selected vertices", default=False,
+                               description="Control points at the vertices selected in Edit Mode (exactly the model's count)")
+    resolution: IntProperty(name="Resolution", default=0, min=0, max=MAX_RESOLUTION,
+                            description="Lattice resolution (0: the default)")
     up_axis: EnumProperty(name="Up", items=UP_ITEMS, default="Z", description="The mesh's up axis (models expect Z)")
     seed: IntProperty(name="Seed", default=0, min=0, description="Seed of the surface sample")
 
@@ -106,41 +157,61 @@ class METAHANDLES_OT_generate(_Operator):
         mesh = obj.data
         if mesh.shape_keys is not None and not store.has(obj):
             raise UserError(f"'{obj.name}' already has shape keys of its own: apply or remove them first")
-        control = meshdata.selected_vertices(mesh) if self.use_selected else None
-        if control is not None and len(control) == 0:
-            raise UserError("no vertices selected: select control vertices in Edit Mode, or turn off Selected vertices")
-        count = len(control) if control is not None else self.control_points
-        if len(mesh.vertices) < count:
-            raise UserError(f"'{obj.name}' has {len(mesh.vertices)} vertices, fewer than the {count} control points")
         path = model_path(self.model)
+        needed = models.control_point_count(path)
+        if self.control_points not in (0, needed):
+            raise UserError(f"this model works with {needed} control points, not {self.control_points}")
+        control = None
+        if self.use_selected:
+            why = selection_problem(mesh, needed)
+            if why:
+                raise UserError(f"{why}: the model works with exactly {needed} control points")
+            control = meshdata.selected_vertices(mesh)
+        if len(mesh.vertices) < needed:
+            raise UserError(f"'{obj.name}' has {len(mesh.vertices)} vertices, fewer than the {needed} control points")
         model = models.MODELS.load(path)
-        progress = _Progress(context.window_manager)
+        ref = model_reference(path)
+        progress = Progress(context.window_manager, f"Generate '{obj.name}' ({len(mesh.vertices)} vertices)")
         try:
             analysis = pipeline.analyze(source_positions(obj), meshdata.triangles(mesh), up=self.up_axis,
-                                        count=count, control_vertices=control, resolution=self.resolution or None,
+                                        count=needed, control_vertices=control, resolution=self.resolution or None,
                                         points=int(model.metadata["points"]), seed=self.seed, progress=progress)
             result = pipeline.meta_handles(model, analysis, progress)
+            progress(0.92, "writing shape keys and sliders")
             if obj.mode != "OBJECT":
                 bpy.ops.object.mode_set(mode="OBJECT")
-            rec = {"model_path": str(path), "category": str(model.metadata.get("category", "")),
+            rec = {"model": ref, "category": str(model.metadata.get("category", "")),
                    "up_axis": self.up_axis, "resolution": self.resolution, "seed": self.seed,
-                   "control_vertices": result.control_vertices.tolist(), "last_seed": None}
+                   "control_vertices": result.control_vertices.tolist(), "last_seed": None, "presets": {}}
             rigging.install(obj, result, rec)
         finally:
-            progress.end()
+            progress.end("done")
         return f"{len(result.handles)} meta-handles on '{obj.name}' ({path.name})"
 
 
 class METAHANDLES_OT_reset(_Operator):
-    """Set every meta-handle of the active object to 0 (the undeformed mesh)"""
+    """Set the meta-handles (or one) of the active object to 0, the undeformed mesh; a slider that
+    holds something else than a number is made a slider again"""
 
     bl_idname = "metahandles.reset"
     bl_label = "Reset"
+    handle: StringProperty(name="Handle", description="Handle name or property name; empty: all")
 
     def run(self, context):
         obj = context.active_object
-        r = api.rig(obj)
-        api.set_vector(obj, np.zeros(len(r)))
+        rec = api.record(obj, check="quick", values=False)
+        hs = _handle(rec, self.handle)
+        why = rigging.bad_value(obj, {"handles": [h for h in rec["handles"] if h not in hs]})
+        if why:
+            raise UserError(why)
+        for h in hs:
+            if rigging.bad_value(obj, {"handles": [h]}):
+                obj[h["prop"]] = 0.0
+                rigging.slider(obj, h)
+        vector = np.array([0.0 if h in hs else float(obj[h["prop"]]) for h in rec["handles"]])
+        keyed = api.set_vector(obj, vector, rec=rec)
+        what = "every meta-handle" if len(hs) == len(rec["handles"]) else f"'{hs[0]['name']}'"
+        return f"reset {what}{keyed_note(keyed, context.scene.frame_current)}"
 
 
 class METAHANDLES_OT_randomize(_Operator):
@@ -151,15 +222,17 @@ class METAHANDLES_OT_randomize(_Operator):
     seed: IntProperty(name="Seed", default=-1, min=-1, description="-1: the panel's seed, which then advances by one")
 
     def run(self, context):
+        from ..core.rig import random_values
+
         obj = context.active_object
-        r = api.rig(obj)
+        rec = api.record(obj, check="quick")
         settings = context.scene.metahandles
         seed = self.seed if self.seed >= 0 else settings.seed
-        api.set_vector(obj, r.random_values(seed)[0])
+        keyed = api.set_vector(obj, random_values([h["soft"] for h in rec["handles"]], seed)[0], rec=rec)
         store.update(obj, last_seed=seed)
         if self.seed < 0:
             settings.seed = seed + 1
-        return f"randomized with seed {seed}"
+        return f"randomized with seed {seed}{keyed_note(keyed, context.scene.frame_current)}"
 
 
 def _handle(rec, key: str) -> list[dict]:
@@ -181,11 +254,11 @@ class METAHANDLES_OT_keyframe(_Operator):
 
     def run(self, context):
         obj = context.active_object
-        rec = api.record(obj)
+        rec = api.record(obj, check="quick")
         hs = _handle(rec, self.handle)
         frame = context.scene.frame_current if self.frame < 0 else self.frame
         for h in hs:
-            obj.keyframe_insert(animation.prop_path(h["prop"]), frame=frame, group="Meta-Handles")
+            obj.keyframe_insert(animation.prop_path(h["prop"]), frame=frame, group=animation.GROUP)
         return f"keyframed {len(hs)} meta-handle(s) at frame {frame}"
 
 
@@ -200,22 +273,23 @@ class METAHANDLES_OT_copy_to_selected(_Operator):
 
     def run(self, context):
         src = context.active_object
-        srec = api.record(src)
+        srec = api.record(src, check="quick")
         targets = [o for o in context.selected_objects if o != src]
         if not targets:
             raise UserError("select the objects to copy to, and make the source active")
-        trecs = [(t, api.record(t)) for t in targets]  # all checked before anything changes
+        trecs = [(t, api.record(t, check="quick")) for t in targets]  # all checked before anything changes
+        keyed = []
         for t, trec in trecs:
-            by_index = {h["index"]: h for h in trec["handles"]}
-            pairs = [(h, by_index[h["index"]]) for h in srec["handles"] if h["index"] in by_index]
+            by_index = {h["index"]: j for j, h in enumerate(trec["handles"])}
+            pairs = [(h, trec["handles"][by_index[h["index"]]]) for h in srec["handles"] if h["index"] in by_index]
             if self.mode == "VALUES":
+                vector = api.value_vector(t, trec)
                 for sh, th in pairs:
-                    lo, hi = th["hard"]
-                    t[th["prop"]] = min(max(float(src[sh["prop"]]), lo), hi)
-                t.update_tag()
+                    vector[by_index[th["index"]]] = float(src[sh["prop"]])
+                keyed += api.set_vector(t, vector, rec=trec)
             else:
                 _copy_animation(src, t, pairs)
-        return f"copied {self.mode.lower()} to {len(targets)} object(s)"
+        return f"copied {self.mode.lower()} to {len(targets)} object(s){keyed_note(keyed, context.scene.frame_current)}"
 
 
 def _copy_animation(src, dst, pairs):
@@ -230,7 +304,7 @@ def _copy_animation(src, dst, pairs):
             continue
         for kp in fc.keyframe_points:
             dst[th["prop"]] = kp.co[1]
-            dst.keyframe_insert(path, frame=kp.co[0], group="Meta-Handles")
+            dst.keyframe_insert(path, frame=kp.co[0], group=animation.GROUP)
         new = next(c for c in animation.fcurves(dst) if c.data_path == path)
         for a, b in zip(fc.keyframe_points, new.keyframe_points):
             for attr in ("interpolation", "easing", "handle_left_type", "handle_right_type"):
@@ -266,7 +340,7 @@ class METAHANDLES_OT_fit_target(_Operator):
         if target == obj:
             raise UserError("the target must be another object than the source")
         mesh_object(target)
-        model = models.MODELS.load(rec["model_path"])
+        model = models.MODELS.load(models.locate(rec["model"], blend_dir()))
         up = rec["up_axis"] if self.target_up_axis == "SAME" else self.target_up_axis
         tpos = store.positions(target.data)
         if target.data.shape_keys is not None:
@@ -274,12 +348,15 @@ class METAHANDLES_OT_fit_target(_Operator):
         points = pipeline.target_points(tpos, meshdata.triangles(target.data), up=up,
                                         points=int(model.metadata["points"]), seed=rec["seed"])
         infos = [models.HandleInfo(h["index"], h["name"], h["prop"]) for h in rec["handles"]]
-        coeffs = pipeline.fit(model, _analysis(obj, rec, model), infos, points)
-        api.set_vector(obj, coeffs)
+        coeffs, distances = pipeline.fit(model, _analysis(obj, rec, model), infos, points)
+        frame = context.scene.frame_current
+        keyed = api.set_vector(obj, coeffs, rec=rec)
         if self.keyframe:
             for h in rec["handles"]:
-                obj.keyframe_insert(animation.prop_path(h["prop"]), frame=context.scene.frame_current, group="Meta-Handles")
-        return f"fitted '{obj.name}' to '{target.name}'"
+                obj.keyframe_insert(animation.prop_path(h["prop"]), frame=frame, group=animation.GROUP)
+        how = f": distance {distances[0]:.3g} \u2192 {distances[1]:.3g}" if distances else ""
+        note = f"; keyed at frame {frame}" if self.keyframe else keyed_note(keyed, frame)
+        return f"fitted '{obj.name}' to '{target.name}'{how}{note}"
 
 
 class METAHANDLES_OT_variants(_Operator):
@@ -300,7 +377,7 @@ class METAHANDLES_OT_variants(_Operator):
         obj = context.active_object
         r = api.rig(obj)
         if self.mode == "FILES":
-            directory = Path(bpy.path.abspath(self.directory))
+            directory = api.absolute(self.directory, "variants folder")
             paths = api.export_variants(obj, seed=self.seed, count=self.count, directory=directory, fmt=self.format)
             return f"wrote {len(paths)} {self.format} files to {directory}"
         return _variant_objects(context, obj, r, self.seed, self.count)
@@ -363,12 +440,177 @@ class METAHANDLES_OT_remove(_Operator):
         obj = context.active_object
         if obj is None or obj.type != "MESH":
             mesh_object(obj)
-        if not store.has(obj):
+        if not store.has(obj) and not rigging.rig_names(obj):
             raise UserError(f"'{obj.name}' has no meta-handles to remove")
         rigging.uninstall(obj)
         return f"removed the meta-handles of '{obj.name}'"
 
 
+class METAHANDLES_OT_rename(_Operator):
+    """Give a meta-handle a display name of your own; its slider and shape key follow
+    ("MHii name"), keeping their value, keyframes and driver"""
+
+    bl_idname = "metahandles.rename"
+    bl_label = "Rename"
+    handle: StringProperty(name="Handle", description="Handle name or property name")
+    name: StringProperty(name="Name", description="The new display name")
+
+    def invoke(self, context, event):
+        return context.window_manager.invoke_props_dialog(self)
+
+    def run(self, context):
+        obj = context.active_object
+        rec = api.record(obj, check="quick")
+        if not self.handle:
+            raise UserError("say which meta-handle to rename")
+        (h,) = _handle(rec, self.handle)
+        name = self.name.strip()
+        if not name:
+            raise UserError("the new name is empty")
+        prop = models.property_name(h["index"], name)
+        if prop != h["prop"] and (prop in obj.keys() or prop in obj.data.shape_keys.key_blocks):
+            raise UserError(f"'{obj.name}' already has a property or shape key named {prop!r}")
+        old = h["prop"]
+        rigging.rename(obj, h, name, prop)
+        store.update(obj, handles=[dict(x, name=name, prop=prop) if x["prop"] == old else x for x in rec["handles"]])
+        return f"renamed '{old}' to '{prop}'"
+
+
+def _presets(rec) -> dict:
+    return rec.get("presets", {})
+
+
+def _preset_vector(obj, rec, values: dict) -> tuple[np.ndarray, int]:
+    """Preset values (by model index) over the current ones; how many handles it sets."""
+    vector = api.value_vector(obj, rec)
+    hit = 0
+    for j, h in enumerate(rec["handles"]):
+        v = values.get(str(h["index"]))
+        if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v):
+            vector[j] = v
+            hit += 1
+    return vector, hit
+
+
+class METAHANDLES_OT_preset_save(_Operator):
+    """Store the current slider values under a name, in the .blend"""
+
+    bl_idname = "metahandles.preset_save"
+    bl_label = "Save Preset"
+    name: StringProperty(name="Name", description="Preset name (an existing one is replaced)")
+
+    def run(self, context):
+        obj = context.active_object
+        rec = api.record(obj, check="quick")
+        name = self.name.strip()
+        if not name:
+            raise UserError("give the preset a name")
+        presets = dict(_presets(rec))
+        presets[name] = {str(h["index"]): float(obj[h["prop"]]) for h in rec["handles"]}
+        store.update(obj, presets=presets)
+        return f"saved preset '{name}' ({len(rec['handles'])} sliders)"
+
+
+class METAHANDLES_OT_preset_load(_Operator):
+    """Set the sliders to a stored preset"""
+
+    bl_idname = "metahandles.preset_load"
+    bl_label = "Load Preset"
+    name: StringProperty(name="Name", description="Preset name")
+
+    def run(self, context):
+        obj = context.active_object
+        rec = api.record(obj, check="quick")
+        presets = _presets(rec)
+        if self.name not in presets:
+            have = ", ".join(sorted(presets)) or "none yet"
+            raise UserError(f"no preset named {self.name!r} on '{obj.name}'; presets: {have}")
+        values = presets[self.name]
+        if not isinstance(values, dict):
+            raise UserError(f"preset {self.name!r} is damaged (not a table of values): remove it")
+        vector, hit = _preset_vector(obj, rec, values)
+        keyed = api.set_vector(obj, vector, rec=rec)
+        return f"loaded preset '{self.name}' ({hit} sliders){keyed_note(keyed, context.scene.frame_current)}"
+
+
+class METAHANDLES_OT_preset_remove(_Operator):
+    """Delete a stored preset"""
+
+    bl_idname = "metahandles.preset_remove"
+    bl_label = "Remove Preset"
+    name: StringProperty(name="Name", description="Preset name")
+
+    def run(self, context):
+        obj = context.active_object
+        rec = api.record(obj, check="quick", values=False)
+        presets = dict(_presets(rec))
+        if self.name not in presets:
+            raise UserError(f"no preset named {self.name!r} on '{obj.name}'")
+        del presets[self.name]
+        store.update(obj, presets=presets)
+        return f"removed preset '{self.name}'"
+
+
+MAX_VALUES_FILE = 64 << 20
+
+
+class METAHANDLES_OT_preset_import(_Operator):
+    """Add the variants of a Variants values file (<name>_values.json) as presets, one per
+    variant, named after its file"""
+
+    bl_idname = "metahandles.preset_import"
+    bl_label = "Import Presets"
+    filepath: StringProperty(name="File", subtype="FILE_PATH", description="A <name>_values.json that Variants wrote")
+
+    def run(self, context):
+        obj = context.active_object
+        rec = api.record(obj, check="quick", values=False)
+        path = api.absolute(self.filepath, "values file")
+        if not path.is_file():
+            raise UserError(f"values file not found: {path}")
+        if path.stat().st_size > MAX_VALUES_FILE:
+            raise UserError(f"{path} is {path.stat().st_size >> 20} MB: not a values file Variants writes")
+        try:
+            doc = json.loads(path.read_text(encoding="utf-8"))
+        except (ValueError, UnicodeDecodeError) as e:
+            raise UserError(f"{path.name} is not JSON: {e}") from None
+        imported = values_presets(doc, rec, path.name)
+        presets = dict(_presets(rec))
+        presets.update(imported)
+        store.update(obj, presets=presets)
+        return f"imported {len(imported)} presets from {path.name}"
+
+
+def values_presets(doc, rec, what) -> dict:
+    """Presets (by model index) from a Variants values file: the file's handle table maps its
+    names to model indices (so sliders renamed since still match); without one, names are
+    matched against the display and property names."""
+    if not isinstance(doc, dict) or not isinstance(doc.get("variants"), list):
+        raise UserError(f"{what} is not a Variants values file (no list of variants)")
+    index_of = {h["name"]: h["index"] for h in rec["handles"]} | {h["prop"]: h["index"] for h in rec["handles"]}
+    table = doc.get("handles")
+    if isinstance(table, list):
+        for e in table:
+            if isinstance(e, dict) and isinstance(e.get("name"), str) and isinstance(e.get("index"), int):
+                index_of[e["name"]] = e["index"]
+    ours = {h["index"] for h in rec["handles"]}
+    out = {}
+    for j, v in enumerate(doc["variants"]):
+        if not isinstance(v, dict) or not isinstance(v.get("values"), dict):
+            raise UserError(f"{what}: variant {j} has no values")
+        name = Path(str(v.get("file") or f"variant {j}")).stem
+        values = {str(index_of[k]): float(x) for k, x in v["values"].items()
+                  if k in index_of and index_of[k] in ours and isinstance(x, (int, float)) and not isinstance(x, bool)
+                  and math.isfinite(x)}
+        if values:
+            out[name] = values
+    if not out:
+        raise UserError(f"no value in {what} names a meta-handle of this object (its names: "
+                        f"{', '.join(h['name'] for h in rec['handles'])})")
+    return out
+
+
 classes = (METAHANDLES_OT_generate, METAHANDLES_OT_reset, METAHANDLES_OT_randomize, METAHANDLES_OT_keyframe,
            METAHANDLES_OT_copy_to_selected, METAHANDLES_OT_fit_target, METAHANDLES_OT_variants,
-           METAHANDLES_OT_apply, METAHANDLES_OT_remove)
+           METAHANDLES_OT_apply, METAHANDLES_OT_remove, METAHANDLES_OT_rename, METAHANDLES_OT_preset_save,
+           METAHANDLES_OT_preset_load, METAHANDLES_OT_preset_remove, METAHANDLES_OT_preset_import)

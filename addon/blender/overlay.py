@@ -15,8 +15,11 @@ def geometry(obj, active: int):
     when the object has no meta-handles that fit its mesh."""
     if obj is None or obj.type != "MESH" or not store.has(obj):
         return None
-    rec = store.read(obj)
-    if rigging.problem(obj, rec, full=False):
+    try:
+        rec = store.read(obj)
+    except store.BadRecord:
+        return None
+    if rigging.problem(obj, rec, check="mesh"):
         return None
     m = np.array(obj.matrix_world)
 

@@ -1,7 +1,7 @@
 """The Meta-Handles tab of the 3D View sidebar."""
 import bpy
 
-from . import properties, rigging, store
+from . import meshdata, properties, rigging, store
 
 
 class METAHANDLES_PT_main(bpy.types.Panel):
@@ -24,21 +24,32 @@ class METAHANDLES_PT_main(bpy.types.Panel):
         row.prop(s, "control_points")
         row.prop(s, "use_selected", text="Selected")
         col.prop(s, "resolution")
-        _generate_button(col, s)
-        if obj is None or obj.type != "MESH" or not store.has(obj):
+        ready = True
+        if s.use_selected and obj is not None and obj.type == "MESH":
+            needed = properties.control_points(s)
+            count = meshdata.selected_count(obj.data)
+            if needed and count != needed:
+                col.label(text=f"select {needed} vertices ({count} selected)", icon="ERROR")
+                ready = False
+        _generate_button(col, s, enabled=ready)
+        if obj is None or obj.type != "MESH" or not (store.has(obj) or rigging.rig_names(obj)):
             col.label(text="Select a mesh and Generate", icon="INFO")
             return
-        rec = store.read(obj)
-        why = rigging.problem(obj, rec, full=False)  # every redraw: the cheap check
+        try:
+            rec = store.read(obj)
+            why = rigging.problem(obj, rec, check="mesh")  # every redraw: the cheap check
+        except store.BadRecord as e:
+            why = str(e)
         if why:
             box = layout.box()
             for j, line in enumerate(_wrap(why)):
                 box.label(text=line, icon="ERROR" if j == 0 else "BLANK1")
             row = box.row()
-            _generate_button(row, s, text="Generate Again")
+            _generate_button(row, s, text="Generate Again", enabled=ready)
             row.operator("metahandles.remove")
             return
         self._sliders(layout, obj, rec, s)
+        self._presets(layout, rec, s)
         self._actions(layout, obj, rec, s)
 
     def _sliders(self, layout, obj, rec, s):
@@ -47,14 +58,30 @@ class METAHANDLES_PT_main(bpy.types.Panel):
         for h in rec["handles"]:
             row = box.row(align=True)
             row.prop(obj, f'["{h["prop"]}"]', text=h["name"], slider=True)
-            k = row.operator("metahandles.keyframe", text="", icon="KEY_HLT")
-            k.handle = h["prop"]
+            row.operator("metahandles.reset", text="", icon="LOOP_BACK").handle = h["prop"]
+            rename = row.operator("metahandles.rename", text="", icon="GREASEPENCIL")
+            rename.handle, rename.name = h["prop"], h["name"]
+            row.operator("metahandles.keyframe", text="", icon="KEY_HLT").handle = h["prop"]
         box.prop(s, "active_handle", text="Overlay handle")
+
+    def _presets(self, layout, rec, s):
+        box = layout.box()
+        box.label(text="Presets")
+        for name in sorted(rec.get("presets", {})):
+            row = box.row(align=True)
+            row.operator("metahandles.preset_load", text=name).name = name
+            row.operator("metahandles.preset_remove", text="", icon="X").name = name
+        row = box.row(align=True)
+        row.prop(s, "preset_name", text="")
+        row.operator("metahandles.preset_save", text="Save", icon="ADD").name = s.preset_name
+        row = box.row(align=True)
+        row.prop(s, "preset_file", text="")
+        row.operator("metahandles.preset_import", text="Import", icon="IMPORT").filepath = s.preset_file
 
     def _actions(self, layout, obj, rec, s):
         col = layout.column(align=True)
         row = col.row(align=True)
-        row.operator("metahandles.reset", icon="LOOP_BACK")
+        row.operator("metahandles.reset", icon="LOOP_BACK").handle = ""
         row.operator("metahandles.keyframe", text="Keyframe All", icon="KEYINGSET").handle = ""
         row = col.row(align=True)
         row.operator("metahandles.randomize", icon="SHADERFX").seed = -1
@@ -89,9 +116,11 @@ class METAHANDLES_PT_main(bpy.types.Panel):
         row.operator("metahandles.remove", icon="X")
 
 
-def _generate_button(layout, s, text="Generate"):
-    op = layout.operator("metahandles.generate", text=text, icon="MOD_SIMPLEDEFORM")
-    op.model, op.control_points, op.use_selected = properties.model_choice(s), s.control_points, s.use_selected
+def _generate_button(layout, s, text="Generate", enabled=True):
+    row = layout.row()
+    row.enabled = enabled
+    op = row.operator("metahandles.generate", text=text, icon="MOD_SIMPLEDEFORM")
+    op.model, op.control_points, op.use_selected = properties.model_choice(s), properties.control_points(s), s.use_selected
     op.resolution, op.up_axis = s.resolution, s.up_axis
 
 

@@ -3,6 +3,7 @@ import bpy
 from bpy.props import BoolProperty, EnumProperty, IntProperty, PointerProperty, StringProperty
 
 from ..core import frames, models
+from ..core.pipeline import MAX_RESOLUTION
 
 FILE = "FILE"
 _items_cache = []  # Blender needs the enum item strings to outlive the callback
@@ -19,17 +20,49 @@ def model_choice(settings) -> str:
     return bpy.path.abspath(settings.model_file) if settings.model == FILE else settings.model
 
 
+def _chosen_model(settings):
+    if settings.model == FILE:
+        return bpy.path.abspath(settings.model_file) if settings.model_file else None
+    for cat, path in models.bundled():
+        if cat == settings.model:
+            return path
+    return None
+
+
+_counts_cache = []
+
+
+def control_point_items(self, context):
+    """The control-point counts the chosen model works with (its networks take exactly one)."""
+    path = _chosen_model(self)
+    try:
+        n = models.control_point_count(path) if path else 0
+    except (OSError, ValueError):
+        n = 0
+    if n:
+        _counts_cache[:] = [(str(n), str(n), f"The model works with {n} control points")]
+    else:
+        _counts_cache[:] = [("0", "Model's", "The chosen model's own count (its file cannot be read yet)")]
+    return _counts_cache
+
+
+def control_points(settings) -> int:
+    """What the operators' `control_points` takes (0: the model's count)."""
+    value = settings.control_points
+    return int(value) if value.isdigit() else 0
+
+
 UP_ITEMS = [(a, a, f"The mesh's {a} axis points up") for a in frames.UP_AXES]
 
 
 class MetaHandlesSettings(bpy.types.PropertyGroup):
     model: EnumProperty(name="Model", description="Model of the object's category", items=model_items)
     model_file: StringProperty(name="Model file", subtype="FILE_PATH", description="A .safetensors model file")
-    control_points: IntProperty(name="Control points", default=50, min=4, max=1000,
-                                description="Number of control points (the model's own count)")
+    control_points: EnumProperty(name="Control points", items=control_point_items,
+                                 description="Number of control points: the counts the chosen model works with")
     use_selected: BoolProperty(name="Selected vertices", default=False,
                                description="Use the vertices selected in Edit Mode as control points")
-    resolution: IntProperty(name="Resolution", default=0, min=0, max=256,
+    resolution: IntProperty(name="Resolution", default=0, min=0, max=MAX_RESOLUTION,
                             description="Embedding lattice cells along the longest side (0: the default)")
     up_axis: EnumProperty(name="Up", items=UP_ITEMS, default="Z",
                           description="The mesh's up axis in its local frame (the models expect Z up)")
@@ -51,6 +84,9 @@ class MetaHandlesSettings(bpy.types.PropertyGroup):
     fit_keyframe: BoolProperty(name="Keyframe", default=False, description="Keyframe the fitted values")
     copy_mode: EnumProperty(name="Copy", items=[
         ("VALUES", "Values", "Current slider values"), ("ANIMATION", "Animation", "Slider keyframes")])
+    preset_name: StringProperty(name="Preset name", default="Preset", description="Name of the preset Save stores")
+    preset_file: StringProperty(name="Values file", subtype="FILE_PATH",
+                                description="A <name>_values.json that Variants wrote: each variant becomes a preset")
     apply_copy: BoolProperty(name="To a copy", default=False,
                              description="Bake into a new object and leave this one as it is")
 

@@ -2,7 +2,7 @@
 no longer what Generate saw), its handle keys are muted until the user generates again or removes
 them. A full check when a file loads; on each geometry update (leaving Edit Mode, sculpting, slider
 drags) the cheap one: vertex count and a crc32 of the positions, about 2 ms at 100k vertices.
-Operators always check fully (api.record)."""
+Operators check again (api.record)."""
 import bpy
 from bpy.app.handlers import persistent
 
@@ -12,8 +12,11 @@ from . import rigging, store
 def check(obj, full=True):
     if obj.type != "MESH" or obj.mode == "EDIT" or not store.has(obj):
         return
-    rec = store.read(obj)
-    if rigging.problem(obj, rec, full=full):
+    try:
+        rec = store.read(obj)
+    except store.BadRecord:
+        return  # the operators and the panel say so; the drivers go on as they are
+    if rigging.problem(obj, rec, check="full" if full else "mesh"):
         rigging.mute(obj, rec, True)
 
 

@@ -1,8 +1,14 @@
 """Model files: the ones shipped in ``models/`` (one ``<category>.safetensors`` each) or any file
 the user picks. Handle names come from the model's metadata key ``handle_names`` (a JSON list of
-m strings); a handle named "unused" has an empty range and gets no slider."""
+m strings); a handle named "unused" has an empty range and gets no slider.
+
+A rig records its model portably (``reference``): a shipped model by name, a user's file by path
+(absolute and relative to the .blend), both with the sha256 of the file, so a .blend opened on
+another machine finds the same model in that machine's extension folder (``locate``)."""
+import hashlib
 import json
 import os
+import struct
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -15,6 +21,113 @@ def bundled(models_dir: Path = MODELS_DIR) -> list[tuple[str, Path]]:
     if not models_dir.is_dir():
         return []
     return sorted((p.stem, p) for p in models_dir.glob("*.safetensors"))
+
+
+def available(models_dir: Path = MODELS_DIR) -> str:
+    names = [cat for cat, _ in bundled(models_dir)]
+    return ", ".join(names) if names else f"none (no model in {models_dir})"
+
+
+def by_name(name: str, models_dir: Path = MODELS_DIR) -> Path:
+    """The shipped model of category `name`; an unknown name lists the ones there are."""
+    for cat, path in bundled(models_dir):
+        if cat == name:
+            return path
+    raise LookupError(f"no model named {name!r}; available models: {available(models_dir)} (or pick a model file)")
+
+
+MAX_HEADER = 16 << 20  # safetensors headers are JSON of a few tens of kB; refuse absurd sizes
+
+
+def header(path) -> dict[str, str]:
+    """A model file's metadata (the safetensors header's ``__metadata__``) without loading the
+    networks: cheap enough for the panel to show the model's control-point count."""
+    path = Path(path)
+    with open(path, "rb") as f:
+        raw = f.read(8)
+        if len(raw) != 8:
+            raise ValueError(f"{path}: not a model file (too short)")
+        (n,) = struct.unpack("<Q", raw)
+        if n > min(MAX_HEADER, os.fstat(f.fileno()).st_size - 8):
+            raise ValueError(f"{path}: not a model file (header size {n})")
+        try:
+            meta = json.loads(f.read(n)).get("__metadata__") or {}
+        except (ValueError, AttributeError):
+            raise ValueError(f"{path}: not a model file (unreadable header)") from None
+    if not isinstance(meta, dict):
+        raise ValueError(f"{path}: not a model file (metadata is not a table)")
+    return meta
+
+
+def control_point_count(path) -> int:
+    """The number of control points a model works with (its networks take exactly that many)."""
+    try:
+        return int(header(path)["control_points"])
+    except (KeyError, ValueError, TypeError):
+        raise ValueError(f"{path}: not a usable metahandles model (no control point count)") from None
+
+
+_hashes = {}
+
+
+def sha256(path) -> str:
+    """sha256 of a file, remembered by (path, size, mtime)."""
+    st = os.stat(path)
+    key = (str(Path(path).resolve()), st.st_size, st.st_mtime_ns)
+    if key not in _hashes:
+        h = hashlib.sha256()
+        with open(path, "rb") as f:
+            for block in iter(lambda: f.read(1 << 20), b""):
+                h.update(block)
+        _hashes[key] = h.hexdigest()
+    return _hashes[key]
+
+
+def reference(path, models_dir: Path = MODELS_DIR, relative: str = "") -> dict:
+    """What a rig records of its model: `name` for a shipped one, `path` (and `relative`, the
+    path from the .blend's folder, when there is one) for a user's file, and always `sha256`."""
+    path = Path(path)
+    shipped = {p.resolve(): cat for cat, p in bundled(models_dir)}
+    name = shipped.get(path.resolve(), "")
+    return {"name": name, "path": "" if name else str(path), "relative": "" if name else relative,
+            "sha256": sha256(path)}
+
+
+def describe(ref: dict) -> str:
+    what = f"shipped model {ref['name']!r}" if ref.get("name") else f"model file {ref.get('path') or '?'}"
+    return f"{what} (sha256 {ref.get('sha256', '')[:12] or 'unknown'})"
+
+
+def locate(ref: dict, blend_dir: str = "", models_dir: Path = MODELS_DIR) -> Path:
+    """The model file a rig was made with, wherever this machine keeps it: a shipped model by name
+    (or, renamed, by hash), a user's file at its path, relative to the .blend, or by file name
+    beside the .blend; the file must have the recorded sha256. LookupError says what is there."""
+    want = ref.get("sha256", "")
+    primary = []
+    if ref.get("name"):
+        primary += [p for cat, p in bundled(models_dir) if cat == ref["name"]]
+    if ref.get("path"):
+        primary.append(Path(ref["path"]))
+        if blend_dir:
+            if ref.get("relative", "").startswith("//"):
+                primary.append(Path(blend_dir) / ref["relative"][2:])
+            primary.append(Path(blend_dir) / Path(ref["path"]).name)
+    changed = []
+    for p in dict.fromkeys(primary):
+        if p.is_file():
+            if not want or sha256(p) == want:
+                return p
+            changed.append(p)
+    for _, p in bundled(models_dir):  # the same file shipped under another name
+        if want and sha256(p) == want:
+            return p
+    if changed:
+        raise LookupError(f"the {describe(ref)} these meta-handles were made with has changed: {changed[0]} now "
+                          f"has sha256 {sha256(changed[0])[:12]}. Generate again to use it; available models: "
+                          f"{available(models_dir)}")
+    raise LookupError(f"the {describe(ref)} these meta-handles were made with is not on this machine; available "
+                      f"models: {available(models_dir)}. The sliders still drive the mesh; to Fit, install that "
+                      f"model (or put the file beside the .blend) or Generate again with an available one")
 
 
 @dataclass(frozen=True)

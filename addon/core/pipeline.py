@@ -12,6 +12,11 @@ from .models import HandleInfo, used_handles
 
 Progress = Callable[[float, str], None]
 
+# The largest lattice resolution the extension offers. The lattice's memory grows with the cube
+# of the resolution (the core refuses what does not fit, and the operator reports that): 64 is
+# the most that runs on an artist's machine.
+MAX_RESOLUTION = 64
+
 
 def _quiet(fraction: float, what: str) -> None:
     pass
@@ -125,9 +130,14 @@ def target_points(positions, triangles, *, up="Z", points=4096, seed=0) -> np.nd
     return metahandles.sample_surface(prep["vertices"], prep["faces"], points, seed=seed)["points"]
 
 
-def fit(model, analysis: Analysis, handles: list[HandleInfo], target: np.ndarray) -> np.ndarray:
-    """DeformNet's coefficients for the used handles, fitting the analyzed source to `target`."""
+def fit(model, analysis: Analysis, handles: list[HandleInfo], target: np.ndarray):
+    """DeformNet's coefficients for the used handles, fitting the analyzed source to `target`, and
+    (before, after): the source's distance to the target undeformed and fitted, when the model
+    reports it (None otherwise)."""
     w = analysis.weights
     out = model.fit(w["points"], w["point_weights"], w["control_positions"], target)
     coeffs = np.asarray(out["coefficients"], dtype=np.float64)
-    return coeffs[[h.index for h in handles]]
+    distances = None
+    if "distance_before" in out and "distance_after" in out:
+        distances = (float(out["distance_before"]), float(out["distance_after"]))
+    return coeffs[[h.index for h in handles]], distances

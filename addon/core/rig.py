@@ -18,6 +18,15 @@ def hard_limits(lo: float, hi: float) -> tuple[float, float]:
     return min(lo - EXAGGERATION * span, 0.0), max(hi + EXAGGERATION * span, 0.0)
 
 
+def random_values(ranges, seed: int, count: int = 1) -> np.ndarray:
+    """(count, k) values uniform in the plausible ranges (k, 2); the same seed gives the same
+    rows, and row j does not depend on count."""
+    ranges = np.asarray(ranges, dtype=np.float64).reshape(-1, 2)
+    rng = np.random.Generator(np.random.PCG64(int(seed)))
+    u = rng.random((int(count), len(ranges)))
+    return ranges[:, 0] + u * (ranges[:, 1] - ranges[:, 0])
+
+
 @dataclass
 class MetaHandles:
     names: list[str]  # human names ("legs length")
@@ -75,9 +84,7 @@ class MetaHandles:
     def random_values(self, seed: int, count: int = 1) -> np.ndarray:
         """(count, k) values uniform in the plausible ranges; the same seed gives the same rows,
         and row j does not depend on count."""
-        rng = np.random.Generator(np.random.PCG64(int(seed)))
-        u = rng.random((int(count), len(self)))
-        return self.ranges[:, 0] + u * (self.ranges[:, 1] - self.ranges[:, 0])
+        return random_values(self.ranges, seed, count)
 
     def variants(self, seed: int, count: int) -> Iterable[tuple[np.ndarray, np.ndarray]]:
         """(values, positions) of `count` random variants."""

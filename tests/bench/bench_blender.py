@@ -1,5 +1,7 @@
 """Benchmark of the Blender extension (not a test): Generate on chairs of about 5k, 20k and 100k
-vertices, and frame evaluation with 15 driven, keyframed shape keys at 100k vertices.
+vertices, frame evaluation with 15 driven, keyframed shape keys at 100k vertices, and on a 2M
+vertex chair Generate (target: 10 s) and the operators that only set values, Randomize, Reset
+and loading a preset (target: 50 ms at any vertex count).
 
     .venv-bpy45/bin/python tests/bench/bench_blender.py [--zip dist/metahandles-0.1.0-linux-x64.zip]
 
@@ -16,14 +18,16 @@ sys.path.insert(0, str(ROOT / "tests" / "blender"))
 sys.path.insert(0, str(ROOT / "addon" / "examples"))
 import extension  # noqa: E402
 
-# subdivision cuts of the six boxes of the test chair -> about 5k, 20k, 100k vertices
+# subdivision cuts of the six boxes of the test chair -> about 5k, 20k, 100k, 2M vertices
 SIZES = {"5k": 11, "20k": 23, "100k": 52}
+LARGE = {"100k": 52, "2M": 235}
 
 
 def main():
     p = argparse.ArgumentParser()
     p.add_argument("--zip", default=str(ROOT / "dist" / "metahandles-0.1.0-linux-x64.zip"))
     p.add_argument("--frames", type=int, default=100)
+    p.add_argument("--only-large", action="store_true", help="only the 2M-vertex measurements")
     args = p.parse_args()
     extension.isolate_user_folder()
     import bpy
@@ -37,6 +41,9 @@ def main():
     metahandles.init_model(seed=0).save(model)
     pipeline, meshdata = ext.core.pipeline, ext.blender.meshdata
     print(f"bpy {bpy.app.version_string}, {os.cpu_count()} cores")
+    large(bpy, np, mhtest, model)
+    if args.only_large:
+        return
     print("| mesh | vertices | Generate (operator) | weld + W alone (native) | handles alone (network) |")
     print("|---|---|---|---|---|")
     cases = [(f"box chair {label}", lambda c=cuts, l=label: mhtest.chair(f"chair{l}", cuts=c)) for label, cuts in SIZES.items()]
@@ -85,6 +92,34 @@ def main():
             times.append(time.perf_counter() - t0)
         what = "frame_set + to_mesh" if with_mesh else "frame_set"
         print(f"  {what}: median {1000 * np.median(times):.1f} ms/frame, max {1000 * max(times):.1f} ms")
+
+
+def large(bpy, np, mhtest, model, repeats=10):
+    """Generate, then Randomize / Reset / preset load (median of `repeats`, then with every slider
+    animated, so each also keys), at 100k and 2M vertices."""
+    ops = bpy.ops.metahandles
+    print("| vertices | Generate | Randomize | Reset | preset load | Randomize, animated | Reset, animated | preset load, animated |")
+    print("|---|---|---|---|---|---|---|---|")
+    for label, cuts in LARGE.items():
+        bpy.ops.wm.read_homefile(use_empty=True)
+        obj = mhtest.chair(f"chair{label}", cuts=cuts)
+        mhtest.activate(obj)
+        t0 = time.perf_counter()
+        assert ops.generate(model=str(model)) == {"FINISHED"}
+        t_gen = time.perf_counter() - t0
+        assert ops.randomize(seed=1) == {"FINISHED"} and ops.preset_save(name="p") == {"FINISHED"}
+        row = [f"{len(obj.data.vertices)}", f"{t_gen:.2f} s"]
+        for animated in (False, True):
+            if animated:
+                assert ops.keyframe() == {"FINISHED"}
+            for run in (lambda j: ops.randomize(seed=j), lambda j: ops.reset(), lambda j: ops.preset_load(name="p")):
+                times = []
+                for j in range(repeats):
+                    t0 = time.perf_counter()
+                    assert run(j) == {"FINISHED"}
+                    times.append(time.perf_counter() - t0)
+                row.append(f"{1000 * np.median(times):.1f} ms")
+        print("| " + " | ".join(row) + " |", flush=True)
 
 
 def real_mesh(bpy, metahandles, name, subdivisions):

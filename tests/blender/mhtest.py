@@ -166,3 +166,36 @@ def positions_of(key_block):
     co = np.empty(len(key_block.data) * 3, dtype=np.float32)
     key_block.data.foreach_get("co", co)
     return co.reshape(-1, 3).astype(np.float64)
+
+
+def report(capfd, op, **kw):
+    """Run bpy.ops.metahandles.<op>(**kw), which must finish; the INFO report it printed (in
+    background mode Blender prints reports to stdout)."""
+    capfd.readouterr()
+    assert getattr(bpy.ops.metahandles, op)(**kw) == {"FINISHED"}, op
+    out = capfd.readouterr().out
+    lines = [ln[len("Info: "):] for ln in out.splitlines() if ln.startswith("Info: ")]
+    return lines[-1] if lines else ""
+
+
+def animated(obj):
+    """data_path -> [(frame, value)] of the object's F-curves."""
+    from bl_ext.mh_test_repo.metahandles.blender import animation
+
+    return {fc.data_path: [tuple(map(float, k.co)) for k in fc.keyframe_points] for fc in animation.fcurves(obj)}
+
+
+def digest(obj) -> dict:
+    """What Generate made, as comparable values: each slider's value and limits, each shape key's
+    coordinates (sha256 of the float32 bytes), the record."""
+    import hashlib
+
+    key = obj.data.shape_keys
+    out = {"record": json.loads(obj["_metahandles"]["record"]), "keys": {}, "sliders": {}}
+    for kb in key.key_blocks:
+        co = np.empty(len(kb.data) * 3, dtype=np.float32)
+        kb.data.foreach_get("co", co)
+        out["keys"][kb.name] = hashlib.sha256(co.tobytes()).hexdigest()
+    for _, p in handle_props(obj):
+        out["sliders"][p] = [obj[p], obj.id_properties_ui(p).as_dict()]
+    return out

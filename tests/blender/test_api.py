@@ -1,5 +1,4 @@
 """The script API (blender.api over core.rig): values by name, clamping, variants as files."""
-import bpy
 import numpy as np
 import pytest
 

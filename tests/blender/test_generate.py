@@ -139,3 +139,16 @@ def test_selected_in_edit_mode(ext, model_file):
     assert sorted(rec["control_vertices"]) == chosen.tolist()
     ref = mhtest.Reference(model_file, V, mhtest.triangles(obj.data), control_vertices=chosen)
     check_rig(obj, ref, np.random.default_rng(5))
+
+
+def test_generate_shows_progress(ext, model_file, capfd):
+    obj = mhtest.chair()
+    mhtest.activate(obj)
+    capfd.readouterr()
+    generate(obj, model_file)
+    lines = [ln for ln in capfd.readouterr().out.splitlines() if ln.startswith("Meta-Handles: Generate 'chair'")]
+    stages = [ln.split(": ")[2].split(" (")[0] for ln in lines]
+    assert stages[:-1] == ["preparing the mesh", "computing biharmonic coordinates", "predicting meta-handles",
+                           "building the offsets", "writing shape keys and sliders"]
+    assert lines[0].startswith("Meta-Handles: Generate 'chair' (336 vertices): preparing the mesh (5%, ")
+    assert stages[-1].startswith("done in ") and lines[-1].endswith(" s")

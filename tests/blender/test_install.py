@@ -6,7 +6,8 @@ import bpy
 
 from .conftest import EXT_MODULE
 
-OPERATORS = ["generate", "randomize", "reset", "keyframe", "copy_to_selected", "fit_target", "variants", "apply", "remove"]
+OPERATORS = ["generate", "randomize", "reset", "keyframe", "copy_to_selected", "fit_target", "variants", "apply", "remove",
+             "rename", "preset_save", "preset_load", "preset_remove", "preset_import"]
 
 
 def test_extension_enabled_with_every_operator(ext):

@@ -52,6 +52,7 @@ def draw():
         layout = Layout(log)
         draw = panel_cls.draw
         _sliders = panel_cls._sliders
+        _presets = panel_cls._presets
         _actions = panel_cls._actions
 
     Panel().draw(bpy.context)
@@ -74,7 +75,11 @@ def test_panel_shows_sliders_and_tools(ext, model_file):
     assert sliders[0][2] == "handle 0"
     ops = {e[1] for e in log if e[0] == "operator"}
     assert ops == {f"metahandles.{n}" for n in ["generate", "reset", "randomize", "keyframe", "copy_to_selected",
-                                                 "fit_target", "variants", "apply", "remove"]}
+                                                 "fit_target", "variants", "apply", "remove", "rename",
+                                                 "preset_save", "preset_import"]}  # no presets yet: none to load
+    k = len(sliders)
+    per_slider = [e[1] for e in log if e[0] == "operator" and e[2] == ""]
+    assert per_slider.count("metahandles.reset") == per_slider.count("metahandles.rename") == k
     assert ("label", "Last randomized with seed 5") in log
 
 
