@@ -11,7 +11,7 @@ OUT     := out
 PY_DEPS := maturin==1.16.0 ziglang==0.17.1 numpy==1.26.4 libigl==2.6.3 pytest==9.2.0
 BENCH_DEPS := tetgen==0.8.4
 
-.PHONY: demo test test-rust test-python test-blender bpy-libs sweethome3d-furniture native cli wheel extension bench clean
+.PHONY: demo test test-rust test-python test-blender bpy-libs sweethome3d-furniture native cli wheel extension extension-zip bench clean
 
 # Blender: the extension zip and the bpy venvs its tests run in (PyPI bpy, CPython 3.11).
 BPY_VERSIONS := 42 45 50
@@ -47,7 +47,7 @@ test-python: native cli
 	$(PY) -m pytest -q tests --ignore=tests/blender
 
 # The Blender tests, once per bpy version: they install $(EXT_ZIP) into a temporary repository.
-test-blender: bpy-libs extension .venv-bpy50/.installed
+test-blender: bpy-libs extension $(BPY_VERSIONS:%=.venv-bpy%/.installed)
 	for v in $(BPY_VERSIONS); do .venv-bpy$$v/bin/python -m pytest -q tests/blender || exit 1; done
 
 .venv-bpy%/.installed: Makefile
@@ -82,6 +82,10 @@ wheel: $(VENV)/.installed
 
 # The installable extension, built by bpy's own extension tool with the wheel bundled.
 extension: wheel .venv-bpy45/.installed
+	$(MAKE) extension-zip
+
+# The zip alone, around the wheel already in dist/ (after add-on edits that leave Rust alone).
+extension-zip:
 	rm -rf addon/wheels && mkdir -p addon/wheels dist
 	cp dist/$(EXT_WHEEL) addon/wheels/
 	$(BPY_PY) $(BLENDER_EXT) build --source-dir addon --output-filepath $(EXT_ZIP)
@@ -91,7 +95,7 @@ bench: cli $(VENV)/.installed
 	$(VENV)/bin/pip install -q $(BENCH_DEPS)
 	$(CLI) bench
 	$(PY) tests/bench/bench_tet_vs_libigl.py target/bench-data
-	$(MAKE) extension .venv-bpy50/.installed
+	$(MAKE) extension $(BPY_VERSIONS:%=.venv-bpy%/.installed)
 	for v in $(BPY_VERSIONS); do .venv-bpy$$v/bin/python tests/bench/bench_blender.py --zip $(EXT_ZIP) || exit 1; done
 
 clean:

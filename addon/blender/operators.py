@@ -171,22 +171,41 @@ class METAHANDLES_OT_generate(_Operator):
             raise UserError(f"'{obj.name}' has {len(mesh.vertices)} vertices, fewer than the {needed} control points")
         model = models.MODELS.load(path)
         ref = model_reference(path)
+        names, presets = _kept(obj, ref)
         progress = Progress(context.window_manager, f"Generate '{obj.name}' ({len(mesh.vertices)} vertices)")
+        done = ""
         try:
             analysis = pipeline.analyze(source_positions(obj), meshdata.triangles(mesh), up=self.up_axis,
                                         count=needed, control_vertices=control, resolution=self.resolution or None,
                                         points=int(model.metadata["points"]), seed=self.seed, progress=progress)
             result = pipeline.meta_handles(model, analysis, progress)
+            result.handles = [models.HandleInfo(h.index, names[h.index], models.property_name(h.index, names[h.index]))
+                              if h.index in names else h for h in result.handles]
             progress(0.92, "writing shape keys and sliders")
             if obj.mode != "OBJECT":
                 bpy.ops.object.mode_set(mode="OBJECT")
             rec = {"model": ref, "category": str(model.metadata.get("category", "")),
                    "up_axis": self.up_axis, "resolution": self.resolution, "seed": self.seed,
-                   "control_vertices": result.control_vertices.tolist(), "last_seed": None, "presets": {}}
+                   "control_vertices": result.control_vertices.tolist(), "last_seed": None, "presets": presets}
             rigging.install(obj, result, rec)
+            done = "done"
         finally:
-            progress.end("done")
+            progress.end(done)
         return f"{len(result.handles)} meta-handles on '{obj.name}' ({path.name})"
+
+
+def _kept(obj, ref) -> tuple[dict, dict]:
+    """Display names (by model index) and presets of the rig Generate replaces, when it was made
+    with the same model file: generating again after an edit keeps the artist's work."""
+    if not store.has(obj):
+        return {}, {}
+    try:
+        old = store.read(obj)
+    except store.BadRecord:
+        return {}, {}
+    if old["model"].get("sha256") != ref["sha256"]:
+        return {}, {}
+    return {h["index"]: h["name"] for h in old["handles"]}, old.get("presets", {})
 
 
 class METAHANDLES_OT_reset(_Operator):

@@ -19,9 +19,8 @@ class BadRecord(ValueError):
 
 
 def positions(mesh) -> np.ndarray:
-    co = np.empty(len(mesh.vertices) * 3, dtype=np.float64)
-    mesh.vertices.foreach_get("co", co)
-    return co.reshape(-1, 3)
+    """The mesh's vertex positions (through the position attribute: 10x faster than vertices)."""
+    return positions32(mesh).reshape(-1, 3).astype(np.float64)
 
 
 def key_positions(key_block) -> np.ndarray:
