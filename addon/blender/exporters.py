@@ -2,14 +2,15 @@
 and Wavefront OBJ (Y up, with its .mtl), with normals, UV maps, materials and the object's name.
 Each variant is a temporary copy of the object (its modifiers, materials and transform, without
 shape keys or animation) in a temporary scene, so the user's scene, selection and settings are
-never touched; the copy and the scene are gone afterwards, and the object's own name, lent to the
-copy while it is exported, is back."""
+never touched; the copy and the scene are gone afterwards, and the object's and mesh's own
+names, lent to the copy while it is exported, are back."""
 import json
 from pathlib import Path
 
 import bpy
 
 from ..core import files
+from . import store
 
 FORMATS = ("GLB", "OBJ")
 SUFFIX = {"GLB": ".glb", "OBJ": ".obj"}
@@ -38,8 +39,8 @@ class _Stage:
         self.scene = bpy.data.scenes.new("metahandles export")
         world = self.obj.matrix_world.copy()
         self.copy = self.obj.copy()  # modifiers and material slots come along
-        self.copy.data = self.obj.data.copy()
-        self.copy.shape_key_clear()
+        # the undeformed mesh without its shape keys (a copied mesh's Key would be left behind)
+        self.copy.data = bpy.data.meshes.new_from_object(self.obj, preserve_all_data_layers=True)
         self.copy.animation_data_clear()
         for k in list(self.copy.keys()):
             del self.copy[k]
@@ -48,13 +49,16 @@ class _Stage:
         self.copy.matrix_world = world
         self.scene.collection.objects.link(self.copy)
         self.scene.frame_current = bpy.context.scene.frame_current
+        self.mesh_name = self.obj.data.name
         self.obj.name = self.name + " (exporting)"
-        self.copy.name = self.name  # the object's own name in the file
+        self.copy.name = self.name  # the object's and the mesh's own names in the file
+        self.obj.data.name = self.mesh_name + " (exporting)"
+        self.copy.data.name = self.mesh_name
         return self
 
     def set_positions(self, positions):
         mesh = self.copy.data
-        mesh.vertices.foreach_set("co", positions.astype("float32").ravel())
+        store.set_positions(mesh, positions)
         mesh.update()
 
     def export(self, fmt, filepath):
@@ -67,6 +71,7 @@ class _Stage:
         bpy.data.meshes.remove(mesh)
         bpy.data.scenes.remove(self.scene)
         self.obj.name = self.name
+        self.obj.data.name = self.mesh_name
 
 
 def write_variants(obj, rig, seed, count, directory, fmt, *, progress=None) -> list[Path]:

@@ -1,6 +1,8 @@
 """Arrays out of a Blender mesh (foreach_get: no per-vertex Python loops)."""
 import numpy as np
 
+from . import store
+
 
 def triangles(mesh) -> np.ndarray:
     """Blender's own triangulation (the mesh's loop triangles), as vertex indices. Reading loop
@@ -14,9 +16,7 @@ def triangles(mesh) -> np.ndarray:
     if n == 0 or sizes.max() > 4 or sizes.min() < 3:
         return _loop_triangles(mesh)
     corner = _corner_verts(mesh)
-    co = np.empty(len(mesh.vertices) * 3, dtype=np.float32)
-    mesh.attributes["position"].data.foreach_get("vector", co)
-    co = co.reshape(-1, 3)
+    co = store.positions32(mesh).reshape(-1, 3)
     first = np.cumsum(sizes - 2) - (sizes - 2)  # each polygon's first triangle
     out = np.empty((int((sizes - 2).sum()), 3), dtype=np.int64)
     tri = sizes == 3

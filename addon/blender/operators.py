@@ -415,7 +415,7 @@ def _variant_objects(context, obj, r, seed, count):
         o = bpy.data.objects.new(me.name, me)
         coll.objects.link(o)
         o.shape_key_clear()
-        me.vertices.foreach_set("co", positions.ravel())
+        store.set_positions(me, positions)
         me.update()
         o.matrix_world = obj.matrix_world
         o.location = obj.matrix_world.translation + type(obj.location)(((j % cols + 1) * step, -(j // cols) * step, 0.0))
@@ -443,7 +443,7 @@ class METAHANDLES_OT_apply(_Operator):
             c.objects.link(o)
         o.matrix_world = obj.matrix_world
         o.shape_key_clear()
-        me.vertices.foreach_set("co", positions.ravel())
+        store.set_positions(me, positions)
         me.update()
         return f"baked '{obj.name}' into '{o.name}'"
 

@@ -23,6 +23,15 @@ def positions(mesh) -> np.ndarray:
     return positions32(mesh).reshape(-1, 3).astype(np.float64)
 
 
+def set_positions(mesh, points):
+    """Write the vertex positions (the position attribute's fast path); the caller updates."""
+    flat = np.ascontiguousarray(points, dtype=np.float32).ravel()
+    if mesh.is_editmode:
+        mesh.vertices.foreach_set("co", flat)
+    else:
+        mesh.attributes["position"].data.foreach_set("vector", flat)
+
+
 def key_positions(key_block) -> np.ndarray:
     """A shape key's coordinates, through ``points`` (100x faster than ``data`` at 2M vertices)."""
     co = np.empty(len(key_block.points) * 3, dtype=np.float32)
@@ -37,8 +46,13 @@ def key_positions32(key_block) -> np.ndarray:
 
 
 def positions32(mesh) -> np.ndarray:
+    """Flat float32 positions, through the position attribute (10x faster than vertices), which
+    Edit Mode does not have (there the vertices were synced by update_from_editmode)."""
     co = np.empty(len(mesh.vertices) * 3, dtype=np.float32)
-    mesh.attributes["position"].data.foreach_get("vector", co)
+    if mesh.is_editmode:
+        mesh.vertices.foreach_get("co", co)
+    else:
+        mesh.attributes["position"].data.foreach_get("vector", co)
     return co
 
 

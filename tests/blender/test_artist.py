@@ -102,8 +102,8 @@ def test_display_names_rename_slider_and_shape_key(ext, model_file, tmp_path, ca
     mhtest.set_props(obj, {"MH02 seat wider": hi})
     assert np.abs(mhtest.evaluated(obj) - expected(ref, {2: hi})).max() < tol(ref.V)
     mhtest.activate(obj)
-    fails("rename", "already has a property or shape key named 'MH03 handle 3'", handle="MH02 seat wider",
-          name="handle 3")
+    obj["MH02 taken"] = 1.0  # a property of the user's with that name
+    fails("rename", "already has a property or shape key named 'MH02 taken'", handle="MH02 seat wider", name="taken")
     fails("rename", "the new name is empty", handle="seat wider", name=" ")
 
 
@@ -111,15 +111,15 @@ def test_fit_reports_how_well_it_did(ext, model_file, capfd):
     import metahandles
 
     obj, ref = rigged_chair(model_file)
-    mhtest.chair("target", leg=0.7, back=0.3)
+    target = mhtest.chair("target", leg=0.7, back=0.3)
+    prep = metahandles.prepare_mesh(mhtest.positions(target.data), mhtest.triangles(target.data))
+    tp = metahandles.sample_surface(prep["vertices"], prep["faces"], 4096, seed=0)["points"]
+    w = ref.weights
+    out = ref.model.fit(w["points"], w["point_weights"], w["control_positions"], tp)
     mhtest.activate(obj)
     msg = mhtest.report(capfd, "fit_target", target="target")
-    w = ref.weights
-    out = ref.model.fit(w["points"], w["point_weights"], w["control_positions"],
-                        np.zeros((metahandles.load_model(model_file).metadata["points"], 3)) + 0.1)
-    if "distance_before" in out:  # the core reports the distances: the report shows them
-        assert msg.startswith("fitted 'chair' to 'target': distance ") and " \u2192 " in msg
-        before, after = (float(x) for x in msg.split("distance ")[1].split(" \u2192 "))
-        assert after <= before
+    if "distance_before" in out:  # the core says how close the fit came: so does the report
+        before, after = float(out["distance_before"]), float(out["distance_after"])
+        assert msg == f"fitted 'chair' to 'target': distance {before:.3g} \u2192 {after:.3g}"
     else:
         assert msg == "fitted 'chair' to 'target'"

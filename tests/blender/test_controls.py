@@ -25,7 +25,7 @@ def test_the_panel_offers_the_models_count(ext, tmp_path, count):
     from bl_ext.mh_test_repo.metahandles.blender import properties
 
     path = tmp_path / f"c{count}.safetensors"
-    metahandles.init_model(seed=2, control_points=count).save(path)
+    metahandles.init_model(seed=3, control_points=count).save(path)
     s = use_model_file(path)
     items = properties.control_point_items(s, bpy.context)
     assert [i[0] for i in items] == [str(count)]

@@ -120,6 +120,7 @@ def test_variant_files_reimport_upright_and_alike(ext, model_file, tmp_path, fmt
         assert np.allclose(np.linalg.norm(normals.reshape(-1, 3), axis=1), 1.0, atol=1e-4)
         bpy.data.objects.remove(back)
     # reproducible: the same seed writes the same bytes
+    mhtest.activate(obj)
     out2 = tmp_path / "w"
     bpy.ops.metahandles.variants(count=3, seed=2, mode="FILES", format=fmt, directory=str(out2))
     assert [f.read_bytes() for f in sorted(out.glob("chair_*." + ext_))] == \
