@@ -20,6 +20,8 @@ from .rigging import UserError
 
 UP_ITEMS = [(a, a, f"The mesh's {a} axis points up") for a in frames.UP_AXES]
 MAX_RESOLUTION = pipeline.MAX_RESOLUTION
+# Paths that may start with `//` (resolved by api.absolute); Blender 5.0 warns unless told so.
+RELATIVE_OK = {"PATH_SUPPORTS_BLEND_RELATIVE"}
 
 
 def _errors():
@@ -389,7 +391,7 @@ class METAHANDLES_OT_variants(_Operator):
     mode: EnumProperty(name="Output", description="Objects in the scene or files", items=[("OBJECTS", "Objects", "New objects in their own collection, in a grid"),
                                              ("FILES", "Files", "Mesh files; the scene is not touched")])
     format: EnumProperty(name="Format", description="File format of Files output", items=[("GLB", "glTF (.glb)", "Binary glTF 2.0"), ("OBJ", "OBJ", "Wavefront OBJ")])
-    directory: StringProperty(name="Folder", subtype="DIR_PATH", default="//variants",
+    directory: StringProperty(name="Folder", subtype="DIR_PATH", default="//variants", options=RELATIVE_OK,
                               description="Folder of the files (// is the .blend's folder)")
 
     def run(self, context):
@@ -579,7 +581,8 @@ class METAHANDLES_OT_preset_import(_Operator):
 
     bl_idname = "metahandles.preset_import"
     bl_label = "Import Presets"
-    filepath: StringProperty(name="File", subtype="FILE_PATH", description="A <name>_values.json that Variants wrote")
+    filepath: StringProperty(name="File", subtype="FILE_PATH", options=RELATIVE_OK,
+                             description="A <name>_values.json that Variants wrote")
 
     def run(self, context):
         obj = context.active_object

@@ -12,9 +12,10 @@ from .models import HandleInfo, used_handles
 
 Progress = Callable[[float, str], None]
 
-# The largest lattice resolution the extension offers. The lattice's memory grows with the cube
-# of the resolution (the core refuses what does not fit, and the operator reports that): 64 is
-# the most that runs on an artist's machine.
+# The largest lattice resolution the extension offers. Nodes grow with the cube of the resolution
+# and the solve's memory faster still: on a sphere-like mesh (spot) 64 peaks at 0.5 GB in 30 s on
+# a 2-core machine, 128 asks for over 20 GB. What does not fit is refused by the core with a
+# message, which the operator reports.
 MAX_RESOLUTION = 64
 
 

@@ -2,6 +2,7 @@
 import os
 import pathlib
 import re
+import sys
 import tempfile
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
@@ -64,3 +65,19 @@ def model_file(tmp_path_factory):
     path = tmp_path_factory.mktemp("models") / "untrained.safetensors"
     metahandles.init_model(seed=3).save(path)
     return path
+
+
+def _leave(status):
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(status)
+
+
+def pytest_sessionfinish(session, exitstatus):
+    # PyPI bpy 4.2 crashes at process exit once the glTF exporter or importer has run: its C++
+    # static destructors free those add-on classes after Python is gone (SIGSEGV in
+    # bpy_class_free; a plain glTF export of a cube does it too). The results are final here.
+    if bpy is not None and bpy.app.version < (4, 3, 0):
+        import atexit
+
+        atexit.register(_leave, int(exitstatus))
