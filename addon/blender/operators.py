@@ -20,8 +20,9 @@ from .rigging import UserError
 
 UP_ITEMS = [(a, a, f"The mesh's {a} axis points up") for a in frames.UP_AXES]
 MAX_RESOLUTION = pipeline.MAX_RESOLUTION
-# Paths that may start with `//` (resolved by api.absolute); Blender 5.0 warns unless told so.
-RELATIVE_OK = {"PATH_SUPPORTS_BLEND_RELATIVE"}
+# Paths that may start with `//` (resolved by api.absolute); 5.0 warns unless told so, 4.2 has no
+# such option for operator properties.
+RELATIVE_OK = {"PATH_SUPPORTS_BLEND_RELATIVE"} if bpy.app.version >= (4, 5, 0) else set()
 
 
 def _errors():
