@@ -34,15 +34,14 @@ def install(obj, result, rec_base: dict):
     basis.value = 0.0
     handles = []
     V32 = V.astype(np.float32)
-    for h, (lo, hi), D in zip(result.handles, result.ranges, result.offsets):
+    for j, (h, (lo, hi)) in enumerate(zip(result.handles, result.ranges)):
+        D = result.offset(j)
         u = unit(lo, hi)
         sk = obj.shape_key_add(name=h.prop, from_mix=False)
         sk.slider_min, sk.slider_max = -SLIDER_LIMIT, SLIDER_LIMIT
         sk.value = 0.0  # 4.5 starts new keys at 0, 5.0 at 1
         sk.relative_key = basis
-        co = D.astype(np.float32)
-        co *= np.float32(u)
-        co += V32
+        co = (V + u * D).astype(np.float32)
         sk.points.foreach_set("co", co.ravel())  # points: 100x faster than data at 2M vertices
         hmin, hmax = hard_limits(lo, hi)
         entry = {"index": h.index, "name": h.name, "prop": h.prop, "soft": [float(lo), float(hi)],

@@ -38,10 +38,21 @@ class Analysis:
 class Result:
     handles: list[HandleInfo]
     ranges: np.ndarray  # (k, 2) soft range [L, R] of each used handle
-    offsets: np.ndarray  # (k, n, 3) D_i in the local frame, caller's vertex order
+    welded_offsets: np.ndarray  # (w, k, 3) D_i in the local frame, per welded vertex
+    vertex_map: np.ndarray  # (n,) caller vertex -> welded row
     control_vertices: np.ndarray  # (c,) caller vertex indices of the control points
     control_local: np.ndarray  # (c, 3) C0 in the local frame
     handle_vectors: np.ndarray  # (k, c, 3) M_i in the local frame (per unit coefficient)
+
+    def offset(self, i: int) -> np.ndarray:
+        """(n, 3) D_i in the caller's vertex order (one handle at a time: 2M vertices x 15
+        handles would be 720 MB at once)."""
+        return self.welded_offsets[self.vertex_map, i]
+
+    @property
+    def offsets(self) -> np.ndarray:
+        """(k, n, 3) every D_i, in the caller's vertex order."""
+        return self.welded_offsets[self.vertex_map].transpose(1, 0, 2)
 
 
 def _check(positions, triangles):
@@ -97,17 +108,18 @@ def meta_handles(model, analysis: Analysis, progress: Progress = _quiet) -> Resu
     idx = [h.index for h in handles]
     M = np.asarray(pred["handles"], dtype=np.float64)[idx]  # (k, c, 3), normalized frame
     progress(0.85, "building the offsets")
-    W = np.asarray(w["weights"], dtype=np.float64)[analysis.vertex_map]  # (n, c)
+    W = np.asarray(w["weights"], dtype=np.float64)  # (welded, c): duplicates share their offsets
     # Normalized offsets times scale are model-frame offsets; rotate back to local.
     M_local = frames.to_local(M * analysis.scale, analysis.up)
     k, c, _ = M_local.shape
-    offsets = (W @ M_local.transpose(1, 0, 2).reshape(c, 3 * k)).reshape(-1, k, 3).transpose(1, 0, 2)  # BLAS
+    welded = (W @ M_local.transpose(1, 0, 2).reshape(c, 3 * k)).reshape(-1, k, 3)  # BLAS
     c0 = np.asarray(w["control_positions"], dtype=np.float64) * analysis.scale + analysis.center
     inverse = _first_caller_vertex(analysis.vertex_map)
     return Result(
         handles=handles,
         ranges=np.asarray(pred["ranges"], dtype=np.float64)[idx],
-        offsets=offsets,
+        welded_offsets=welded,
+        vertex_map=analysis.vertex_map,
         control_vertices=inverse[np.asarray(w["control_points"], dtype=np.int64)],
         control_local=frames.to_local(c0, analysis.up),
         handle_vectors=M_local,

@@ -95,30 +95,45 @@ def main():
 
 
 def large(bpy, np, mhtest, model, repeats=10):
-    """Generate, then Randomize / Reset / preset load (median of `repeats`, then with every slider
-    animated, so each also keys), at 100k and 2M vertices."""
+    """Generate, then Randomize / Reset / preset load at 100k and 2M vertices: each operator's own
+    time (median of `repeats`; the scene evaluated before each call), then with every slider
+    animated (so each also keys), and Blender's re-evaluation of the mesh afterwards (the shape
+    keys mixed anew: what any slider change costs, not the operator's work)."""
     ops = bpy.ops.metahandles
-    print("| vertices | Generate | Randomize | Reset | preset load | Randomize, animated | Reset, animated | preset load, animated |")
-    print("|---|---|---|---|---|---|---|---|")
+    layer = bpy.context.view_layer
+    print("| vertices | Generate | Randomize | Reset | preset load | the same, sliders animated | Blender's re-evaluation after Randomize |")
+    print("|---|---|---|---|---|---|---|")
     for label, cuts in LARGE.items():
         bpy.ops.wm.read_homefile(use_empty=True)
         obj = mhtest.chair(f"chair{label}", cuts=cuts)
         mhtest.activate(obj)
+        layer.update()
         t0 = time.perf_counter()
         assert ops.generate(model=str(model)) == {"FINISHED"}
         t_gen = time.perf_counter() - t0
         assert ops.randomize(seed=1) == {"FINISHED"} and ops.preset_save(name="p") == {"FINISHED"}
         row = [f"{len(obj.data.vertices)}", f"{t_gen:.2f} s"]
+        evaluation = []
         for animated in (False, True):
             if animated:
                 assert ops.keyframe() == {"FINISHED"}
-            for run in (lambda j: ops.randomize(seed=j), lambda j: ops.reset(), lambda j: ops.preset_load(name="p")):
+            cells = []
+            runs = {"randomize": lambda j: ops.randomize(seed=j), "reset": lambda j: ops.reset(),
+                    "preset load": lambda j: ops.preset_load(name="p")}
+            for name, run in runs.items():
                 times = []
                 for j in range(repeats):
+                    layer.update()
                     t0 = time.perf_counter()
                     assert run(j) == {"FINISHED"}
                     times.append(time.perf_counter() - t0)
-                row.append(f"{1000 * np.median(times):.1f} ms")
+                    if name == "randomize":
+                        t0 = time.perf_counter()
+                        layer.update()
+                        evaluation.append(time.perf_counter() - t0)
+                cells.append(f"{1000 * np.median(times):.1f} ms")
+            row += cells if not animated else [" / ".join(cells)]
+        row.append(f"{1000 * np.median(evaluation):.0f} ms")
         print("| " + " | ".join(row) + " |", flush=True)
 
 
