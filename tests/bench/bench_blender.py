@@ -96,41 +96,55 @@ def main():
 
 def large(bpy, np, mhtest, model, repeats=10):
     """Generate, then Randomize / Reset / preset load at 100k and 2M vertices: each operator's own
-    time (median of `repeats`; the scene evaluated before each call), then with every slider
-    animated (so each also keys), and Blender's re-evaluation of the mesh afterwards (the shape
-    keys mixed anew: what any slider change costs, not the operator's work)."""
+    time (median of `repeats`), then with every slider animated (so each also keys), and Blender's
+    re-evaluation of the mesh after Randomize (the 15 shape keys mixed anew: what any slider change
+    costs, and what a redraw does after a button, not the operator's work). `bpy.ops` from Python
+    evaluates the scene before and after each call; both are done apart from the timed call."""
+    import bpy.ops as bpy_ops
+
     ops = bpy.ops.metahandles
-    layer = bpy.context.view_layer
+    wrapper = bpy_ops._BPyOpsSubModOp
+
+    def update():  # never a kept view layer: read_homefile frees it
+        bpy.context.view_layer.update()
+
+    def timed(call):
+        update()
+        saved = wrapper._view_layer_update
+        wrapper._view_layer_update = staticmethod(lambda context: None)
+        try:
+            t0 = time.perf_counter()
+            assert call() == {"FINISHED"}
+            own = time.perf_counter() - t0
+        finally:
+            wrapper._view_layer_update = saved
+        t0 = time.perf_counter()
+        update()
+        return own, time.perf_counter() - t0
+
     print("| vertices | Generate | Randomize | Reset | preset load | the same, sliders animated | Blender's re-evaluation after Randomize |")
     print("|---|---|---|---|---|---|---|")
     for label, cuts in LARGE.items():
         bpy.ops.wm.read_homefile(use_empty=True)
         obj = mhtest.chair(f"chair{label}", cuts=cuts)
         mhtest.activate(obj)
-        layer.update()
-        t0 = time.perf_counter()
-        assert ops.generate(model=str(model)) == {"FINISHED"}
-        t_gen = time.perf_counter() - t0
+        t_gen, _ = timed(lambda: ops.generate(model=str(model)))
         assert ops.randomize(seed=1) == {"FINISHED"} and ops.preset_save(name="p") == {"FINISHED"}
         row = [f"{len(obj.data.vertices)}", f"{t_gen:.2f} s"]
         evaluation = []
         for animated in (False, True):
             if animated:
                 assert ops.keyframe() == {"FINISHED"}
-            cells = []
             runs = {"randomize": lambda j: ops.randomize(seed=j), "reset": lambda j: ops.reset(),
                     "preset load": lambda j: ops.preset_load(name="p")}
+            cells = []
             for name, run in runs.items():
                 times = []
                 for j in range(repeats):
-                    layer.update()
-                    t0 = time.perf_counter()
-                    assert run(j) == {"FINISHED"}
-                    times.append(time.perf_counter() - t0)
+                    own, ev = timed(lambda: run(j))
+                    times.append(own)
                     if name == "randomize":
-                        t0 = time.perf_counter()
-                        layer.update()
-                        evaluation.append(time.perf_counter() - t0)
+                        evaluation.append(ev)
                 cells.append(f"{1000 * np.median(times):.1f} ms")
             row += cells if not animated else [" / ".join(cells)]
         row.append(f"{1000 * np.median(evaluation):.0f} ms")
