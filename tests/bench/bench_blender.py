@@ -34,8 +34,9 @@ def main():
     import numpy as np
 
     ext = extension.load(args.zip)
-    import metahandles
     import mhtest
+
+    import metahandles
 
     model = pathlib.Path(tempfile.mkdtemp()) / "untrained.safetensors"
     metahandles.init_model(seed=0).save(model)
@@ -46,7 +47,7 @@ def main():
         return
     print("| mesh | vertices | Generate (operator) | weld + W alone (native) | handles alone (network) |")
     print("|---|---|---|---|---|")
-    cases = [(f"box chair {label}", lambda c=cuts, l=label: mhtest.chair(f"chair{l}", cuts=c)) for label, cuts in SIZES.items()]
+    cases = [(f"box chair {label}", lambda c=cuts, name=label: mhtest.chair(f"chair{name}", cuts=c)) for label, cuts in SIZES.items()]
     cases += [(f"fertility x{4 ** k}", lambda k=k: real_mesh(bpy, metahandles, "fertility.off", k)) for k in range(3)]
     for label, make in cases:
         bpy.ops.wm.read_homefile(use_empty=True)
@@ -141,7 +142,7 @@ def large(bpy, np, mhtest, model, repeats=10):
             for name, run in runs.items():
                 times = []
                 for j in range(repeats):
-                    own, ev = timed(lambda: run(j))
+                    own, ev = timed(lambda run=run, j=j: run(j))
                     times.append(own)
                     if name == "randomize":
                         evaluation.append(ev)

@@ -21,8 +21,9 @@ def use_model_file(path):
 
 @pytest.mark.parametrize("count", [50, 30])
 def test_the_panel_offers_the_models_count(ext, tmp_path, count):
-    import metahandles
     from bl_ext.mh_test_repo.metahandles.blender import properties
+
+    import metahandles
 
     path = tmp_path / f"c{count}.safetensors"
     metahandles.init_model(seed=3, control_points=count).save(path)
