@@ -12,10 +12,11 @@ PY_DEPS := maturin==1.16.0 ziglang==0.17.1 numpy==1.26.4 libigl==2.6.3 pytest==9
 BENCH_DEPS := tetgen==0.8.4
 RUFF := ruff==0.17.5
 
-.PHONY: demo lint test test-rust test-python test-blender bpy-libs sweethome3d-furniture native cli wheel extension bench clean
+.PHONY: demo lint test test-rust test-python test-blender bpy-libs sweethome3d-furniture native cli wheel extension extension-zip bench clean
 
 # Blender: the extension zip and the bpy venvs its tests run in (PyPI bpy, CPython 3.11).
-BPY_VERSIONS := 45 50
+BPY_VERSIONS := 42 45 50
+BPY_42  := 4.2.23
 BPY_45  := 4.5.15
 BPY_50  := 5.0.1
 BPY_PY  := .venv-bpy45/bin/python
@@ -59,7 +60,7 @@ test-python: native cli
 	$(PY) -m pytest -q tests --ignore=tests/blender
 
 # The Blender tests, once per bpy version: they install $(EXT_ZIP) into a temporary repository.
-test-blender: bpy-libs extension .venv-bpy50/.installed
+test-blender: bpy-libs extension $(BPY_VERSIONS:%=.venv-bpy%/.installed)
 	for v in $(BPY_VERSIONS); do .venv-bpy$$v/bin/python -m pytest -q tests/blender || exit 1; done
 
 .venv-bpy%/.installed: Makefile
@@ -94,6 +95,10 @@ wheel: $(VENV)/.installed
 
 # The installable extension, built by bpy's own extension tool with the wheel bundled.
 extension: wheel .venv-bpy45/.installed
+	$(MAKE) extension-zip
+
+# The zip alone, around the wheel already in dist/ (after add-on edits that leave Rust alone).
+extension-zip:
 	rm -rf addon/wheels && mkdir -p addon/wheels dist
 	cp dist/$(EXT_WHEEL) addon/wheels/
 	$(BPY_PY) $(BLENDER_EXT) build --source-dir addon --output-filepath $(EXT_ZIP)
@@ -106,7 +111,7 @@ bench: cli $(VENV)/.installed
 	$(MAKE) sweethome3d-furniture
 	for k in chair table; do test -d data/sh3d-$$k || $(CLI) dataset sweethome3d --category $$k -o data/sh3d-$$k; \
 		$(CLI) bench-fit --model $$k --data data/sh3d-$$k --timing-mesh tests/data/meshes/clean/fandisk.obj --vertices 20000 || exit 1; done
-	$(MAKE) extension .venv-bpy50/.installed
+	$(MAKE) extension $(BPY_VERSIONS:%=.venv-bpy%/.installed)
 	for v in $(BPY_VERSIONS); do .venv-bpy$$v/bin/python tests/bench/bench_blender.py --zip $(EXT_ZIP) || exit 1; done
 
 clean:
