@@ -75,7 +75,7 @@ def test_shipped_models_by_name():
     assert mh.shipped_models() == ["chair", "table"]
     chair = mh.load_model("chair")
     assert chair.metadata["category"] == "chair" and chair.metadata["handles"] == 15
-    with pytest.raises(ValueError, match="chair, table"):
+    with pytest.raises(OSError, match="chair, table"):
         mh.load_model("sofa")
 
 

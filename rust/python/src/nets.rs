@@ -61,6 +61,25 @@ fn handles_dict<'py>(py: Python<'py>, h: HandlesResult) -> PyResult<Bound<'py, P
     Ok(d)
 }
 
+type FitFn = fn(&CoreModel, ShapeInput<'_>, &[[f64; 3]]) -> metahandles::Result<FitResult>;
+
+impl Model {
+    /// One of the core's fits on a (source, target) pair, the GIL released, as a dict.
+    fn fit_pair<'py>(
+        &self,
+        py: Python<'py>,
+        p: [Points<'py>; 3],
+        w: Weights<'py>,
+        how: FitFn,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let [points, controls, target] = p;
+        let s = Shape::new(&points, &w, &controls)?;
+        let t = crate::convert::points("target_points", &target)?;
+        let f = py.detach(|| how(&self.inner, s.input(), &t)).map_err(to_py)?;
+        fit_dict(py, f)
+    }
+}
+
 fn fit_dict(py: Python<'_>, f: FitResult) -> PyResult<Bound<'_, PyDict>> {
     let d = handles_dict(py, HandlesResult { handles: f.handles, ranges: f.ranges })?;
     d.set_item("coefficients", f.coefficients.into_pyarray(py))?;
@@ -117,10 +136,7 @@ impl Model {
         control_positions: Points<'py>,
         target_points: Points<'py>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let s = Shape::new(&points, &point_weights, &control_positions)?;
-        let t = crate::convert::points("target_points", &target_points)?;
-        let f: FitResult = py.detach(|| self.inner.fit(s.input(), &t)).map_err(to_py)?;
-        fit_dict(py, f)
+        self.fit_pair(py, [points, control_positions, target_points], point_weights, CoreModel::fit)
     }
 
     /// DeformNet's one-pass coefficients for the same pair (the paper's target-driven
@@ -133,10 +149,7 @@ impl Model {
         control_positions: Points<'py>,
         target_points: Points<'py>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let s = Shape::new(&points, &point_weights, &control_positions)?;
-        let t = crate::convert::points("target_points", &target_points)?;
-        let f: FitResult = py.detach(|| self.inner.predict_fit(s.input(), &t)).map_err(to_py)?;
-        fit_dict(py, f)
+        self.fit_pair(py, [points, control_positions, target_points], point_weights, CoreModel::predict_fit)
     }
 
     /// Write the model (.safetensors); `metadata` updates the text fields (category,

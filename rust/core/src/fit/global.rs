@@ -44,14 +44,7 @@ pub fn global_handles(control_positions: &[Vec3], center: Vec3, floor: f64) -> G
 /// The middle of the bounding box of `points` in X and Y, and their lowest Z: the centre and
 /// floor the global handles stretch about.
 pub fn center_and_floor(points: &[Vec3]) -> (Vec3, f64) {
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    for p in points {
-        for d in 0..3 {
-            lo[d] = lo[d].min(p[d]);
-            hi[d] = hi[d].max(p[d]);
-        }
-    }
+    let (lo, hi) = crate::data::frame::bounds(points).unwrap_or_default();
     (std::array::from_fn(|d| 0.5 * (lo[d] + hi[d])), lo[2])
 }
 

@@ -70,15 +70,7 @@ fn moved(s: &Shape, odd: &Half, fit: &FitResult) -> Result<Vec<Vec3>> {
 }
 
 fn bounds(points: &[Vec3]) -> (Vec3, Vec3) {
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    for p in points {
-        for d in 0..3 {
-            lo[d] = lo[d].min(p[d]);
-            hi[d] = hi[d].max(p[d]);
-        }
-    }
-    (lo, hi)
+    metahandles::data::frame::bounds(points).unwrap_or_default()
 }
 
 /// The source's bounding box stretched onto the target's, per axis.

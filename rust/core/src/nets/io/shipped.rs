@@ -34,10 +34,9 @@ impl Model {
         }
         let path = Path::new(name_or_path);
         if !path.exists() {
-            return Err(Error::InvalidArgument(format!(
-                "no model {name_or_path}: not a shipped model ({}) and no such file",
-                names().join(", ")
-            )));
+            // an I/O error (OSError in Python), as for any missing file, naming what does exist
+            let why = format!("not a shipped model ({}) and no such file", names().join(", "));
+            return Err(Error::io(path, std::io::Error::new(std::io::ErrorKind::NotFound, why)));
         }
         Model::load(path)
     }
