@@ -50,10 +50,6 @@ fn input(w: &Weights) -> ShapeInput<'_> {
     ShapeInput { points: &w.points, point_weights: w.point_weights.view(), control_positions: &w.control_positions }
 }
 
-fn offsets(fit: &FitResult, w: &Weights) -> Vec<Vec3> {
-    fit.deformed_controls.iter().zip(&w.control_positions).map(|(c, c0)| sub(*c, *c0)).collect()
-}
-
 fn diagonal(v: &[Vec3]) -> f64 {
     let lo = std::array::from_fn(|d| v.iter().map(|p| p[d]).fold(f64::INFINITY, f64::min));
     let hi = std::array::from_fn(|d| v.iter().map(|p| p[d]).fold(f64::NEG_INFINITY, f64::max));
@@ -61,7 +57,7 @@ fn diagonal(v: &[Vec3]) -> f64 {
 }
 
 fn largest_move(prepared: &mesh::PreparedMesh, w: &Weights, fit: &FitResult) -> f64 {
-    let moved = deform(&prepared.mesh.vertices, w.weights.view(), &offsets(fit, w)).unwrap();
+    let moved = deform(&prepared.mesh.vertices, w.weights.view(), &fit.offsets).unwrap();
     moved.iter().zip(&prepared.mesh.vertices).map(|(a, b)| distance(*a, *b)).fold(0.0, f64::max)
         / diagonal(&prepared.mesh.vertices)
 }

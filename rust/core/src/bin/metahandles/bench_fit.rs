@@ -63,10 +63,8 @@ fn input<'a>(s: &'a Shape, h: &'a Half) -> ShapeInput<'a> {
 }
 
 /// The odd samples moved by a fit's control offsets.
-fn moved(s: &Shape, odd: &Half, fit: &FitResult) -> Result<Vec<Vec3>> {
-    let offsets: Vec<Vec3> =
-        fit.deformed_controls.iter().zip(&s.control_positions).map(|(c, c0)| sub(*c, *c0)).collect();
-    deform(&odd.points, odd.weights.view(), &offsets)
+fn moved(odd: &Half, fit: &FitResult) -> Result<Vec<Vec3>> {
+    deform(&odd.points, odd.weights.view(), &fit.offsets)
 }
 
 fn bounds(points: &[Vec3]) -> (Vec3, Vec3) {
@@ -124,9 +122,9 @@ fn quality(model: &Model, test: &[Shape], max_pairs: usize, options: FitOptions)
         let d = [
             cd(&s_odd.points),
             cd(&stretched(&s_odd.points, &s.vertices, &t.vertices)),
-            cd(&moved(s, s_odd, &model.fit_with(input(s, s_even), &t_even.points, globals)?)?),
-            cd(&moved(s, s_odd, &model.predict_fit(input(s, s_even), &t_even.points)?)?),
-            cd(&moved(s, s_odd, &full)?),
+            cd(&moved(s_odd, &model.fit_with(input(s, s_even), &t_even.points, globals)?)?),
+            cd(&moved(s_odd, &model.predict_fit(input(s, s_even), &t_even.points)?)?),
+            cd(&moved(s_odd, &full)?),
         ];
         for (sum, x) in sums.iter_mut().zip(d) {
             *sum += x;
@@ -163,7 +161,7 @@ fn quality(model: &Model, test: &[Shape], max_pairs: usize, options: FitOptions)
 fn self_fit(model: &Model, s: &Shape, options: FitOptions) -> Result<()> {
     let (even, odd) = (half(s, 0), half(s, 1));
     let fit = model.fit_with(input(s, &even), &odd.points, options)?;
-    let moved = deform(&s.vertices, s.weights.view(), &offsets(&fit, s))?;
+    let moved = deform(&s.vertices, s.weights.view(), &fit.offsets)?;
     let (lo, hi) = bounds(&s.vertices);
     let diagonal = metahandles::geometry::norm(sub(hi, lo));
     let largest =
@@ -175,10 +173,6 @@ fn self_fit(model: &Model, s: &Shape, options: FitOptions) -> Result<()> {
         100.0 * largest / diagonal
     );
     Ok(())
-}
-
-fn offsets(fit: &FitResult, s: &Shape) -> Vec<Vec3> {
-    fit.deformed_controls.iter().zip(&s.control_positions).map(|(c, c0)| sub(*c, *c0)).collect()
 }
 
 fn timing(model: &Model, args: &Args) -> Result<()> {
@@ -207,9 +201,7 @@ fn timing(model: &Model, args: &Args) -> Result<()> {
     for _ in 0..args.runs.max(1) {
         let t = Instant::now();
         let fit = model.fit(shape, &target)?;
-        let offsets: Vec<Vec3> =
-            fit.deformed_controls.iter().zip(&w.control_positions).map(|(c, c0)| sub(*c, *c0)).collect();
-        let moved = deform(&refined.vertices, w.weights.view(), &offsets)?;
+        let moved = deform(&refined.vertices, w.weights.view(), &fit.offsets)?;
         std::hint::black_box(moved);
         best = best.min(t.elapsed().as_secs_f64());
     }

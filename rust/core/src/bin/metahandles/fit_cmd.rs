@@ -5,7 +5,6 @@
 
 use crate::handles_cmd::{add_handles, shape, Common};
 use crate::npz::Npz;
-use metahandles::geometry::sub;
 use metahandles::mesh;
 use metahandles::nets::infer::{deform, HandlesResult};
 use metahandles::sampling::sample_surface;
@@ -42,9 +41,7 @@ pub fn run(args: Args) -> Result<()> {
     let target_points = sample_surface(&target.mesh.vertices, &target.mesh.faces, FIT_POINTS, args.common.seed)?.points;
     let fit = model.fit(shape(&weights), &target_points)?;
     // V' = V + W (C - C0) in the normalized frame, then back to the file's frame and order.
-    let offsets: Vec<_> =
-        fit.deformed_controls.iter().zip(&weights.control_positions).map(|(c, c0)| sub(*c, *c0)).collect();
-    let moved = deform(&source.mesh.vertices, weights.weights.view(), &offsets)?;
+    let moved = deform(&source.mesh.vertices, weights.weights.view(), &fit.offsets)?;
     let file_vertices: Vec<[f64; 3]> =
         source.vertex_map.iter().map(|&v| source.normalization.invert(moved[v])).collect();
     let mut npz = Npz::create(&args.output)?;

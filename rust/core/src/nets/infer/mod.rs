@@ -46,6 +46,8 @@ pub struct FitResult {
     pub ranges: Array2<f64>,
     /// C0 + sum_j a_j M_j (+ the global handles' offsets) (c x 3).
     pub deformed_controls: Vec<Vec3>,
+    /// C - C0 (c x 3): what moves the control points; W times these deforms any vertex set.
+    pub offsets: Vec<Vec3>,
     /// P + W_pc (C - C0) (p x 3): the deformed surface samples.
     pub deformed_points: Vec<Vec3>,
 }
@@ -147,6 +149,7 @@ impl Model {
             distance_before,
             distance_after,
             deformed_controls: source.control_positions.iter().zip(&offsets).map(|(c, o)| add(*c, *o)).collect(),
+            offsets,
             deformed_points,
         })
     }
@@ -177,6 +180,7 @@ impl Model {
             distance_before: fitted.distance_before,
             distance_after: fitted.distance_after,
             deformed_controls: source.control_positions.iter().zip(&fitted.offsets).map(|(c, o)| add(*c, *o)).collect(),
+            offsets: fitted.offsets,
             deformed_points,
         })
     }
