@@ -9,6 +9,7 @@ pub mod eval;
 pub mod geometry;
 pub mod mesh;
 pub mod nets;
+pub mod orient;
 pub mod render;
 pub mod sampling;
 pub mod synth;

@@ -191,7 +191,9 @@ pub fn load_bytes(bytes: &[u8], path: &Path, device: &Device) -> Result<(Generat
         }
         e.var.set(&t)?;
     }
-    if let Some(extra) = st.names().into_iter().find(|n| !expected.contains(n)) {
+    // The shape prior (orient/prior.rs) rides along in the same file; it is not the network's.
+    let ours = |n: &str| expected.contains(n) || n == crate::orient::prior::TENSOR || n == crate::orient::prior::OTHERS;
+    if let Some(extra) = st.names().into_iter().find(|n| !ours(n)) {
         return Err(bad(format!("unexpected tensor {extra} (a different network?)")));
     }
     Ok((generator, meta))

@@ -6,6 +6,7 @@ use crate::handles_cmd::{add_handles, shape, Common};
 use crate::npz::Npz;
 use metahandles::mesh;
 use metahandles::nets::inference::{control_offsets, deform, HandlesResult};
+use metahandles::orient::apply;
 use metahandles::sampling::sample_surface;
 use metahandles::{Error, Result};
 use std::path::PathBuf;
@@ -27,12 +28,16 @@ pub struct Args {
 pub fn run(args: Args) -> Result<()> {
     let start = Instant::now();
     let model = args.common.load_model()?;
-    let source = mesh::load(&args.source)?;
+    let prior = args.common.load_prior()?;
+    // Each mesh in its own frame (--up/--front apply to both; auto finds each).
+    let (source, frame) = args.common.load_turned(&args.source, &model, prior.as_ref())?;
     let weights = args.common.weights(&model, &source, &args.source)?;
     let target = mesh::load(&args.target)?;
     if target.mesh.faces.is_empty() {
         return Err(Error::InvalidMesh(format!("{}: the target has no faces to sample", args.target.display())));
     }
+    let mut target = target;
+    args.common.turn(&args.target, &mut target, &model, prior.as_ref())?;
     let target_points =
         sample_surface(&target.mesh.vertices, &target.mesh.faces, model.metadata.points, args.common.seed)?.points;
     let fit = model.fit(shape(&weights), &target_points)?;
@@ -40,11 +45,15 @@ pub fn run(args: Args) -> Result<()> {
     let offsets = control_offsets(&fit.handles, &fit.coefficients)?;
     let moved = deform(&source.mesh.vertices, weights.weights.view(), &offsets)?;
     let file_vertices: Vec<[f64; 3]> =
-        source.vertex_map.iter().map(|&v| source.normalization.invert(moved[v])).collect();
+        source.vertex_map.iter().map(|&v| source.normalization.invert(frame.to_file(moved[v]))).collect();
+    let mut handles = fit.handles;
+    apply::handles_to_file(&mut handles, frame);
     let mut npz = Npz::create(&args.output)?;
+    let rotation = frame.rotation();
+    npz.add("frame_rotation", &ndarray::Array2::from_shape_fn((3, 3), |(i, j)| rotation[i][j]))?;
     npz.add("coefficients", &fit.coefficients)?;
     npz.add_points("deformed_vertices", &file_vertices)?;
-    add_handles(&mut npz, &HandlesResult { handles: fit.handles, ranges: fit.ranges })?;
+    add_handles(&mut npz, &HandlesResult { handles, ranges: fit.ranges })?;
     npz.finish()?;
     eprintln!(
         "wrote {}: {} vertices, {:.2} s",

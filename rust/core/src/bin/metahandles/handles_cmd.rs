@@ -1,6 +1,7 @@
 //! `metahandles handles MESH --model FILE -o OUT.npz`: the weights file's arrays plus the
 //! mesh's meta-handles (m x c x 3) and their ranges (m x 2, columns L and R).
 
+use crate::frame_args::{load_prior, FrameArgs, Judge};
 use crate::npz::Npz;
 use crate::progress::StageSpinner;
 use crate::weights_cmd::add_weights;
@@ -8,6 +9,7 @@ use metahandles::embed::lattice::DEFAULT_RESOLUTION;
 use metahandles::mesh::{self, PreparedMesh};
 use metahandles::nets::inference::HandlesResult;
 use metahandles::nets::{Model, ShapeInput};
+use metahandles::orient::{apply, Frame, ShapePrior};
 use metahandles::weights::{compute_weights_with_progress, ControlPoints, Method, WeightOptions, Weights};
 use metahandles::{Error, Result};
 use std::path::{Path, PathBuf};
@@ -27,9 +29,11 @@ pub struct Args {
     output: PathBuf,
 }
 
-/// What `handles` and `fit` share: the model and how the weights are computed.
+/// What `handles` and `fit` share: the model, the mesh's frame and how the weights are computed.
 #[derive(clap::Args)]
 pub struct Common {
+    #[command(flatten)]
+    pub frame: FrameArgs,
     /// Model file (.safetensors).
     #[arg(long, default_value = DEFAULT_MODEL)]
     pub model: PathBuf,
@@ -52,6 +56,32 @@ impl Common {
             return Err(Error::InvalidArgument(format!("model file {} does not exist{hint}", self.model.display())));
         }
         Model::load(&self.model)
+    }
+
+    /// The model's shape prior, for detecting frames (None in older model files).
+    pub fn load_prior(&self) -> Result<Option<ShapePrior>> {
+        load_prior(&self.model)
+    }
+
+    /// Loads a mesh, finds its frame (printed) and turns it into the models' frame.
+    pub fn load_turned(&self, path: &Path, model: &Model, prior: Option<&ShapePrior>) -> Result<(PreparedMesh, Frame)> {
+        let mut prepared = mesh::load(path)?;
+        let frame = self.turn(path, &mut prepared, model, prior)?;
+        Ok((prepared, frame))
+    }
+
+    /// Finds a loaded mesh's frame (printed) and turns it into the models' frame.
+    pub fn turn(
+        &self,
+        path: &Path,
+        prepared: &mut PreparedMesh,
+        model: &Model,
+        prior: Option<&ShapePrior>,
+    ) -> Result<Frame> {
+        let judge = Judge { prior, category: &model.metadata.category };
+        let frame = self.frame.resolve(path, &prepared.mesh, &judge)?;
+        apply::mesh_to_model(&mut prepared.mesh, frame);
+        Ok(frame)
     }
 
     /// Weights with the model's control point and sample counts.
@@ -81,11 +111,16 @@ pub fn add_handles(npz: &mut Npz, h: &HandlesResult) -> Result<()> {
 pub fn run(args: Args) -> Result<()> {
     let start = Instant::now();
     let model = args.common.load_model()?;
-    let prepared = mesh::load(&args.mesh)?;
-    let weights = args.common.weights(&model, &prepared, &args.mesh)?;
-    let handles = model.predict_handles(shape(&weights))?;
+    let prior = args.common.load_prior()?;
+    let (mut prepared, frame) = args.common.load_turned(&args.mesh, &model, prior.as_ref())?;
+    let mut weights = args.common.weights(&model, &prepared, &args.mesh)?;
+    let mut handles = model.predict_handles(shape(&weights))?;
+    // Everything written is in the file's frame.
+    apply::mesh_to_file(&mut prepared.mesh, frame);
+    apply::weights_to_file(&mut weights, frame);
+    apply::handles_to_file(&mut handles.handles, frame);
     let mut npz = Npz::create(&args.output)?;
-    add_weights(&mut npz, &prepared, &weights)?;
+    add_weights(&mut npz, &prepared, &weights, frame)?;
     add_handles(&mut npz, &handles)?;
     npz.finish()?;
     eprintln!(

@@ -8,10 +8,12 @@ mod bench_render;
 mod dataset_cmd;
 mod eval_cmd;
 mod fit_cmd;
+mod frame_args;
 mod handles_cmd;
 mod memory;
 mod model_cmd;
 mod npz;
+mod orient_cmd;
 mod preview_cmd;
 mod progress;
 mod splits;
@@ -54,6 +56,8 @@ enum Command {
     Eval(eval_cmd::Args),
     /// Show a model file's metadata; name its handles.
     Model(model_cmd::Args),
+    /// A mesh's frame (up and front), the models' shape priors, and how well detection works.
+    Orient(orient_cmd::Args),
 }
 
 fn main() -> ExitCode {
@@ -76,6 +80,7 @@ fn main() -> ExitCode {
         Command::Train(args) => train_cmd::run(args),
         Command::Eval(args) => eval_cmd::run(args),
         Command::Model(args) => model_cmd::run(args),
+        Command::Orient(args) => orient_cmd::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,10 +1,13 @@
 //! `metahandles weights MESH -o OUT.npz`: the public interface scripts rely on.
 
+use crate::frame_args::{load_prior, FrameArgs, Judge};
 use crate::npz::Npz;
 use crate::progress::StageSpinner;
 use clap::ValueEnum;
 use metahandles::embed::lattice::DEFAULT_RESOLUTION;
 use metahandles::mesh::{self, PreparedMesh, TetMesh};
+use metahandles::nets::Model;
+use metahandles::orient::{apply, Frame};
 use metahandles::weights::{
     compute_weights_with_progress, ControlPoints, Method, WeightOptions, Weights, DEFAULT_CONTROL_POINTS,
     DEFAULT_SAMPLE_POINTS,
@@ -48,13 +51,29 @@ pub struct Args {
     /// Print how long each stage took.
     #[arg(long)]
     timings: bool,
+    #[command(flatten)]
+    frame: FrameArgs,
+    /// Model file whose shape prior tells the frame when --up or --front is auto (without one:
+    /// heuristics).
+    #[arg(long)]
+    model: Option<PathBuf>,
 }
 
 pub fn run(args: Args) -> Result<()> {
     let start = Instant::now();
-    let prepared = mesh::load(&args.mesh)?;
+    let mut prepared = mesh::load(&args.mesh)?;
+    let prior = match &args.model {
+        Some(m) => Some((load_prior(m)?, Model::load(m)?.metadata.category)),
+        None => None,
+    };
+    let judge = match &prior {
+        Some((p, category)) => Judge { prior: p.as_ref(), category },
+        None => Judge { prior: None, category: "" },
+    };
+    let frame = args.frame.resolve(&args.mesh, &prepared.mesh, &judge)?;
+    apply::mesh_to_model(&mut prepared.mesh, frame);
     let tet = match &args.tet {
-        Some(path) if matches!(args.method, MethodName::Tet) => Some(normalized_tets(path, &prepared)?),
+        Some(path) if matches!(args.method, MethodName::Tet) => Some(normalized_tets(path, &prepared, frame)?),
         Some(_) => return Err(Error::InvalidArgument("--tet is only used with --method tet".into())),
         None => None,
     };
@@ -80,9 +99,11 @@ pub fn run(args: Args) -> Result<()> {
         marks.push((s.describe(), start.elapsed().as_secs_f64()));
     });
     spinner.finish();
-    let weights = result?;
+    let mut weights = result?;
     marks.push(("writing", start.elapsed().as_secs_f64()));
-    write(&args.output, &prepared, &weights)?;
+    apply::mesh_to_file(&mut prepared.mesh, frame);
+    apply::weights_to_file(&mut weights, frame);
+    write(&args.output, &prepared, &weights, frame)?;
     if args.timings {
         marks.push(("", start.elapsed().as_secs_f64()));
         for pair in marks.windows(2).filter(|p| !p[0].0.is_empty()) {
@@ -101,23 +122,26 @@ pub fn run(args: Args) -> Result<()> {
     Ok(())
 }
 
-/// The tet mesh in the normalized frame of the surface mesh.
-fn normalized_tets(path: &std::path::Path, prepared: &PreparedMesh) -> Result<TetMesh> {
+/// The tet mesh in the normalized frame of the surface mesh, turned as it is.
+fn normalized_tets(path: &std::path::Path, prepared: &PreparedMesh, frame: Frame) -> Result<TetMesh> {
     let mut t = mesh::read_medit(path)?;
     for v in &mut t.vertices {
-        *v = prepared.normalization.apply(*v);
+        *v = frame.to_model(prepared.normalization.apply(*v));
     }
     Ok(t)
 }
 
-fn write(path: &std::path::Path, prepared: &PreparedMesh, w: &Weights) -> Result<()> {
+fn write(path: &std::path::Path, prepared: &PreparedMesh, w: &Weights, frame: Frame) -> Result<()> {
     let mut npz = Npz::create(path)?;
-    add_weights(&mut npz, prepared, w)?;
+    add_weights(&mut npz, prepared, w, frame)?;
     npz.finish()
 }
 
-/// The arrays of the weights file; `handles` and `fit` write them too.
-pub fn add_weights(npz: &mut Npz, prepared: &PreparedMesh, w: &Weights) -> Result<()> {
+/// The arrays of the weights file (in the file's frame; `frame_rotation` R takes them into the
+/// models' frame, model = R file); `handles` and `fit` write them too.
+pub fn add_weights(npz: &mut Npz, prepared: &PreparedMesh, w: &Weights, frame: Frame) -> Result<()> {
+    let rotation = frame.rotation();
+    npz.add("frame_rotation", &ndarray::Array2::from_shape_fn((3, 3), |(i, j)| rotation[i][j]))?;
     npz.add_points("vertices", &prepared.mesh.vertices)?;
     npz.add_triangles("faces", &prepared.mesh.faces)?;
     npz.add_indices("control_points", &w.control_points)?;
