@@ -7,6 +7,7 @@ use metahandles::nets::inference::{FitResult, HandlesResult};
 use metahandles::nets::model_file;
 use metahandles::nets::torch_import::import_checkpoint as import;
 use metahandles::nets::{GeneratorConfig, Model as CoreModel, ModelMetadata, ShapeInput};
+use metahandles::orient::ShapePrior;
 use ndarray::Array2;
 use numpy::{AllowTypeChange, IntoPyArray, PyArrayLike2};
 use pyo3::exceptions::PyValueError;
@@ -27,8 +28,10 @@ type Weights<'py> = PyArrayLike2<'py, f64, AllowTypeChange>;
 
 /// A loaded model: MetaHandleNet + DeformNet in eval mode.
 #[pyclass(frozen, module = "metahandles")]
-struct Model {
-    inner: CoreModel,
+pub struct Model {
+    pub(crate) inner: CoreModel,
+    /// The file's shape prior, for `detect_frame` (None for fresh or imported models).
+    pub(crate) prior: Option<ShapePrior>,
 }
 
 /// A shape's arrays, owned, so the GIL can be released while the networks run.
@@ -133,6 +136,26 @@ impl Model {
         py.detach(|| model_file::save(&path, &self.inner.generator, &meta)).map_err(to_py)
     }
 
+    /// The frame of a mesh judged by this model's shape prior (see `detect_frame`).
+    #[pyo3(signature = (positions, triangles, up="auto", front="auto"))]
+    fn detect_frame<'py>(
+        &self,
+        py: Python<'py>,
+        positions: Points<'py>,
+        triangles: crate::convert::IndexRows<'py>,
+        up: &str,
+        front: &str,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let category = Some(self.inner.metadata.category.clone());
+        crate::orient::detection_dict(py, &positions, &triangles, up, front, self.prior.as_ref(), category)
+    }
+
+    /// Whether the model file carries a shape prior (auto frames by the model's judgment).
+    #[getter]
+    fn has_shape_prior(&self) -> bool {
+        self.prior.is_some()
+    }
+
     fn __repr__(&self) -> String {
         let m = &self.inner.metadata;
         format!("<metahandles.Model {:?}: {} handles, {} control points>", m.category, m.handles, m.control_points)
@@ -142,7 +165,10 @@ impl Model {
 /// Read a model file (.safetensors), checking its metadata and every tensor.
 #[pyfunction]
 fn load_model(py: Python<'_>, path: PathBuf) -> PyResult<Model> {
-    Ok(Model { inner: py.detach(|| CoreModel::load(&path)).map_err(to_py)? })
+    let (inner, prior) = py
+        .detach(|| Ok::<_, metahandles::Error>((CoreModel::load(&path)?, ShapePrior::from_model_file(&path)?)))
+        .map_err(to_py)?;
+    Ok(Model { inner, prior })
 }
 
 /// Fresh, untrained weights (PyTorch's default initialisation), seeded.
@@ -151,7 +177,7 @@ fn load_model(py: Python<'_>, path: PathBuf) -> PyResult<Model> {
 fn init_model(seed: u64, control_points: usize, handles: usize, points: usize, category: &str) -> PyResult<Model> {
     let meta = ModelMetadata { points, category: category.into(), ..Default::default() };
     let inner = CoreModel::init(GeneratorConfig { control_points, handles }, seed, meta).map_err(to_py)?;
-    Ok(Model { inner })
+    Ok(Model { inner, prior: None })
 }
 
 /// The authors' PyTorch checkpoint (e.g. chair_15.pth), parsed without executing pickled code.
@@ -159,5 +185,5 @@ fn init_model(seed: u64, control_points: usize, handles: usize, points: usize, c
 #[pyo3(signature = (path, control_points=50, category="chair"))]
 fn import_checkpoint(py: Python<'_>, path: PathBuf, control_points: usize, category: &str) -> PyResult<Model> {
     let meta = ModelMetadata { control_points, category: category.into(), ..Default::default() };
-    Ok(Model { inner: py.detach(|| import(&path, meta)).map_err(to_py)? })
+    Ok(Model { inner: py.detach(|| import(&path, meta)).map_err(to_py)?, prior: None })
 }

@@ -160,7 +160,11 @@ pub fn save(path: &Path, generator: &Generator, meta: &ModelMetadata) -> Result<
     }
     let tensors: Vec<(String, Tensor)> =
         generator.store.entries().iter().map(|e| (e.name.clone(), e.var.as_tensor().clone())).collect();
-    safetensors::serialize_to_file(tensors, Some(meta.to_map()), path).map_err(|e| match e {
+    // A shape prior's descriptors are not the network's: a file written from a model has none,
+    // so it names none (orient::prior::ShapePrior::write_into_model_file adds one).
+    let mut map = meta.to_map();
+    map.remove(crate::orient::prior::METADATA_KEY);
+    safetensors::serialize_to_file(tensors, Some(map), path).map_err(|e| match e {
         safetensors::SafeTensorError::IoError(io) => Error::io(path, io),
         other => Error::Network(format!("cannot write {}: {other}", path.display())),
     })

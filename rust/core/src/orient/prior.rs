@@ -163,3 +163,14 @@ impl ShapePrior {
         safetensors::serialize(tensors, Some(metadata)).map_err(|e| bad(format!("cannot write ({e})")))
     }
 }
+
+/// Saves a model over its file, keeping the shape prior the file had (naming handles or
+/// recording metrics must not lose it).
+pub fn save_keeping_prior(model: &crate::nets::Model, path: &Path) -> Result<()> {
+    let prior = if path.exists() { ShapePrior::from_model_file(path)? } else { None };
+    model.save(path)?;
+    match prior {
+        Some(p) => p.write_into_model_file(path),
+        None => Ok(()),
+    }
+}

@@ -7,6 +7,8 @@ the core works. Errors are ``MeshError`` (a mesh or mesh file that cannot be use
 that cannot be used), ``ValueError`` (bad arguments) and
 ``OSError`` (files), each with a message that says what to do. ``load_model`` /
 ``init_model`` give a ``Model`` whose ``predict_handles`` and ``fit`` run the networks.
+``detect_frame`` tells a mesh's up and front axes (by a model's shape prior when given one) and
+whether it looks like the model's category; ``frame_rotation`` is the rotation of a given frame.
 """
 
 from ._native import (
@@ -20,6 +22,8 @@ from ._native import (
     biharmonic_coordinates,
     compute_weights,
     control_points,
+    detect_frame,
+    frame_rotation,
     import_checkpoint,
     init_model,
     load_mesh,
@@ -41,6 +45,8 @@ __all__ = [
     "biharmonic_coordinates",
     "compute_weights",
     "control_points",
+    "detect_frame",
+    "frame_rotation",
     "import_checkpoint",
     "init_model",
     "load_mesh",

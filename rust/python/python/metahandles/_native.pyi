@@ -93,9 +93,34 @@ class Model:
         target_points: npt.ArrayLike,
     ) -> dict[str, FloatArray]: ...  # coefficients, handles, ranges, deformed_controls, deformed_points
     def save(self, path: str | PathLike[str], metadata: dict[str, str] | None = None) -> None: ...
+    @property
+    def has_shape_prior(self) -> bool: ...
+    def detect_frame(
+        self, positions: npt.ArrayLike, triangles: npt.ArrayLike, up: str = "auto", front: str = "auto"
+    ) -> FrameDetection: ...
 
 def load_model(path: str | PathLike[str]) -> Model: ...
 def init_model(
     seed: int = 0, control_points: int = 50, handles: int = 15, points: int = 4096, category: str = "untrained"
 ) -> Model: ...
 def import_checkpoint(path: str | PathLike[str], control_points: int = 50, category: str = "chair") -> Model: ...
+
+class FrameDetection(TypedDict):
+    up: str  # "x", "-x", "y", "-y", "z" or "-z": the file axis that points up
+    front: str  # the file axis the front faces
+    rotation: FloatArray  # (3, 3): model = rotation @ file (models: Z up, front -Y)
+    method: str  # "given", "prior" (the model's shape prior) or "heuristics"
+    distance: float | None  # to the nearest training shape, in the chosen frame
+    category_score: float | None  # small for the model's category
+    looks_like_category: bool | None  # None without a calibrated prior
+    category: str | None
+    description: str
+
+def frame_rotation(up: str, front: str) -> FloatArray: ...
+def detect_frame(
+    positions: npt.ArrayLike,
+    triangles: npt.ArrayLike,
+    up: str = "auto",
+    front: str = "auto",
+    model: Model | None = None,
+) -> FrameDetection: ...

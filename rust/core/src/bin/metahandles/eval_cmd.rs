@@ -72,7 +72,7 @@ pub fn run(args: Args) -> Result<()> {
     println!("{markdown}");
     if args.record {
         model.metadata.metrics = serde_json::to_string(&report).map_err(|e| Error::Network(e.to_string()))?;
-        model.save(&args.model)?;
+        metahandles::orient::prior::save_keeping_prior(&model, &args.model)?;
         eprintln!("recorded the metrics in {}", args.model.display());
     }
     Ok(())

@@ -5,7 +5,7 @@
 
 use metahandles::mesh::Mesh;
 use metahandles::orient::{self, detect::Detection, Frame, FrameRequest, ShapePrior};
-use metahandles::Result;
+use metahandles::{Error, Result};
 use std::path::Path;
 
 #[derive(clap::Args, Clone)]
@@ -35,9 +35,16 @@ impl FrameArgs {
 
     /// The frame of a mesh (any normalization), printed with how it was found.
     pub fn resolve(&self, label: &Path, mesh: &Mesh, judge: &Judge<'_>) -> Result<Frame> {
-        let detection = orient::detect(&mesh.vertices, &mesh.faces, self.request()?, judge.prior)?;
-        report(label, &detection, judge);
-        Ok(detection.frame)
+        let request = self.request()?;
+        match orient::detect(&mesh.vertices, &mesh.faces, request, judge.prior) {
+            Ok(detection) => {
+                report(label, &detection, judge);
+                Ok(detection.frame)
+            }
+            // No surface to judge: the pipeline's own checks say what is wrong with the mesh.
+            Err(Error::InvalidMesh(_)) => Ok(request.fixed().unwrap_or(Frame::MODEL)),
+            Err(e) => Err(e),
+        }
     }
 }
 

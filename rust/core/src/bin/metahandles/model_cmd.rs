@@ -28,7 +28,7 @@ pub fn run(args: Args) -> Result<()> {
         }
         let json = serde_json::to_string(&names).map_err(|e| Error::Network(e.to_string()))?;
         model.metadata.extra.insert("handle_names".into(), json);
-        model.save(&args.model)?;
+        metahandles::orient::prior::save_keeping_prior(&model, &args.model)?;
         eprintln!("named the {} handles of {}", names.len(), args.model.display());
     }
     let m = &model.metadata;
