@@ -13,7 +13,7 @@ from ..core import frames, models, pipeline
 from . import animation, api, meshdata, rigging, store
 from .rigging import UserError
 
-UP_ITEMS = [(a, a, f"The mesh's {a} axis points up") for a in frames.UP_AXES]
+from .properties import FRONT_ITEMS, UP_ITEMS
 
 
 def _errors():
@@ -98,7 +98,10 @@ class METAHANDLES_OT_generate(_Operator):
                                 description="Control points placed automatically (the model's own count)")
     use_selected: BoolProperty(name="Selected vertices", default=False, description="Control points at the vertices selected in Edit Mode")
     resolution: IntProperty(name="Resolution", default=0, min=0, max=256, description="Lattice resolution (0: default)")
-    up_axis: EnumProperty(name="Up", items=UP_ITEMS, default="Z", description="The mesh's up axis (models expect Z)")
+    up_axis: EnumProperty(name="Up", items=UP_ITEMS, default=frames.AUTO,
+                          description="The mesh's up axis in world coordinates (models expect Z); Auto: found")
+    front_axis: EnumProperty(name="Front", items=FRONT_ITEMS, default=frames.AUTO,
+                             description="The axis the mesh's front faces in world coordinates (models: -Y); Auto: found")
     seed: IntProperty(name="Seed", default=0, min=0, description="Seed of the surface sample")
 
     def run(self, context):
@@ -114,21 +117,28 @@ class METAHANDLES_OT_generate(_Operator):
             raise UserError(f"'{obj.name}' has {len(mesh.vertices)} vertices, fewer than the {count} control points")
         path = model_path(self.model)
         model = models.MODELS.load(path)
+        positions, tris = source_positions(obj), meshdata.triangles(mesh)
+        rotation, frame = frames.choose(positions, tris, obj.matrix_world, self.up_axis, self.front_axis, model)
+        warning = _category_warning(obj, frame, model)
         progress = _Progress(context.window_manager)
         try:
-            analysis = pipeline.analyze(source_positions(obj), meshdata.triangles(mesh), up=self.up_axis,
+            analysis = pipeline.analyze(positions, tris, up=rotation,
                                         count=count, control_vertices=control, resolution=self.resolution or None,
                                         points=int(model.metadata["points"]), seed=self.seed, progress=progress)
             result = pipeline.meta_handles(model, analysis, progress)
             if obj.mode != "OBJECT":
                 bpy.ops.object.mode_set(mode="OBJECT")
             rec = {"model_path": str(path), "category": str(model.metadata.get("category", "")),
-                   "up_axis": self.up_axis, "resolution": self.resolution, "seed": self.seed,
+                   "up_axis": self.up_axis, "front_axis": self.front_axis, "rotation": rotation.tolist(),
+                   "frame": frame["description"], "category_warning": warning,
+                   "resolution": self.resolution, "seed": self.seed,
                    "control_vertices": result.control_vertices.tolist(), "last_seed": None}
             rigging.install(obj, result, rec)
         finally:
             progress.end()
-        return f"{len(result.handles)} meta-handles on '{obj.name}' ({path.name})"
+        if warning:
+            self.report({"WARNING"}, warning)
+        return f"{len(result.handles)} meta-handles on '{obj.name}' ({path.name}), frame {frame['description']}"
 
 
 class METAHANDLES_OT_reset(_Operator):
@@ -240,8 +250,18 @@ def _copy_animation(src, dst, pairs):
         new.update()
 
 
+def _category_warning(obj, frame, model) -> str:
+    """A warning when the model judges the mesh not of its category, else ""."""
+    if frame["looks_like_category"] is not False:
+        return ""
+    category = model.metadata.get("category", "its category")
+    return (f"'{obj.name}' does not look like a {category} (category score {frame['category_score']:.2f}): "
+            f"its meta-handles may make little sense; use a model of its category")
+
+
 def _analysis(obj, rec, model):
-    return pipeline.analyze(source_positions(obj), meshdata.triangles(obj.data), up=rec["up_axis"],
+    up = rec.get("rotation", rec["up_axis"])  # records from before frames were chosen: the up axis
+    return pipeline.analyze(source_positions(obj), meshdata.triangles(obj.data), up=up,
                             control_vertices=rec["control_vertices"], resolution=rec["resolution"] or None,
                             points=int(model.metadata["points"]), seed=rec["seed"])
 
@@ -252,8 +272,8 @@ class METAHANDLES_OT_fit_target(_Operator):
     bl_idname = "metahandles.fit_target"
     bl_label = "Fit to Target"
     target: StringProperty(name="Target", description="Target object name; empty: the panel's target")
-    target_up_axis: EnumProperty(name="Target up", items=[("SAME", "Same", "As the source")] + UP_ITEMS,
-                                 description="The target's up axis in its local frame")
+    target_up_axis: EnumProperty(name="Target up", items=[("SAME", "Same", "As the source's Up and Front")] + UP_ITEMS,
+                                 description="The target's up axis in world coordinates")
     keyframe: BoolProperty(name="Keyframe", default=False, description="Keyframe the fitted values at the current frame")
 
     def run(self, context):
@@ -267,19 +287,27 @@ class METAHANDLES_OT_fit_target(_Operator):
             raise UserError("the target must be another object than the source")
         mesh_object(target)
         model = models.MODELS.load(rec["model_path"])
-        up = rec["up_axis"] if self.target_up_axis == "SAME" else self.target_up_axis
+        same = self.target_up_axis == "SAME"
+        up = rec["up_axis"] if same else self.target_up_axis
+        front = rec.get("front_axis", frames.AUTO) if same else frames.AUTO
+        if up not in frames.AXIS_CHOICES:
+            raise UserError(f"unknown up axis {up!r}")
         tpos = store.positions(target.data)
         if target.data.shape_keys is not None:
             tpos = source_positions(target)
-        points = pipeline.target_points(tpos, meshdata.triangles(target.data), up=up,
-                                        points=int(model.metadata["points"]), seed=rec["seed"])
+        ttris = meshdata.triangles(target.data)
+        rotation, frame = frames.choose(tpos, ttris, target.matrix_world, up, front, model)
+        points = pipeline.target_points(tpos, ttris, up=rotation, points=int(model.metadata["points"]), seed=rec["seed"])
         infos = [models.HandleInfo(h["index"], h["name"], h["prop"]) for h in rec["handles"]]
         coeffs = pipeline.fit(model, _analysis(obj, rec, model), infos, points)
         api.set_vector(obj, coeffs)
         if self.keyframe:
             for h in rec["handles"]:
                 obj.keyframe_insert(animation.prop_path(h["prop"]), frame=context.scene.frame_current, group="Meta-Handles")
-        return f"fitted '{obj.name}' to '{target.name}'"
+        warning = _category_warning(target, frame, model)
+        if warning:
+            self.report({"WARNING"}, warning)
+        return f"fitted '{obj.name}' to '{target.name}' (target frame {frame['description']})"
 
 
 class METAHANDLES_OT_variants(_Operator):

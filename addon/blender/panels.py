@@ -19,7 +19,9 @@ class METAHANDLES_PT_main(bpy.types.Panel):
         col.prop(s, "model")
         if s.model == properties.FILE:
             col.prop(s, "model_file", text="")
-        col.prop(s, "up_axis")
+        row = col.row()
+        row.prop(s, "up_axis")
+        row.prop(s, "front_axis")
         row = col.row()
         row.prop(s, "control_points")
         row.prop(s, "use_selected", text="Selected")
@@ -44,6 +46,11 @@ class METAHANDLES_PT_main(bpy.types.Panel):
     def _sliders(self, layout, obj, rec, s):
         box = layout.box()
         box.label(text=f"{len(rec['handles'])} meta-handles ({rec['category'] or 'model'})")
+        if rec.get("frame"):
+            box.label(text=f"Frame: {rec['frame']}", icon="ORIENTATION_GLOBAL")
+        if rec.get("category_warning"):
+            for j, line in enumerate(_wrap(rec["category_warning"])):
+                box.label(text=line, icon="ERROR" if j == 0 else "BLANK1")
         for h in rec["handles"]:
             row = box.row(align=True)
             row.prop(obj, f'["{h["prop"]}"]', text=h["name"], slider=True)
@@ -92,7 +99,7 @@ class METAHANDLES_PT_main(bpy.types.Panel):
 def _generate_button(layout, s, text="Generate"):
     op = layout.operator("metahandles.generate", text=text, icon="MOD_SIMPLEDEFORM")
     op.model, op.control_points, op.use_selected = properties.model_choice(s), s.control_points, s.use_selected
-    op.resolution, op.up_axis = s.resolution, s.up_axis
+    op.resolution, op.up_axis, op.front_axis = s.resolution, s.up_axis, s.front_axis
 
 
 def _wrap(text, width=38):

@@ -19,7 +19,10 @@ def model_choice(settings) -> str:
     return bpy.path.abspath(settings.model_file) if settings.model == FILE else settings.model
 
 
-UP_ITEMS = [(a, a, f"The mesh's {a} axis points up") for a in frames.UP_AXES]
+UP_ITEMS = [(frames.AUTO, "Auto", "Found from the mesh in its world orientation (the model's judgment)")] + [
+    (a, a, f"The mesh's world {a} axis points up") for a in frames.UP_AXES]
+FRONT_ITEMS = [(frames.AUTO, "Auto", "Found from the mesh in its world orientation (the model's judgment)")] + [
+    (a, a, f"The mesh's front faces world {a}") for a in frames.UP_AXES]
 
 
 class MetaHandlesSettings(bpy.types.PropertyGroup):
@@ -31,8 +34,10 @@ class MetaHandlesSettings(bpy.types.PropertyGroup):
                                description="Use the vertices selected in Edit Mode as control points")
     resolution: IntProperty(name="Resolution", default=0, min=0, max=256,
                             description="Embedding lattice cells along the longest side (0: the default)")
-    up_axis: EnumProperty(name="Up", items=UP_ITEMS, default="Z",
-                          description="The mesh's up axis in its local frame (the models expect Z up)")
+    up_axis: EnumProperty(name="Up", items=UP_ITEMS, default=frames.AUTO,
+                          description="The mesh's up axis in world coordinates (the models expect Z up)")
+    front_axis: EnumProperty(name="Front", items=FRONT_ITEMS, default=frames.AUTO,
+                             description="The axis the mesh's front faces, in world coordinates (the models: -Y)")
     seed: IntProperty(name="Seed", default=0, min=0, description="Seed of the next Randomize (then advanced)")
     active_handle: IntProperty(name="Active meta-handle", default=0, min=0,
                                description="Meta-handle whose arrows the viewport overlay shows")
@@ -46,8 +51,8 @@ class MetaHandlesSettings(bpy.types.PropertyGroup):
     fit_target: PointerProperty(name="Target", type=bpy.types.Object,
                                 poll=lambda self, ob: ob.type == "MESH",
                                 description="Mesh the sliders should make the object look like")
-    fit_up_axis: EnumProperty(name="Target up", items=[("SAME", "Same", "As the source")] + UP_ITEMS,
-                              description="The target's up axis in its local frame")
+    fit_up_axis: EnumProperty(name="Target up", items=[("SAME", "Same", "As the source's Up and Front")] + UP_ITEMS,
+                              description="The target's up axis in world coordinates")
     fit_keyframe: BoolProperty(name="Keyframe", default=False, description="Keyframe the fitted values")
     copy_mode: EnumProperty(name="Copy", items=[
         ("VALUES", "Values", "Current slider values"), ("ANIMATION", "Animation", "Slider keyframes")])
