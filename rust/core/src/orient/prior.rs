@@ -139,7 +139,7 @@ impl ShapePrior {
     pub fn into_model_bytes(&self, bytes: &[u8], path: &Path) -> Result<Vec<u8>> {
         let bad = |message: String| Error::Model { path: path.display().to_string(), message };
         // Refuse anything that is not a loadable model before rewriting it.
-        crate::nets::model_file::load_bytes(bytes, path, &candle_core::Device::Cpu)?;
+        crate::nets::io::model_file::load_bytes(bytes, path, &candle_core::Device::Cpu)?;
         let (_, header) =
             SafeTensors::read_metadata(bytes).map_err(|e| bad(format!("not a safetensors file ({e})")))?;
         let mut metadata: HashMap<String, String> = header.metadata().clone().unwrap_or_default();

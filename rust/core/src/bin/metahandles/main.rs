@@ -10,13 +10,13 @@ mod eval_cmd;
 mod fit_cmd;
 mod frame_args;
 mod handles_cmd;
+mod load_split;
 mod memory;
 mod model_cmd;
 mod npz;
 mod orient_cmd;
 mod preview_cmd;
 mod progress;
-mod splits;
 mod train_cmd;
 mod weights_cmd;
 
