@@ -52,6 +52,11 @@ def world_rotation(matrix) -> np.ndarray:
     r = u @ vt
     if np.linalg.det(r) < 0:  # a mirrored object: keep a proper rotation
         r = u @ np.diag([1.0, 1.0, -1.0]) @ vt
+    # An axis-aligned turn (90 degree steps) is made exact: the same mesh turned by quarter turns
+    # then gives the very same model-frame coordinates, hence the same control points.
+    rounded = np.round(r)
+    if np.abs(r - rounded).max() < 1e-6 and (np.abs(rounded).sum(axis=0) == 1).all():
+        return rounded
     return r
 
 
