@@ -17,6 +17,9 @@
 //!    import), `infer` (the fast inference path for one shape).
 //! 9. [`ops`]: custom candle ops with hand-written backward passes, for the layers, the
 //!    renderer and the losses.
+//!
+//! Beside the pipeline, [`orient`]: a mesh file's frame (up and front among the 24 axis-aligned
+//! ones), found by a model's shape prior when not given, with the category check.
 //! 10. [`render`]: the soft silhouettes the discriminator sees; previews, contact sheets, plots.
 //! 11. [`train`]: the losses (typed `Term`s), Adam, the schedule, checkpoints, the training loop.
 //! 12. [`eval`]: the paper's metrics on held-out shapes, what each handle does, reports.
