@@ -5,9 +5,9 @@ import itertools
 
 import numpy as np
 import pytest
+from conftest import DATA, ROOT
 
 import metahandles as mh
-from conftest import DATA, ROOT
 
 AXES = ("x", "-x", "y", "-y", "z", "-z")
 FRAMES = [(u, f) for u, f in itertools.product(AXES, AXES) if u[-1] != f[-1]]

@@ -11,9 +11,8 @@ from bpy.props import BoolProperty, EnumProperty, IntProperty, StringProperty
 
 from ..core import frames, models, pipeline
 from . import animation, api, meshdata, rigging, store
-from .rigging import UserError
-
 from .properties import FRONT_ITEMS, UP_ITEMS
+from .rigging import UserError
 
 
 def _errors():
