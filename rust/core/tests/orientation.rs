@@ -114,9 +114,9 @@ fn cli_frame_options_parse_both_ways_and_outputs_stay_in_the_file_frame() {
         let mut args: Vec<&std::ffi::OsStr> =
             vec!["weights".as_ref(), mesh_path.as_os_str(), "-o".as_ref(), out.as_os_str()];
         args.extend(
-            ["--resolution", "12", "--control-points", "20", "--points", "256"].iter().map(|s| std::ffi::OsStr::new(s)),
+            ["--resolution", "12", "--control-points", "20", "--points", "256"].iter().map(std::ffi::OsStr::new),
         );
-        args.extend(extra.iter().map(|s| std::ffi::OsStr::new(s)));
+        args.extend(extra.iter().map(std::ffi::OsStr::new));
         let r = cli(&args);
         assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
         let mut npz = NpzReader::new(std::fs::File::open(out).unwrap()).unwrap();

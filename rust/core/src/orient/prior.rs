@@ -124,7 +124,7 @@ impl ShapePrior {
         if descriptors.is_empty() {
             return Err(bad(format!("{TENSOR} is empty")));
         }
-        let others = if st.names().iter().any(|n| *n == OTHERS) { read(OTHERS)? } else { Vec::new() };
+        let others = if st.names().contains(&OTHERS) { read(OTHERS)? } else { Vec::new() };
         Ok(Some(ShapePrior { descriptors, others, info }))
     }
 
