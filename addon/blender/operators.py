@@ -16,9 +16,9 @@ from bpy.props import BoolProperty, EnumProperty, IntProperty, StringProperty
 
 from ..core import frames, models, pipeline
 from . import animation, api, meshdata, rigging, store
+from .properties import FRONT_ITEMS, UP_ITEMS
 from .rigging import UserError
 
-UP_ITEMS = [(a, a, f"The mesh's {a} axis points up") for a in frames.UP_AXES]
 MAX_RESOLUTION = pipeline.MAX_RESOLUTION
 # Paths that may start with `//` (resolved by api.absolute); 5.0 warns unless told so, 4.2 has no
 # such option for operator properties.
@@ -152,7 +152,10 @@ class METAHANDLES_OT_generate(_Operator):
                                description="Control points at the vertices selected in Edit Mode (exactly the model's count)")
     resolution: IntProperty(name="Resolution", default=0, min=0, max=MAX_RESOLUTION,
                             description="Lattice resolution (0: the default)")
-    up_axis: EnumProperty(name="Up", items=UP_ITEMS, default="Z", description="The mesh's up axis (models expect Z)")
+    up_axis: EnumProperty(name="Up", items=UP_ITEMS, default=frames.AUTO,
+                          description="The mesh's up axis in world coordinates (models expect Z); Auto: found")
+    front_axis: EnumProperty(name="Front", items=FRONT_ITEMS, default=frames.AUTO,
+                             description="The axis the mesh's front faces in world coordinates (models: -Y); Auto: found")
     seed: IntProperty(name="Seed", default=0, min=0, description="Seed of the surface sample")
 
     def run(self, context):
@@ -175,10 +178,13 @@ class METAHANDLES_OT_generate(_Operator):
         model = models.MODELS.load(path)
         ref = model_reference(path)
         names, presets = _kept(obj, ref)
+        positions, tris = source_positions(obj), meshdata.triangles(mesh)
+        rotation, frame = frames.choose(positions, tris, obj.matrix_world, self.up_axis, self.front_axis, model)
+        warning = _category_warning(obj, frame, model)
         progress = Progress(context.window_manager, f"Generate '{obj.name}' ({len(mesh.vertices)} vertices)")
         done = ""
         try:
-            analysis = pipeline.analyze(source_positions(obj), meshdata.triangles(mesh), up=self.up_axis,
+            analysis = pipeline.analyze(positions, tris, up=rotation,
                                         count=needed, control_vertices=control, resolution=self.resolution or None,
                                         points=int(model.metadata["points"]), seed=self.seed, progress=progress)
             result = pipeline.meta_handles(model, analysis, progress)
@@ -188,13 +194,17 @@ class METAHANDLES_OT_generate(_Operator):
             if obj.mode != "OBJECT":
                 bpy.ops.object.mode_set(mode="OBJECT")
             rec = {"model": ref, "category": str(model.metadata.get("category", "")),
-                   "up_axis": self.up_axis, "resolution": self.resolution, "seed": self.seed,
+                   "up_axis": self.up_axis, "front_axis": self.front_axis, "rotation": rotation.tolist(),
+                   "frame": frame["description"], "category_warning": warning,
+                   "resolution": self.resolution, "seed": self.seed,
                    "control_vertices": result.control_vertices.tolist(), "last_seed": None, "presets": presets}
             rigging.install(obj, result, rec)
             done = "done"
         finally:
             progress.end(done)
-        return f"{len(result.handles)} meta-handles on '{obj.name}' ({path.name})"
+        if warning:
+            self.report({"WARNING"}, warning)
+        return f"{len(result.handles)} meta-handles on '{obj.name}' ({path.name}), frame {frame['description']}"
 
 
 def _kept(obj, ref) -> tuple[dict, dict]:
@@ -336,8 +346,18 @@ def _copy_animation(src, dst, pairs):
         new.update()
 
 
+def _category_warning(obj, frame, model) -> str:
+    """A warning when the model judges the mesh not of its category, else ""."""
+    if frame["looks_like_category"] is not False:
+        return ""
+    category = model.metadata.get("category", "its category")
+    return (f"'{obj.name}' does not look like a {category} (category score {frame['category_score']:.2f}): "
+            f"its meta-handles may make little sense; use a model of its category")
+
+
 def _analysis(obj, rec, model):
-    return pipeline.analyze(source_positions(obj), meshdata.triangles(obj.data), up=rec["up_axis"],
+    up = rec.get("rotation", rec["up_axis"])  # records from before frames were chosen: the up axis
+    return pipeline.analyze(source_positions(obj), meshdata.triangles(obj.data), up=up,
                             control_vertices=rec["control_vertices"], resolution=rec["resolution"] or None,
                             points=int(model.metadata["points"]), seed=rec["seed"])
 
@@ -348,8 +368,8 @@ class METAHANDLES_OT_fit_target(_Operator):
     bl_idname = "metahandles.fit_target"
     bl_label = "Fit to Target"
     target: StringProperty(name="Target", description="Target object name; empty: the panel's target")
-    target_up_axis: EnumProperty(name="Target up", items=[("SAME", "Same", "As the source")] + UP_ITEMS,
-                                 description="The target's up axis in its local frame")
+    target_up_axis: EnumProperty(name="Target up", items=[("SAME", "Same", "As the source's Up and Front")] + UP_ITEMS,
+                                 description="The target's up axis in world coordinates")
     keyframe: BoolProperty(name="Keyframe", default=False, description="Keyframe the fitted values at the current frame")
 
     def run(self, context):
@@ -363,12 +383,17 @@ class METAHANDLES_OT_fit_target(_Operator):
             raise UserError("the target must be another object than the source")
         mesh_object(target)
         model = models.MODELS.load(models.locate(rec["model"], blend_dir()))
-        up = rec["up_axis"] if self.target_up_axis == "SAME" else self.target_up_axis
+        same = self.target_up_axis == "SAME"
+        up = rec["up_axis"] if same else self.target_up_axis
+        front = rec.get("front_axis", frames.AUTO) if same else frames.AUTO
+        if up not in frames.AXIS_CHOICES:
+            raise UserError(f"unknown up axis {up!r}")
         tpos = store.positions(target.data)
         if target.data.shape_keys is not None:
             tpos = source_positions(target)
-        points = pipeline.target_points(tpos, meshdata.triangles(target.data), up=up,
-                                        points=int(model.metadata["points"]), seed=rec["seed"])
+        ttris = meshdata.triangles(target.data)
+        rotation, target_frame = frames.choose(tpos, ttris, target.matrix_world, up, front, model)
+        points = pipeline.target_points(tpos, ttris, up=rotation, points=int(model.metadata["points"]), seed=rec["seed"])
         infos = [models.HandleInfo(h["index"], h["name"], h["prop"]) for h in rec["handles"]]
         coeffs, distances = pipeline.fit(model, _analysis(obj, rec, model), infos, points)
         frame = context.scene.frame_current
@@ -376,9 +401,12 @@ class METAHANDLES_OT_fit_target(_Operator):
         if self.keyframe:
             for h in rec["handles"]:
                 obj.keyframe_insert(animation.prop_path(h["prop"]), frame=frame, group=animation.GROUP)
+        warning = _category_warning(target, target_frame, model)
+        if warning:
+            self.report({"WARNING"}, warning)
         how = f": distance {distances[0]:.3g} \u2192 {distances[1]:.3g}" if distances else ""
         note = f"; keyed at frame {frame}" if self.keyframe else keyed_note(keyed, frame)
-        return f"fitted '{obj.name}' to '{target.name}'{how}{note}"
+        return f"fitted '{obj.name}' to '{target.name}'{how} (target frame {target_frame['description']}){note}"
 
 
 class METAHANDLES_OT_variants(_Operator):

@@ -105,8 +105,12 @@ def _check(rec) -> str | None:
     for k in ("vertex_count", "checksum", "seed"):
         if not isinstance(rec.get(k), int):
             return f"{k!r} is missing or not a whole number"
-    if rec.get("up_axis") not in frames.UP_AXES:
+    if rec.get("up_axis") not in frames.AXIS_CHOICES:
         return "'up_axis' is missing or unknown"
+    if rec.get("front_axis", frames.AUTO) not in frames.AXIS_CHOICES:
+        return "'front_axis' is unknown"
+    if "rotation" in rec and not _is_rotation(rec["rotation"]):
+        return "'rotation' is not a 3x3 rotation"
     cv = rec.get("control_vertices")
     if not isinstance(cv, list) or not all(isinstance(i, int) and i >= 0 for i in cv):
         return "'control_vertices' is not a list of vertex indices"
@@ -115,6 +119,14 @@ def _check(rec) -> str | None:
     if not isinstance(rec.get("presets", {}), dict):
         return "'presets' is not a table"
     return None
+
+
+def _is_rotation(value) -> bool:
+    try:
+        r = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        return False
+    return r.shape == (3, 3) and bool(np.allclose(r @ r.T, np.eye(3), atol=1e-6))
 
 
 def _upgrade(rec):

@@ -10,6 +10,8 @@ refused before it starts) and ``OSError`` (files; a failed write leaves the old 
 with a message that says what to do. ``load_model`` (a shipped model by name,
 ``shipped_models()``, or a file) / ``init_model`` give a ``Model`` whose ``predict_handles``
 runs the networks and whose ``fit`` optimizes a source towards a target.
+``detect_frame`` tells a mesh's up and front axes (by a model's shape prior when given one) and
+whether it looks like the model's category; ``frame_rotation`` is the rotation of a given frame.
 """
 
 from ._native import (
@@ -23,6 +25,8 @@ from ._native import (
     biharmonic_coordinates,
     compute_weights,
     control_points,
+    detect_frame,
+    frame_rotation,
     global_handles,
     import_checkpoint,
     init_model,
@@ -46,6 +50,8 @@ __all__ = [
     "biharmonic_coordinates",
     "compute_weights",
     "control_points",
+    "detect_frame",
+    "frame_rotation",
     "import_checkpoint",
     "global_handles",
     "init_model",

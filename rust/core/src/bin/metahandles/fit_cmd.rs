@@ -1,7 +1,8 @@
 //! `metahandles fit SOURCE TARGET [--model chair] -o OUT.npz`: the coefficients of SOURCE's
 //! meta-handles and global handles that bring it closest to TARGET (symmetric Chamfer distance,
-//! optimized from DeformNet's guess and from the undeformed shape), and SOURCE's deformed
-//! vertices in its own units, frame and vertex order.
+//! optimized from DeformNet's guess and from the undeformed shape), each mesh first turned from
+//! its own frame into the models', and SOURCE's deformed vertices in its own units, frame and
+//! vertex order.
 
 use crate::handles_cmd::{add_handles, shape, Common};
 use crate::npz::Npz;
@@ -32,25 +33,31 @@ pub struct Args {
 pub fn run(args: Args) -> Result<()> {
     let start = Instant::now();
     let model = args.common.load_model()?;
-    let source = mesh::load(&args.source)?;
+    let prior = args.common.load_prior()?;
+    // Each mesh in its own frame (--up/--front apply to both; auto finds each).
+    let (source, frame) = args.common.load_turned(&args.source, &model, prior.as_ref())?;
     let target = mesh::load(&args.target)?;
     if target.mesh.faces.is_empty() {
         return Err(Error::InvalidMesh(format!("{}: the target has no faces to sample", args.target.display())));
     }
     let weights = args.common.weights(&model, &source, &args.source, FIT_POINTS)?;
+    let mut target = target;
+    args.common.turn(&args.target, &mut target, &model, prior.as_ref())?;
     let target_points = sample_surface(&target.mesh.vertices, &target.mesh.faces, FIT_POINTS, args.common.seed)?.points;
     let fit = model.fit(shape(&weights), &target_points)?;
     // V' = V + W (C - C0) in the normalized frame, then back to the file's frame and order.
     let moved = deform(&source.mesh.vertices, weights.weights.view(), &fit.offsets)?;
     let file_vertices: Vec<[f64; 3]> =
-        source.vertex_map.iter().map(|&v| source.normalization.invert(moved[v])).collect();
+        source.vertex_map.iter().map(|&v| source.normalization.invert(frame.to_file(moved[v]))).collect();
     let mut npz = Npz::create(&args.output)?;
+    let rotation = frame.rotation();
+    npz.add("frame_rotation", &ndarray::Array2::from_shape_fn((3, 3), |(i, j)| rotation[i][j]))?;
     npz.add("coefficients", &fit.coefficients)?;
     npz.add("global_coefficients", &fit.global_coefficients)?;
     npz.add("distance_before", &ndarray::arr0(fit.distance_before))?;
     npz.add("distance_after", &ndarray::arr0(fit.distance_after))?;
     npz.add_points("deformed_vertices", &file_vertices)?;
-    add_handles(&mut npz, &HandlesResult { handles: fit.handles, ranges: fit.ranges }, &weights)?;
+    add_handles(&mut npz, &HandlesResult { handles: fit.handles, ranges: fit.ranges }, &weights, frame)?;
     npz.finish()?;
     eprintln!(
         "wrote {}: {} vertices; fitted: Chamfer distance {:.5} -> {:.5} ({:.2}x); {:.2} s",

@@ -1,6 +1,8 @@
-//! `metahandles handles MESH --model FILE -o OUT.npz`: the weights file's arrays plus the
-//! mesh's meta-handles (m x c x 3) and their ranges (m x 2, columns L and R).
+//! `metahandles handles MESH [--model chair] -o OUT.npz`: the weights file's arrays plus the
+//! mesh's meta-handles (m x c x 3) and their ranges (m x 2, columns L and R), and the global
+//! handles, all in the file's frame.
 
+use crate::frame_args::{load_prior, FrameArgs, Judge};
 use crate::npz::Npz;
 use crate::progress::StageSpinner;
 use crate::weights_cmd::add_weights;
@@ -9,6 +11,7 @@ use metahandles::fit;
 use metahandles::mesh::{self, PreparedMesh};
 use metahandles::nets::infer::HandlesResult;
 use metahandles::nets::{Model, ShapeInput};
+use metahandles::orient::{apply, Frame, ShapePrior};
 use metahandles::weights::{compute_weights_with_progress, ControlPoints, Method, WeightOptions, Weights};
 use metahandles::Result;
 use std::path::{Path, PathBuf};
@@ -25,9 +28,11 @@ pub struct Args {
     output: PathBuf,
 }
 
-/// What `handles` and `fit` share: the model and how the weights are computed.
+/// What `handles` and `fit` share: the model, the mesh's frame and how the weights are computed.
 #[derive(clap::Args)]
 pub struct Common {
+    #[command(flatten)]
+    pub frame: FrameArgs,
     /// A shipped model by name (chair, table) or a model file (.safetensors).
     #[arg(long, default_value = "chair")]
     pub model: String,
@@ -42,6 +47,32 @@ pub struct Common {
 impl Common {
     pub fn load_model(&self) -> Result<Model> {
         Model::load_named(&self.model)
+    }
+
+    /// The model's shape prior, for detecting frames (None in older model files).
+    pub fn load_prior(&self) -> Result<Option<ShapePrior>> {
+        load_prior(&self.model)
+    }
+
+    /// Loads a mesh, finds its frame (printed) and turns it into the models' frame.
+    pub fn load_turned(&self, path: &Path, model: &Model, prior: Option<&ShapePrior>) -> Result<(PreparedMesh, Frame)> {
+        let mut prepared = mesh::load(path)?;
+        let frame = self.turn(path, &mut prepared, model, prior)?;
+        Ok((prepared, frame))
+    }
+
+    /// Finds a loaded mesh's frame (printed) and turns it into the models' frame.
+    pub fn turn(
+        &self,
+        path: &Path,
+        prepared: &mut PreparedMesh,
+        model: &Model,
+        prior: Option<&ShapePrior>,
+    ) -> Result<Frame> {
+        let judge = Judge { prior, category: &model.metadata.category };
+        let frame = self.frame.resolve(path, &prepared.mesh, &judge)?;
+        apply::mesh_to_model(&mut prepared.mesh, frame);
+        Ok(frame)
     }
 
     /// Weights with the model's control point count and `points` surface samples (at least
@@ -65,12 +96,16 @@ pub fn shape(w: &Weights) -> ShapeInput<'_> {
 }
 
 /// The learned handles and ranges, and the global handles (`fit::GLOBAL_NAMES`, in that order)
-/// over the same control points.
-pub fn add_handles(npz: &mut Npz, h: &HandlesResult, w: &Weights) -> Result<()> {
-    npz.add("handles", &h.handles)?;
+/// over the same control points. `w` is in the models' frame (the global handles are built
+/// there: up is Z, the floor is the lowest sample); every direction is written in the file's.
+pub fn add_handles(npz: &mut Npz, h: &HandlesResult, w: &Weights, frame: Frame) -> Result<()> {
+    let mut handles = h.handles.clone();
+    apply::handles_to_file(&mut handles, frame);
+    npz.add("handles", &handles)?;
     npz.add("ranges", &h.ranges)?;
     let (center, floor) = fit::center_and_floor(&w.points);
-    let globals = fit::global_handles(&w.control_positions, center, floor);
+    let mut globals = fit::global_handles(&w.control_positions, center, floor);
+    apply::handles_to_file(&mut globals.handles, frame);
     npz.add("global_handles", &globals.handles)?;
     npz.add("global_ranges", &globals.ranges)
 }
@@ -78,12 +113,16 @@ pub fn add_handles(npz: &mut Npz, h: &HandlesResult, w: &Weights) -> Result<()> 
 pub fn run(args: Args) -> Result<()> {
     let start = Instant::now();
     let model = args.common.load_model()?;
-    let prepared = mesh::load(&args.mesh)?;
-    let weights = args.common.weights(&model, &prepared, &args.mesh, model.metadata.points)?;
+    let prior = args.common.load_prior()?;
+    let (mut prepared, frame) = args.common.load_turned(&args.mesh, &model, prior.as_ref())?;
+    let mut weights = args.common.weights(&model, &prepared, &args.mesh, model.metadata.points)?;
     let handles = model.predict_handles(shape(&weights))?;
     let mut npz = Npz::create(&args.output)?;
-    add_weights(&mut npz, &prepared, &weights)?;
-    add_handles(&mut npz, &handles, &weights)?;
+    add_handles(&mut npz, &handles, &weights, frame)?;
+    // Everything written is in the file's frame.
+    apply::mesh_to_file(&mut prepared.mesh, frame);
+    apply::weights_to_file(&mut weights, frame);
+    add_weights(&mut npz, &prepared, &weights, frame)?;
     npz.finish()?;
     eprintln!(
         "wrote {}: {} meta-handles over {} control points, {:.2} s",

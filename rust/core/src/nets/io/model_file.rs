@@ -167,7 +167,11 @@ pub fn save(path: &Path, generator: &Generator, meta: &ModelMetadata) -> Result<
     }
     let tensors: Vec<(String, Tensor)> =
         generator.store.entries().iter().map(|e| (e.name.clone(), e.var.as_tensor().clone())).collect();
-    let bytes = safetensors::serialize(tensors, Some(meta.to_map()))
+    // A shape prior's descriptors are not the network's: a file written from a model has none,
+    // so it names none (orient::prior::ShapePrior::write_into_model_file adds one).
+    let mut map = meta.to_map();
+    map.remove(crate::orient::prior::METADATA_KEY);
+    let bytes = safetensors::serialize(tensors, Some(map))
         .map_err(|e| Error::Network(format!("cannot encode the model {}: {e}", path.display())))?;
     crate::files::write(path, &bytes)
 }
@@ -209,7 +213,9 @@ pub fn load_bytes(bytes: &[u8], path: &Path, device: &Device) -> Result<(Generat
         }
         e.var.set(&t)?;
     }
-    if let Some(extra) = st.names().into_iter().find(|n| !expected.contains(n)) {
+    // The shape prior (orient/prior.rs) rides along in the same file; it is not the network's.
+    let ours = |n: &str| expected.contains(n) || n == crate::orient::prior::TENSOR || n == crate::orient::prior::OTHERS;
+    if let Some(extra) = st.names().into_iter().find(|n| !ours(n)) {
         return Err(bad(format!("unexpected tensor {extra} (a different network?)")));
     }
     super::self_test::check(&generator, &meta).map_err(bad)?;
