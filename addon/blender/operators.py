@@ -406,7 +406,7 @@ class METAHANDLES_OT_fit_target(_Operator):
             self.report({"WARNING"}, warning)
         how = f": distance {distances[0]:.3g} \u2192 {distances[1]:.3g}" if distances else ""
         note = f"; keyed at frame {frame}" if self.keyframe else keyed_note(keyed, frame)
-        return f"fitted '{obj.name}' to '{target.name}'{how} (target frame {target_frame['description']}){note}"
+        return f"fitted '{obj.name}' to '{target.name}'{how}; target frame {target_frame['description']}{note}"
 
 
 class METAHANDLES_OT_variants(_Operator):

@@ -118,8 +118,10 @@ def test_fit_reports_how_well_it_did(ext, model_file, capfd):
     out = ref.model.fit(w["points"], w["point_weights"], w["control_positions"], tp)
     mhtest.activate(obj)
     msg = mhtest.report(capfd, "fit_target", target="target")
+    # an untrained model has no shape prior: the upright target is taken as it stands
+    frame = "; target frame up Z, front -Y (world orientation)"
     if "distance_before" in out:  # the core says how close the fit came: so does the report
         before, after = float(out["distance_before"]), float(out["distance_after"])
-        assert msg == f"fitted 'chair' to 'target': distance {before:.3g} \u2192 {after:.3g}"
+        assert msg == f"fitted 'chair' to 'target': distance {before:.3g} \u2192 {after:.3g}{frame}"
     else:
-        assert msg == "fitted 'chair' to 'target'"
+        assert msg == f"fitted 'chair' to 'target'{frame}"
