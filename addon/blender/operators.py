@@ -118,7 +118,8 @@ class METAHANDLES_OT_generate(_Operator):
         try:
             analysis = pipeline.analyze(source_positions(obj), meshdata.triangles(mesh), up=self.up_axis,
                                         count=count, control_vertices=control, resolution=self.resolution or None,
-                                        points=int(model.metadata["points"]), seed=self.seed, progress=progress)
+                                        points=int(model.metadata["points"]), seed=self.seed,
+                                        mirror_pairs=getattr(model, "mirror_pairs", False), progress=progress)
             result = pipeline.meta_handles(model, analysis, progress)
             if obj.mode != "OBJECT":
                 bpy.ops.object.mode_set(mode="OBJECT")

@@ -49,9 +49,10 @@ def _check(positions, triangles):
 
 
 def analyze(positions, triangles, *, up="Z", count=50, control_vertices=None, resolution=None,
-            points=4096, seed=0, progress: Progress = _quiet) -> Analysis:
+            points=4096, seed=0, mirror_pairs=False, progress: Progress = _quiet) -> Analysis:
     """Weld, normalize and compute W. `control_vertices` (caller indices) replaces automatic
-    placement of `count` points."""
+    placement of `count` points; `mirror_pairs` places them in mirror pairs about X = 0, as a
+    model with mirror-symmetric handles wants (its `mirror_pairs`)."""
     import metahandles
 
     positions, triangles = _check(positions, triangles)
@@ -77,6 +78,8 @@ def analyze(positions, triangles, *, up="Z", count=50, control_vertices=None, re
         kwargs["control_points"] = control
     else:
         kwargs["count"] = count
+        if mirror_pairs:
+            kwargs["mirror_pairs"] = True
     w = metahandles.compute_weights(prep["vertices"], prep["faces"], **kwargs)
     return Analysis(up, vmap, np.asarray(prep["center"], dtype=np.float64), float(prep["scale"]), w)
 

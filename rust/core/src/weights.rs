@@ -6,7 +6,7 @@ use crate::embed::lattice::{Lattice, LatticeReport, DEFAULT_RESOLUTION};
 use crate::embed::tet::tet_weights;
 use crate::geometry::Vec3;
 use crate::mesh::Mesh;
-use crate::sampling::{farthest_point_sampling, sample_surface};
+use crate::sampling::{farthest_point_sampling, mirror_pair_sampling, sample_surface};
 use crate::{Error, Result};
 use ndarray::Array2;
 
@@ -34,6 +34,9 @@ impl Default for Method<'_> {
 pub enum ControlPoints {
     /// This many, by farthest point sampling.
     Count(usize),
+    /// This many, by farthest point sampling in mirror pairs about X = 0 (for models with
+    /// mirror-symmetric handles).
+    MirrorPairs(usize),
     /// These vertices, in this order.
     Vertices(Vec<usize>),
 }
@@ -114,6 +117,7 @@ pub fn compute_weights_with_progress(
     on_stage(Stage::ControlPoints);
     let control_points = match &options.control_points {
         ControlPoints::Count(c) => farthest_point_sampling(&mesh.vertices, &mesh.faces, *c)?,
+        ControlPoints::MirrorPairs(c) => mirror_pair_sampling(&mesh.vertices, &mesh.faces, *c)?,
         ControlPoints::Vertices(v) => checked_control_vertices(v, mesh.vertices.len())?,
     };
     let (weights, control_positions, lattice) = match options.method {

@@ -76,6 +76,13 @@ impl Model {
         Ok(d)
     }
 
+    /// Whether the model's handles are mirror-symmetric, so that its shapes' control points
+    /// should come in mirror pairs (`compute_weights(..., mirror_pairs=True)`).
+    #[getter]
+    fn mirror_pairs(&self) -> bool {
+        self.inner.generator.meta.layout().mirror
+    }
+
     /// Meta-handles (m, c, 3) and ranges (m, 2: L, R) of a shape: surface points (p, 3), their
     /// weights (p, c), control positions (c, 3), in the normalized frame.
     fn predict_handles<'py>(

@@ -85,7 +85,7 @@ fn sample_surface<'py>(
 
 /// The weights pipeline on a prepared (normalized) mesh. See the .pyi stub for the arguments.
 #[pyfunction]
-#[pyo3(signature = (vertices, faces, *, method="lattice", control_points=None, count=50, resolution=DEFAULT_RESOLUTION, points=DEFAULT_SAMPLE_POINTS, seed=0, tet_vertices=None, tets=None))]
+#[pyo3(signature = (vertices, faces, *, method="lattice", control_points=None, count=50, resolution=DEFAULT_RESOLUTION, points=DEFAULT_SAMPLE_POINTS, seed=0, tet_vertices=None, tets=None, mirror_pairs=false))]
 #[allow(clippy::too_many_arguments)]
 fn compute_weights<'py>(
     py: Python<'py>,
@@ -99,12 +99,14 @@ fn compute_weights<'py>(
     seed: u64,
     tet_vertices: Option<Points<'py>>,
     tets: Option<IndexRows<'py>>,
+    mirror_pairs: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let mesh =
         Mesh { vertices: crate::convert::points("vertices", &vertices)?, faces: index_rows::<3>("faces", &faces)? };
     check_faces(&mesh.faces, mesh.vertices.len())?;
     let control = match control_points {
         Some(c) => ControlPoints::Vertices(indices("control_points", &c)?),
+        None if mirror_pairs => ControlPoints::MirrorPairs(count),
         None => ControlPoints::Count(count),
     };
     let tet = match (method, tet_vertices, tets) {

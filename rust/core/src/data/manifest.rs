@@ -53,6 +53,10 @@ pub struct Settings {
     /// desks with drawers on one side 2.5-4.5).
     #[serde(default)]
     pub max_asymmetry: Option<f64>,
+    /// Control points in mirror pairs about X = 0 (`mirror_pair_sampling`) rather than plain
+    /// farthest point sampling; folders written before it read as false.
+    #[serde(default)]
+    pub mirror_pairs: bool,
     pub split_seed: u64,
     pub train_fraction: f64,
 }
@@ -67,6 +71,7 @@ impl Default for Settings {
             prune_weight_limit: None,
             max_faces: None,
             max_asymmetry: None,
+            mirror_pairs: false,
             split_seed: 0,
             train_fraction: 0.8,
         }
@@ -76,9 +81,14 @@ impl Default for Settings {
 impl Settings {
     /// The part of the settings a cached file depends on.
     pub fn cache_key(&self) -> String {
+        // plain sampling keeps the key it had before mirror pairs, so old caches stay valid
         format!(
-            "lattice resolution={} control_points={} points={} sample_seed={}",
-            self.resolution, self.control_points, self.points, self.sample_seed
+            "lattice resolution={} control_points={}{} points={} sample_seed={}",
+            self.resolution,
+            self.control_points,
+            if self.mirror_pairs { " mirror_pairs" } else { "" },
+            self.points,
+            self.sample_seed
         )
     }
 

@@ -51,6 +51,7 @@ impl Model {
         let metadata = ModelMetadata { handles: config.handles, control_points: config.control_points, ..metadata };
         let generator = Generator::new(config, seed, &Device::Cpu)?;
         generator.meta.set_range_scale(metadata.range_scale);
+        generator.meta.set_layout(super::handle_layout::HandleLayout::of(&metadata)?);
         Ok(Model { generator, metadata })
     }
 

@@ -1,6 +1,7 @@
 //! MetaHandleNet: per-point features -> per control point features (the pair block) -> the
 //! meta-handle basis (m x c x 3, each handle of unit norm) and each handle's coefficient range.
 
+use super::handle_layout::{self, HandleLayout};
 use super::layers::{l2_normalize_last, Mlp, Mode};
 use super::pair::{PairBlock, PAIR_FEATURES};
 use super::params::ParamStore;
@@ -16,6 +17,9 @@ pub struct MetaHandleNet {
     pub handles: usize,
     /// f64 bits of the range scale; atomic so that a network can be shared across threads.
     range_scale: std::sync::atomic::AtomicU64,
+    /// handle_layout.rs: mirror-symmetric handles, balanced ranges (both off: the authors').
+    mirror: std::sync::atomic::AtomicBool,
+    balanced_ranges: std::sync::atomic::AtomicBool,
     pub point_mlp: Mlp,
     pub pair: PairBlock,
     pub basis_mlp: Mlp,
@@ -37,6 +41,8 @@ impl MetaHandleNet {
         Ok(MetaHandleNet {
             handles,
             range_scale: std::sync::atomic::AtomicU64::new(RANGE_SCALE.to_bits()),
+            mirror: std::sync::atomic::AtomicBool::new(false),
+            balanced_ranges: std::sync::atomic::AtomicBool::new(false),
             point_mlp: Mlp::new(
                 store,
                 &[
@@ -110,6 +116,17 @@ impl MetaHandleNet {
         self.range_scale.store(scale.to_bits(), std::sync::atomic::Ordering::Relaxed);
     }
 
+    pub fn layout(&self) -> HandleLayout {
+        use std::sync::atomic::Ordering::Relaxed;
+        HandleLayout { mirror: self.mirror.load(Relaxed), balanced_ranges: self.balanced_ranges.load(Relaxed) }
+    }
+
+    pub fn set_layout(&self, layout: HandleLayout) {
+        use std::sync::atomic::Ordering::Relaxed;
+        self.mirror.store(layout.mirror, Relaxed);
+        self.balanced_ranges.store(layout.balanced_ranges, Relaxed);
+    }
+
     pub fn heads(&self, features: &Tensor, key: &Tensor, mode: Mode) -> Result<MetaHandles> {
         let (b, k, f) = features.dims3()?;
         let m = self.handles;
@@ -117,11 +134,17 @@ impl MetaHandleNet {
         // conv33's channel d * m + j of point k is coordinate d of handle j (the authors'
         // view(B, 3K, m)).
         let raw = self.basis_mlp.forward(&x, mode)?.reshape((b, k, 3, m))?.permute((0, 3, 1, 2))?;
+        let layout = self.layout();
+        let raw = if layout.mirror { handle_layout::symmetrize(&raw, key)? } else { raw };
         let handles = l2_normalize_last(&raw.reshape((b, m, k * 3))?)?.reshape((b, m, k, 3))?;
         let r_in = Tensor::cat(&[&over_handles(features, m)?, &over_handles(key, m)?, &handles], 3)?
             .reshape((b * m * k, f + 6))?;
         let r = (self.range_mlp.forward(&r_in, mode)?.reshape((b, m, k, 2))?.max(2)? * self.range_scale())?;
-        let ranges = Tensor::cat(&[&r.narrow(2, 0, 1)?.neg()?, &r.narrow(2, 1, 1)?], 2)?;
+        let ranges = if layout.balanced_ranges {
+            handle_layout::balanced_ranges(&r)?
+        } else {
+            Tensor::cat(&[&r.narrow(2, 0, 1)?.neg()?, &r.narrow(2, 1, 1)?], 2)?
+        };
         Ok(MetaHandles { features: features.clone(), handles, ranges })
     }
 }

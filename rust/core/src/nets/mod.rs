@@ -14,6 +14,7 @@ pub mod discriminator;
 pub mod fast;
 pub mod fast_encoder;
 pub mod generator;
+pub mod handle_layout;
 pub mod im2col;
 pub mod inference;
 pub mod layers;
@@ -25,6 +26,7 @@ pub mod pointnet;
 pub mod torch_import;
 
 pub use generator::{Generator, GeneratorConfig, GeneratorOutput};
+pub use handle_layout::HandleLayout;
 pub use inference::{FitResult, HandlesResult, Model, ShapeInput};
 pub use layers::Mode;
 pub use model_file::{ModelMetadata, FORMAT_VERSION};

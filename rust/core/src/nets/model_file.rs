@@ -180,6 +180,10 @@ pub fn load_bytes(bytes: &[u8], path: &Path, device: &Device) -> Result<(Generat
     let st = SafeTensors::deserialize(bytes).map_err(|e| bad(format!("damaged or truncated ({e})")))?;
     let generator = Generator::new(meta.config(), 0, device)?;
     generator.meta.set_range_scale(meta.range_scale);
+    generator.meta.set_layout(super::handle_layout::HandleLayout::of(&meta).map_err(|e| match e {
+        Error::Model { message, .. } => bad(message),
+        other => other,
+    })?);
     let mut expected = std::collections::HashSet::new();
     for e in generator.store.entries() {
         expected.insert(e.name.as_str());

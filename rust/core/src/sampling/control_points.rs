@@ -9,6 +9,7 @@
 
 use crate::geometry::{cross, distance, norm, sub, Vec3};
 use crate::{Error, Result};
+use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
@@ -34,6 +35,91 @@ pub fn farthest_point_sampling(vertices: &[Vec3], faces: &[[usize; 3]], count: u
         chosen.push(next);
     }
     Ok(chosen)
+}
+
+/// Farthest point sampling in mirror pairs about the plane X = 0, for models whose handles are
+/// mirror-symmetric: each point chosen brings the vertex nearest its mirror image, so every
+/// point off the plane has a partner at (-x, y, z) on a symmetric mesh. A point whose nearest
+/// mirror vertex is itself lies on the plane and comes alone; when one place is left, the
+/// farthest such point takes it. An asymmetric mesh still gets `count` points (partners are then
+/// only near mirror images). `mirror_partners` recovers the pairs from the positions.
+pub fn mirror_pair_sampling(vertices: &[Vec3], faces: &[[usize; 3]], count: usize) -> Result<Vec<usize>> {
+    let graph = EdgeGraph::new(vertices, faces);
+    let candidates = graph.surface_vertex_count();
+    if count > candidates {
+        return Err(Error::InvalidArgument(format!(
+            "{count} control points requested but the surface has only {candidates} vertices"
+        )));
+    }
+    let surface: Vec<usize> = (0..vertices.len()).filter(|&v| graph.on_surface(v)).collect();
+    let points: Vec<Vec3> = surface.iter().map(|&v| vertices[v]).collect();
+    let tree: ImmutableKdTree<f64, 3> = ImmutableKdTree::new_from_slice(&points)
+        .map_err(|e| Error::InvalidArgument(format!("cannot index the surface's vertices: {e}")))?;
+    let mirror_of = |v: usize| {
+        let p = vertices[v];
+        surface[tree.query(&[-p[0], p[1], p[2]]).nearest_one::<SquaredEuclidean<f64>>().execute().item as usize]
+    };
+    let parts = Parts::new(vertices, faces);
+    let mut dist = vec![f64::INFINITY; vertices.len()];
+    let mut chosen = Vec::with_capacity(count);
+    let mut taken = vec![false; vertices.len()];
+    let take = |v: usize, chosen: &mut Vec<usize>, dist: &mut [f64], taken: &mut [bool]| {
+        taken[v] = true;
+        graph.relax_from(v, dist);
+        chosen.push(v);
+    };
+    while chosen.len() < count {
+        let next = match parts.largest_unreached(&reached_of(&chosen, &parts)) {
+            Some(p) => parts.first_vertex[p],
+            None => farthest(&dist, &graph),
+        };
+        let partner = mirror_of(next);
+        if partner == next || taken[partner] {
+            take(next, &mut chosen, &mut dist, &mut taken);
+        } else if chosen.len() + 2 <= count {
+            take(next, &mut chosen, &mut dist, &mut taken);
+            take(partner, &mut chosen, &mut dist, &mut taken);
+        } else {
+            // one place left: the farthest point on the plane, else the farthest point
+            let on_plane = surface.iter().copied().filter(|&v| dist[v] > 0.0 && mirror_of(v) == v).fold(
+                None,
+                |best: Option<usize>, v| match best {
+                    Some(b) if dist[b] >= dist[v] => Some(b),
+                    _ => Some(v),
+                },
+            );
+            take(on_plane.unwrap_or(next), &mut chosen, &mut dist, &mut taken);
+        }
+    }
+    Ok(chosen)
+}
+
+/// Which parts hold a chosen point.
+fn reached_of(chosen: &[usize], parts: &Parts) -> Vec<bool> {
+    let mut reached = vec![false; parts.count];
+    for &v in chosen {
+        reached[parts.of_vertex[v]] = true;
+    }
+    reached
+}
+
+/// The mirror partner of each point about X = 0: j when j is the point nearest k's mirror image
+/// and k the point nearest j's, both within `tolerance` (k itself for a point on the plane);
+/// None for a point without one. The pairing is an involution.
+pub fn mirror_partners(points: &[Vec3], tolerance: f64) -> Vec<Option<usize>> {
+    let nearest_to_mirror = |k: usize| {
+        let q = [-points[k][0], points[k][1], points[k][2]];
+        let mut best = (f64::INFINITY, usize::MAX);
+        for (j, p) in points.iter().enumerate() {
+            let d = distance(q, *p);
+            if d < best.0 {
+                best = (d, j);
+            }
+        }
+        best
+    };
+    let nearest: Vec<(f64, usize)> = (0..points.len()).map(nearest_to_mirror).collect();
+    nearest.iter().enumerate().map(|(k, &(d, j))| (d <= tolerance && nearest[j].1 == k).then_some(j)).collect()
 }
 
 fn farthest(dist: &[f64], graph: &EdgeGraph) -> usize {
@@ -218,5 +304,66 @@ mod tests {
         let all = farthest_point_sampling(&v, &f, v.len() - 1).unwrap();
         assert!(!all.contains(&(v.len() - 1)));
         assert!(farthest_point_sampling(&v, &f, v.len()).is_err());
+    }
+
+    /// A bumpy grid spanning x in [-1, 1], mirror-symmetric about x = 0, not triangulated
+    /// symmetrically (every cell cut along the same diagonal).
+    fn symmetric_grid(n: usize) -> (Vec<Vec3>, Vec<[usize; 3]>) {
+        let mut v = Vec::new();
+        for j in 0..n {
+            for i in 0..n {
+                let x = -1.0 + 2.0 * i as f64 / (n - 1) as f64;
+                let y = j as f64 / (n - 1) as f64;
+                v.push([x, y, 0.2 * (3.0 * y).sin() * x * x]);
+            }
+        }
+        let mut f = Vec::new();
+        for j in 0..n - 1 {
+            for i in 0..n - 1 {
+                let a = j * n + i;
+                f.push([a, a + 1, a + n]);
+                f.push([a + 1, a + n + 1, a + n]);
+            }
+        }
+        (v, f)
+    }
+
+    #[test]
+    fn mirror_pairs_on_a_symmetric_mesh_are_exact() {
+        let (v, f) = symmetric_grid(9);
+        for count in [8, 9, 20] {
+            let c = mirror_pair_sampling(&v, &f, count).unwrap();
+            assert_eq!(c.len(), count);
+            let unique: std::collections::HashSet<_> = c.iter().collect();
+            assert_eq!(unique.len(), count);
+            let positions: Vec<Vec3> = c.iter().map(|&i| v[i]).collect();
+            let partners = mirror_partners(&positions, 1e-9);
+            for (k, p) in partners.iter().enumerate() {
+                let j = p.unwrap_or_else(|| panic!("{count} points: point {k} at {:?} has no partner", positions[k]));
+                assert_eq!(partners[j], Some(k));
+                assert_eq!(positions[j], [-positions[k][0], positions[k][1], positions[k][2]]);
+            }
+        }
+        // plain farthest point sampling leaves points without a mirror image
+        let plain: Vec<Vec3> = farthest_point_sampling(&v, &f, 9).unwrap().iter().map(|&i| v[i]).collect();
+        assert!(mirror_partners(&plain, 1e-9).iter().any(Option::is_none));
+    }
+
+    #[test]
+    fn an_asymmetric_mesh_still_gets_its_points() {
+        let (mut v, f) = symmetric_grid(7);
+        for p in v.iter_mut().filter(|p| p[0] > 0.0) {
+            p[2] += 0.3 * p[0];
+        }
+        let c = mirror_pair_sampling(&v, &f, 11).unwrap();
+        assert_eq!(c.iter().collect::<std::collections::HashSet<_>>().len(), 11);
+        assert!(mirror_pair_sampling(&v, &f, v.len() + 1).is_err());
+    }
+
+    #[test]
+    fn partners_are_mutual_nearest_within_the_tolerance() {
+        let p = [[0.5, 0.0, 0.0], [-0.5, 0.0, 0.0], [-0.52, 0.0, 0.0], [0.001, 1.0, 0.0], [0.3, 2.0, 0.0]];
+        let partners = mirror_partners(&p, 0.05);
+        assert_eq!(partners, vec![Some(1), Some(0), None, Some(3), None]);
     }
 }

@@ -4,5 +4,5 @@
 pub mod control_points;
 pub mod surface;
 
-pub use control_points::farthest_point_sampling;
+pub use control_points::{farthest_point_sampling, mirror_pair_sampling, mirror_partners};
 pub use surface::{sample_surface, SurfaceSamples};

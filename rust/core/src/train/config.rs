@@ -3,6 +3,7 @@
 //! resumed run is the same run.
 
 use super::losses::LossWeights;
+use crate::nets::HandleLayout;
 use crate::{Error, Result};
 use serde::{Deserialize, Serialize};
 
@@ -30,6 +31,10 @@ pub struct TrainConfig {
     #[serde(default = "authors_range_scale")]
     pub range_scale: f64,
     pub weights: LossWeights,
+    /// Mirror-symmetric handles and balanced ranges (nets/handle_layout.rs); configs saved
+    /// before it read as the authors' layout.
+    #[serde(default)]
+    pub layout: HandleLayout,
     /// Iterations between checkpoints (and the last one always).
     pub checkpoint_every: usize,
     pub seed: u64,
@@ -59,6 +64,7 @@ impl TrainConfig {
             control_points: crate::weights::DEFAULT_CONTROL_POINTS,
             range_scale: authors_range_scale(),
             weights: LossWeights::default(),
+            layout: HandleLayout::default(),
             checkpoint_every: 500,
             seed: 0,
         }
@@ -69,6 +75,9 @@ impl TrainConfig {
     /// shape (30 epochs, halving every 5) over the shorter run. It adds our decorrelation term:
     /// without it DeformNet moves all handles as one (mean |r| 0.99 between two handles'
     /// coefficients on held-out chairs), with 0.02 they part (0.32) and the fits get closer.
+    /// And what an artist needs of the handles: mirror-symmetric handles and balanced ranges
+    /// (the data's control points in mirror pairs: `dataset preprocess --mirror-pairs`),
+    /// distinct fields (0.05) and travel to 10 % of the diagonal (0.01).
     pub fn cpu() -> TrainConfig {
         let iterations = 2_400;
         TrainConfig {
@@ -79,7 +88,8 @@ impl TrainConfig {
             epoch_iterations: iterations / 30,
             lr: 1e-3,
             range_scale: 0.1,
-            weights: LossWeights { decorrelation: 0.02, ..LossWeights::default() },
+            weights: LossWeights { decorrelation: 0.02, distinctness: 0.05, travel: 0.01, ..LossWeights::default() },
+            layout: HandleLayout::symmetric_balanced(),
             checkpoint_every: 100,
             ..TrainConfig::paper(0)
         }
@@ -164,9 +174,26 @@ mod tests {
     }
 
     #[test]
-    fn only_the_cpu_preset_adds_decorrelation() {
+    fn only_the_cpu_preset_adds_our_terms_and_layout() {
         assert_eq!(TrainConfig::paper(10).weights, LossWeights::default());
-        assert_eq!(TrainConfig::cpu().weights, LossWeights { decorrelation: 0.02, ..LossWeights::default() });
+        assert_eq!(TrainConfig::paper(10).layout, HandleLayout::default());
+        assert_eq!(
+            TrainConfig::cpu().weights,
+            LossWeights { decorrelation: 0.02, distinctness: 0.05, travel: 0.01, ..LossWeights::default() }
+        );
+        assert_eq!(TrainConfig::cpu().layout, HandleLayout::symmetric_balanced());
+    }
+
+    #[test]
+    fn a_config_saved_before_the_layout_and_field_terms_reads_as_without_them() {
+        let mut json: serde_json::Value = serde_json::to_value(TrainConfig::cpu()).unwrap();
+        json.as_object_mut().unwrap().remove("layout");
+        for key in ["distinctness", "travel", "travel_target"] {
+            json["weights"].as_object_mut().unwrap().remove(key);
+        }
+        let back: TrainConfig = serde_json::from_value(json).unwrap();
+        assert_eq!(back.layout, HandleLayout::default());
+        assert_eq!((back.weights.distinctness, back.weights.travel, back.weights.travel_target), (0.0, 0.0, 0.1));
     }
 
     #[test]

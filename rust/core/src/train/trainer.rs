@@ -13,6 +13,7 @@ use super::losses;
 use super::optimizer::{Adam, AdamConfig};
 use crate::data::Shape;
 use crate::nets::discriminator::Discriminator;
+use crate::nets::handle_layout::MIRROR_TOLERANCE;
 use crate::nets::metahandle_net::combine;
 use crate::nets::{Mode, Model, ModelMetadata};
 use crate::render::{discriminator_images, Camera, SoftRasterizer};
@@ -59,6 +60,9 @@ impl Trainer {
                 shapes.len()
             )));
         }
+        if config.layout.mirror {
+            check_mirror_pairs(shapes)?;
+        }
         let device = Device::Cpu;
         let shapes = shapes.iter().map(|s| TrainShape::new(s, &device)).collect::<Result<Vec<_>>>()?;
         for s in &shapes {
@@ -81,7 +85,8 @@ impl Trainer {
         }
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
         let gconfig = crate::nets::GeneratorConfig { control_points: config.control_points, handles: config.handles };
-        let metadata = ModelMetadata { points: config.points, range_scale: config.range_scale, ..metadata };
+        let mut metadata = ModelMetadata { points: config.points, range_scale: config.range_scale, ..metadata };
+        config.layout.record(&mut metadata);
         let model = Model::init(gconfig, config.seed, metadata)?;
         let discriminator = Discriminator::new(config.seed ^ DISCRIMINATOR_SEED, &device)?;
         let g_adam =
@@ -217,6 +222,17 @@ impl Trainer {
         terms.insert("decorrelation", losses::decorrelation(&out.ratios)?);
         terms.insert("orthogonality", losses::orthogonality(&out.meta.handles)?);
         terms.insert("svd", losses::svd(&out.meta.handles)?);
+        terms.insert("distinctness", losses::distinctness(&out.meta.handles, &batch.point_weights)?);
+        terms.insert(
+            "travel",
+            losses::travel(
+                &out.meta.handles,
+                &out.meta.ranges,
+                &batch.point_weights,
+                &batch.points,
+                c.weights.travel_target,
+            )?,
+        );
 
         let mut logged: BTreeMap<String, f64> = BTreeMap::new();
         // how far the predicted ranges let shapes move: they start near 0 and must grow
@@ -263,6 +279,8 @@ impl Trainer {
             "orthogonality" => w.orthogonality,
             "covariance" => w.covariance,
             "decorrelation" => w.decorrelation,
+            "distinctness" => w.distinctness,
+            "travel" => w.travel,
             _ => 0.0,
         };
         let mut total: Option<Tensor> = None;
@@ -311,6 +329,24 @@ impl Trainer {
             .collect::<Result<Vec<_>>>()?;
         discriminator_images(&images)
     }
+}
+
+/// Mirror-symmetric handles are exact only where control points come in mirror pairs: refuse
+/// data where most do not (preprocessed without `--mirror-pairs`).
+fn check_mirror_pairs(shapes: &[Shape]) -> Result<()> {
+    let (mut paired, mut total) = (0, 0);
+    for s in shapes {
+        let partners = crate::sampling::mirror_partners(&s.control_positions, MIRROR_TOLERANCE);
+        paired += partners.iter().filter(|p| p.is_some()).count();
+        total += partners.len();
+    }
+    if 2 * paired < total {
+        return Err(Error::InvalidArgument(format!(
+            "mirror-symmetric handles need control points in mirror pairs, but only {paired} of {total} have a \
+             partner: preprocess the data with --mirror-pairs, or train with --mirror-handles false"
+        )));
+    }
+    Ok(())
 }
 
 fn scalar(t: &Tensor) -> Result<f64> {

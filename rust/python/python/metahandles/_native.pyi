@@ -73,6 +73,7 @@ def compute_weights(
     seed: int = 0,
     tet_vertices: npt.ArrayLike | None = None,
     tets: npt.ArrayLike | None = None,
+    mirror_pairs: bool = False,  # control points in mirror pairs about X = 0 (see Model.mirror_pairs)
 ) -> Weights: ...
 
 class Model:
@@ -82,6 +83,8 @@ class Model:
 
     @property
     def metadata(self) -> dict[str, str | int]: ...
+    @property
+    def mirror_pairs(self) -> bool: ...  # mirror-symmetric handles: compute weights with mirror_pairs=True
     def predict_handles(
         self, points: npt.ArrayLike, point_weights: npt.ArrayLike, control_positions: npt.ArrayLike
     ) -> dict[str, FloatArray]: ...  # handles, ranges

@@ -96,6 +96,10 @@ struct SettingsArgs {
     /// Leave out shapes further from X symmetry than this (1 is symmetric; try 1.5).
     #[arg(long)]
     max_asymmetry: Option<f64>,
+    /// Place the control points in mirror pairs about X = 0 (what models with mirror-symmetric
+    /// handles are trained on).
+    #[arg(long)]
+    mirror_pairs: bool,
     #[arg(long, default_value_t = 0)]
     split_seed: u64,
     /// Fraction of the shapes in the training split.
@@ -116,6 +120,7 @@ impl SettingsArgs {
             prune_weight_limit: self.prune_limit.or(if self.prune { Some(1.5) } else { None }),
             max_faces: self.max_faces,
             max_asymmetry: self.max_asymmetry,
+            mirror_pairs: self.mirror_pairs,
             split_seed: self.split_seed,
             train_fraction: self.train_fraction,
         }

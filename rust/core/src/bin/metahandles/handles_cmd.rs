@@ -58,7 +58,11 @@ impl Common {
     pub fn weights(&self, model: &Model, prepared: &PreparedMesh, label: &Path) -> Result<Weights> {
         let options = WeightOptions {
             method: Method::Lattice { resolution: self.resolution },
-            control_points: ControlPoints::Count(model.metadata.control_points),
+            control_points: if model.generator.meta.layout().mirror {
+                ControlPoints::MirrorPairs(model.metadata.control_points)
+            } else {
+                ControlPoints::Count(model.metadata.control_points)
+            },
             points: model.metadata.points,
             seed: self.seed,
         };

@@ -41,6 +41,20 @@ pub struct Args {
     /// Weight of our decorrelation loss on the ratios r of distinct handles (cpu preset 0.02, paper 0).
     #[arg(long)]
     decorrelation: Option<f64>,
+    /// Weight of our loss on cos^2 between two handles' displacement fields (cpu 0.05, paper 0).
+    #[arg(long)]
+    distinctness: Option<f64>,
+    /// Weight of our travel loss (cpu 0.01, paper 0) and its share of the diagonal (0.1).
+    #[arg(long)]
+    travel: Option<f64>,
+    #[arg(long)]
+    travel_target: Option<f64>,
+    /// Mirror-symmetric handles (cpu true, paper false): needs data preprocessed with --mirror-pairs.
+    #[arg(long)]
+    mirror_handles: Option<bool>,
+    /// Balanced ranges, the shorter end at least half the longer (cpu true, paper false).
+    #[arg(long)]
+    balanced_ranges: Option<bool>,
     #[arg(long, default_value_t = 0)]
     seed: u64,
 }
@@ -71,6 +85,21 @@ pub fn run(args: Args) -> Result<()> {
     }
     if let Some(v) = args.decorrelation {
         config.weights.decorrelation = v;
+    }
+    if let Some(v) = args.distinctness {
+        config.weights.distinctness = v;
+    }
+    if let Some(v) = args.travel {
+        config.weights.travel = v;
+    }
+    if let Some(v) = args.travel_target {
+        config.weights.travel_target = v;
+    }
+    if let Some(v) = args.mirror_handles {
+        config.layout.mirror = v;
+    }
+    if let Some(v) = args.balanced_ranges {
+        config.layout.balanced_ranges = v;
     }
     if let Some(v) = args.checkpoint_every {
         config.checkpoint_every = v;

@@ -36,6 +36,9 @@ pub struct Args {
     /// Number of control points (farthest point sampling over the mesh's edges).
     #[arg(long, default_value_t = DEFAULT_CONTROL_POINTS)]
     control_points: usize,
+    /// Place the control points in mirror pairs about X = 0 (for models with mirror-symmetric handles).
+    #[arg(long)]
+    mirror_pairs: bool,
     /// Lattice cells along the longest side of the bounding box (--method lattice).
     #[arg(long, default_value_t = DEFAULT_RESOLUTION)]
     resolution: usize,
@@ -68,7 +71,11 @@ pub fn run(args: Args) -> Result<()> {
     };
     let options = WeightOptions {
         method,
-        control_points: ControlPoints::Count(args.control_points),
+        control_points: if args.mirror_pairs {
+            ControlPoints::MirrorPairs(args.control_points)
+        } else {
+            ControlPoints::Count(args.control_points)
+        },
         points: args.points,
         seed: args.seed,
     };

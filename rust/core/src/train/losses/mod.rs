@@ -10,6 +10,7 @@
 
 mod bce;
 mod cpu;
+mod fields;
 mod handles;
 mod laplacian;
 mod mesh_terms;
@@ -23,6 +24,7 @@ mod svd;
 mod test_util;
 
 pub use bce::bce_with_logits;
+pub use fields::{distinctness, travel};
 pub use handles::{covariance, decorrelation, orthogonality, sparsity};
 pub use laplacian::{laplacian, laplacian_offsets};
 pub use mesh_terms::{face_cotangents, CotLaplacian, MeshTerms};
@@ -49,6 +51,20 @@ pub struct LossWeights {
     /// Ours, not the authors' (0 by default; configs saved before it read as 0).
     #[serde(default)]
     pub decorrelation: f64,
+    /// Ours (fields.rs): cos^2 between two handles' displacement fields (0 by default).
+    #[serde(default)]
+    pub distinctness: f64,
+    /// Ours (fields.rs): the travel shortfall (0 by default).
+    #[serde(default)]
+    pub travel: f64,
+    /// The share of the bounding-box diagonal the travel term asks each handle's farther end to
+    /// move some point by.
+    #[serde(default = "default_travel_target")]
+    pub travel_target: f64,
+}
+
+fn default_travel_target() -> f64 {
+    0.1
 }
 
 impl Default for LossWeights {
@@ -65,6 +81,9 @@ impl Default for LossWeights {
             orthogonality: 0.001,
             covariance: 0.001,
             decorrelation: 0.0,
+            distinctness: 0.0,
+            travel: 0.0,
+            travel_target: default_travel_target(),
         }
     }
 }
