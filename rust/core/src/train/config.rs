@@ -31,7 +31,7 @@ pub struct TrainConfig {
     #[serde(default = "authors_range_scale")]
     pub range_scale: f64,
     pub weights: LossWeights,
-    /// Mirror-symmetric handles and balanced ranges (nets/handle_layout.rs); configs saved
+    /// Mirror-symmetric handles and balanced ranges (nets/model/handle_layout.rs); configs saved
     /// before it read as the authors' layout.
     #[serde(default)]
     pub layout: HandleLayout,
@@ -41,7 +41,7 @@ pub struct TrainConfig {
 }
 
 fn authors_range_scale() -> f64 {
-    crate::nets::metahandle_net::RANGE_SCALE
+    crate::nets::model::metahandle_net::RANGE_SCALE
 }
 
 impl TrainConfig {

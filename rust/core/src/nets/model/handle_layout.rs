@@ -10,7 +10,7 @@
 //!   L = -(2|r0| + |r1|) / 3, R = (2|r1| + |r0|) / 3, so every range holds 0 and its shorter end
 //!   is at least half its longer one: both ends of every slider move the shape.
 
-use super::model_file::ModelMetadata;
+use crate::nets::io::model_file::ModelMetadata;
 use crate::sampling::mirror_partners;
 use crate::{Error, Result};
 use candle_core::{Device, Tensor};

@@ -3,7 +3,7 @@
 //! Loading validates everything before a network is built from it: a wrong, truncated or
 //! foreign file is an error that says which, never a panic.
 
-use super::generator::{Generator, GeneratorConfig};
+use crate::nets::model::generator::{Generator, GeneratorConfig};
 use crate::{Error, Result};
 use candle_core::safetensors::Load;
 use candle_core::{DType, Device, Tensor};
@@ -46,7 +46,7 @@ impl Default for ModelMetadata {
             handles: 15,
             points: crate::weights::DEFAULT_SAMPLE_POINTS,
             frame: FRAME.into(),
-            range_scale: super::metahandle_net::RANGE_SCALE,
+            range_scale: crate::nets::model::metahandle_net::RANGE_SCALE,
             training_data: String::new(),
             training_command: String::new(),
             metrics: "{}".into(),
@@ -123,7 +123,7 @@ impl ModelMetadata {
             points: number("points")?,
             frame: text("frame"),
             range_scale: match m.get("range_scale") {
-                None => super::metahandle_net::RANGE_SCALE,
+                None => crate::nets::model::metahandle_net::RANGE_SCALE,
                 Some(v) => v
                     .parse::<f64>()
                     .ok()
@@ -180,7 +180,7 @@ pub fn load_bytes(bytes: &[u8], path: &Path, device: &Device) -> Result<(Generat
     let st = SafeTensors::deserialize(bytes).map_err(|e| bad(format!("damaged or truncated ({e})")))?;
     let generator = Generator::new(meta.config(), 0, device)?;
     generator.meta.set_range_scale(meta.range_scale);
-    generator.meta.set_layout(super::handle_layout::HandleLayout::of(&meta).map_err(|e| match e {
+    generator.meta.set_layout(crate::nets::HandleLayout::of(&meta).map_err(|e| match e {
         Error::Model { message, .. } => bad(message),
         other => other,
     })?);
