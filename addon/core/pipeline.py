@@ -26,6 +26,8 @@ class Analysis:
     center: np.ndarray  # (3,) model frame
     scale: float
     weights: dict  # compute_weights' result
+    mesh_vertices: np.ndarray | None = None  # (n_welded, 3) normalized, the rows of weights["weights"]
+    mesh_faces: np.ndarray | None = None  # (f, 3) into mesh_vertices
 
 
 @dataclass
@@ -81,10 +83,13 @@ def analyze(positions, triangles, *, up="Z", count=50, control_vertices=None, re
         if mirror_pairs:
             kwargs["mirror_pairs"] = True
     w = metahandles.compute_weights(prep["vertices"], prep["faces"], **kwargs)
-    return Analysis(up, vmap, np.asarray(prep["center"], dtype=np.float64), float(prep["scale"]), w)
+    return Analysis(up, vmap, np.asarray(prep["center"], dtype=np.float64), float(prep["scale"]), w,
+                    np.asarray(prep["vertices"], dtype=np.float64), np.asarray(prep["faces"], dtype=np.int64))
 
 
-def meta_handles(model, analysis: Analysis, progress: Progress = _quiet) -> Result:
+def meta_handles(model, analysis: Analysis, progress: Progress = _quiet, *, rigid_parts: bool = False) -> Result:
+    """`rigid_parts`: each connected part of the (welded) mesh moves by an affine map of itself
+    (metahandles.rigid_part_offsets); the offsets stay linear in the sliders."""
     w = analysis.weights
     progress(0.6, "predicting meta-handles")
     pred = model.predict_handles(w["points"], w["point_weights"], w["control_positions"])
@@ -94,11 +99,21 @@ def meta_handles(model, analysis: Analysis, progress: Progress = _quiet) -> Resu
     idx = [h.index for h in handles]
     M = np.asarray(pred["handles"], dtype=np.float64)[idx]  # (k, c, 3), normalized frame
     progress(0.85, "building the offsets")
-    W = np.asarray(w["weights"], dtype=np.float64)[analysis.vertex_map]  # (n, c)
+    W = np.asarray(w["weights"], dtype=np.float64)
     # Normalized offsets times scale are model-frame offsets; rotate back to local.
     M_local = frames.to_local(M * analysis.scale, analysis.up)
     k, c, _ = M_local.shape
-    offsets = (W @ M_local.transpose(1, 0, 2).reshape(c, 3 * k)).reshape(-1, k, 3).transpose(1, 0, 2)  # BLAS
+    if rigid_parts:
+        import metahandles
+
+        if analysis.mesh_vertices is None or analysis.mesh_faces is None:
+            raise ValueError("keeping parts rigid needs the analysis' welded mesh (made by analyze)")
+        welded = (W @ M.transpose(1, 0, 2).reshape(c, 3 * k)).reshape(-1, k, 3).transpose(1, 0, 2)
+        welded = metahandles.rigid_part_offsets(analysis.mesh_vertices, analysis.mesh_faces, welded)
+        offsets = frames.to_local(welded * analysis.scale, analysis.up)[:, analysis.vertex_map]
+    else:
+        W = W[analysis.vertex_map]  # (n, c)
+        offsets = (W @ M_local.transpose(1, 0, 2).reshape(c, 3 * k)).reshape(-1, k, 3).transpose(1, 0, 2)  # BLAS
     c0 = np.asarray(w["control_positions"], dtype=np.float64) * analysis.scale + analysis.center
     inverse = _first_caller_vertex(analysis.vertex_map)
     return Result(

@@ -11,6 +11,7 @@ pub mod mesh;
 pub mod nets;
 pub mod ops;
 pub mod render;
+pub mod rigid_parts;
 pub mod sampling;
 pub mod synth;
 pub mod train;

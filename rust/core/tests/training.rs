@@ -21,7 +21,8 @@ fn chairs() -> &'static [Shape] {
         if !dir.join("manifest.json").exists() {
             synth::import(Kind::Chair, SHAPES, 7, &dir, "tests/training.rs").unwrap();
         }
-        let settings = Settings { points: 512, resolution: 16, ..Settings::default() };
+        // control points in mirror pairs, as the cpu preset's mirror-symmetric handles need
+        let settings = Settings { points: 512, resolution: 16, mirror_pairs: true, ..Settings::default() };
         preprocess(&dir, &settings, &|_| {}).unwrap();
         let data = Dataset::open(&dir).unwrap();
         let mut names = data.names(Split::Train);
@@ -149,8 +150,21 @@ fn a_checkpoint_refuses_another_config_and_bad_data_is_refused() {
             .err()
             .unwrap();
     assert!(err.to_string().contains("cached surface samples"), "{err}");
-    let err = Trainer::open(small_config(1), &shapes[..1], meta, &run_dir("run-one")).err().unwrap();
+    let err = Trainer::open(small_config(1), &shapes[..1], meta.clone(), &run_dir("run-one")).err().unwrap();
     assert!(err.to_string().contains("at least 2 shapes"), "{err}");
+    // mirror-symmetric handles on control points that are not in mirror pairs
+    let unpaired: Vec<Shape> = shapes
+        .iter()
+        .map(|s| {
+            let mut s = s.clone();
+            for c in &mut s.control_positions {
+                c[0] += 0.2;
+            }
+            s
+        })
+        .collect();
+    let err = Trainer::open(small_config(1), &unpaired, meta, &run_dir("run-unpaired")).err().unwrap();
+    assert!(err.to_string().contains("--mirror-pairs"), "{err}");
 }
 
 fn cli(args: &[&str]) -> std::process::Output {
@@ -165,7 +179,8 @@ fn train_then_eval_through_the_cli_is_deterministic_and_records_metrics() {
     if !data.join("manifest.json").exists() {
         synth::import(Kind::Chair, 12, 11, &data, "tests/training.rs").unwrap();
     }
-    preprocess(&data, &Settings { points: 512, resolution: 16, ..Settings::default() }, &|_| {}).unwrap();
+    preprocess(&data, &Settings { points: 512, resolution: 16, mirror_pairs: true, ..Settings::default() }, &|_| {})
+        .unwrap();
     let held_out = Dataset::open(&data).unwrap().names(Split::Test).len();
     assert!(held_out >= 2, "the split holds out {held_out} of 12");
     let run = run_dir("run-cli");
@@ -235,6 +250,17 @@ fn train_then_eval_through_the_cli_is_deterministic_and_records_metrics() {
         .filter(|e| e.file_name().to_string_lossy().starts_with("sheet-"))
         .collect();
     assert_eq!(sheets.len(), 2);
+    // the sliders' measures on the procedural held-out shapes (there are no real ones here)
+    let groups = json["groups"].as_array().unwrap();
+    assert_eq!(groups.len(), 1);
+    let procedural = &groups[0];
+    assert_eq!(procedural["group"], "procedural");
+    assert_eq!(procedural["handles"]["shapes"], held_out);
+    let travel = procedural["handles"]["travel_median"].as_f64().unwrap();
+    let balance = procedural["handles"]["balance_median"].as_f64().unwrap();
+    assert!(travel > 0.0 && travel.is_finite(), "{travel}");
+    assert!((0.5 - 1e-6..=1.0).contains(&balance), "balanced ranges by construction: {balance}");
+    assert!(markdown.contains("travel, median % of the diagonal"), "{markdown}");
     let recorded = Model::load(&model).unwrap().metadata.metrics;
     assert_eq!(serde_json::from_str::<serde_json::Value>(&recorded).unwrap()["target_driven"], *td);
 }

@@ -6,6 +6,7 @@ mod convert;
 mod errors;
 mod mesh;
 mod nets;
+mod rigid;
 mod weights;
 
 use pyo3::prelude::*;
@@ -16,6 +17,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     errors::register(m)?;
     mesh::register(m)?;
     nets::register(m)?;
+    rigid::register(m)?;
     weights::register(m)?;
     Ok(())
 }

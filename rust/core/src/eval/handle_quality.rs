@@ -61,7 +61,7 @@ pub struct HandleQuality {
 
 /// Handles that get a slider: not named "unused".
 pub fn slider_handles(model: &Model) -> Vec<bool> {
-    let names = super::sheet::handle_names(model);
+    let names = super::handle_sheets::handle_names(model);
     (0..model.metadata.handles).map(|j| names.as_ref().is_none_or(|n| n[j].trim() != "unused")).collect()
 }
 

@@ -63,3 +63,43 @@ pub fn contact_sheet(model: &Model, shape: &Shape, path: &Path) -> Result<()> {
     let columns = ["L".to_string(), "0".to_string(), "R".to_string()];
     write_png(path, &grid(&rows, Some(&labels), Some(&columns))?)
 }
+
+/// Columns of `joint_sheet` beyond the rest shape: every slider at its low end, at its high end,
+/// and `JOINT_MIXES` seeded draws with each slider at one of its two ends.
+pub const JOINT_MIXES: usize = 3;
+
+/// Every slider handle at a soft end together, on several shapes (one row each): what the
+/// ranges call plausible when an artist pushes all sliders at once. Handles named "unused" stay
+/// at 0.
+pub fn joint_sheet(model: &Model, shapes: &[&Shape], seed: u64, path: &Path) -> Result<()> {
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let sliders = super::handle_quality::slider_handles(model);
+    let preview = Preview { size: 200, ..Preview::default() };
+    let mut rows = Vec::with_capacity(shapes.len());
+    let mut labels = Vec::with_capacity(shapes.len());
+    for shape in shapes {
+        let input = ShapeInput {
+            points: &shape.points,
+            point_weights: shape.point_weights.view(),
+            control_positions: &shape.control_positions,
+        };
+        let h = model.predict_handles(input)?;
+        let m = h.ranges.nrows();
+        let mut ends: Vec<Vec<usize>> = vec![vec![0; m], vec![1; m]];
+        for _ in 0..JOINT_MIXES {
+            ends.push((0..m).map(|_| rng.random_range(0..2usize)).collect());
+        }
+        let mut tiles = vec![preview.render(&shape.vertices, &shape.faces, Colouring::Uniform(DEFAULT_COLOUR))?];
+        for e in &ends {
+            let a: Array1<f64> = (0..m).map(|j| if sliders[j] { h.ranges[[j, e[j]]] } else { 0.0 }).collect();
+            let moved = deform(&shape.vertices, shape.weights.view(), &control_offsets(&h.handles, &a)?)?;
+            tiles.push(preview.render(&moved, &shape.faces, Colouring::Uniform(DEFAULT_COLOUR))?);
+        }
+        rows.push(tiles);
+        labels.push(shape.name.clone());
+    }
+    let mut columns = vec!["rest".to_string(), "all L".to_string(), "all R".to_string()];
+    columns.extend((1..=JOINT_MIXES).map(|i| format!("mix {i}")));
+    write_png(path, &grid(&rows, Some(&labels), Some(&columns))?)
+}

@@ -6,6 +6,7 @@
 
 pub mod disentanglement;
 pub mod distance;
+pub mod handle_quality;
 pub mod handle_sheets;
 pub mod motion;
 pub mod report;
@@ -99,6 +100,31 @@ pub struct EvalReport {
     pub range_widths: Vec<f64>,
     /// What each handle does, averaged over held-out shapes.
     pub motions: Vec<motion::HandleMotion>,
+    /// The same protocol and the sliders' measures (handle_quality.rs) on real (Sweet Home 3D,
+    /// no generative parameters) and procedural held-out shapes apart.
+    pub groups: Vec<GroupReport>,
+}
+
+/// One group of held-out shapes: pairs within the group, variants of the group's training
+/// sources against the group's held-out shapes, the sliders' measures on its held-out shapes.
+#[derive(Debug, Clone, Serialize)]
+pub struct GroupReport {
+    pub group: String,
+    pub target_driven: Option<TargetDriven>,
+    pub generation: Option<Generation>,
+    pub handles: handle_quality::HandleQuality,
+    /// Per handle, the direction most of the group's held-out shapes show at its R end, and on
+    /// how many (the check of each handle name's direction).
+    pub directions: Vec<motion::DirectionAgreement>,
+}
+
+/// Real shapes carry no generative parameters; procedural ones do.
+pub fn group_of(shape: &Shape) -> &'static str {
+    if shape.params.is_empty() {
+        "real"
+    } else {
+        "procedural"
+    }
 }
 
 /// One shape through the model: its meta-handles, ranges and input.
@@ -185,6 +211,15 @@ pub fn evaluate(
     let spread: Vec<&Shape> = (0..count).map(|i| &test[i * test.len() / count]).collect();
     progress("handle motions", 0, 1);
     let motions = motion::handle_motions(model, &spread)?;
+    let mut groups = Vec::new();
+    for group in ["real", "procedural"] {
+        let test_g: Vec<Shape> = test.iter().filter(|s| group_of(s) == group).cloned().collect();
+        if test_g.is_empty() {
+            continue;
+        }
+        let train_g: Vec<&Shape> = train.iter().filter(|s| group_of(s) == group).collect();
+        groups.push(group_report(model, group, &train_g, &test_g, opts, progress)?);
+    }
     Ok(EvalReport {
         model: name.to_string(),
         test_shapes: test.len(),
@@ -194,7 +229,67 @@ pub fn evaluate(
         parameters,
         range_widths: widths,
         motions,
+        groups,
     })
+}
+
+fn group_report(
+    model: &Model,
+    group: &str,
+    train: &[&Shape],
+    test: &[Shape],
+    opts: &EvalOptions,
+    progress: &mut dyn FnMut(&str, usize, usize),
+) -> Result<GroupReport> {
+    let mut rng = ChaCha8Rng::seed_from_u64(opts.seed ^ 0x6_2077);
+    let device = Device::Cpu;
+    let target_driven = if test.len() >= 2 {
+        let n = opts.pairs.max(1);
+        let (mut cd, mut cd0, mut lap) = (0.0, 0.0, 0.0);
+        for i in 0..n {
+            progress(&format!("{group} pairs"), i, n);
+            let s = rng.random_range(0..test.len());
+            let t = (s + 1 + rng.random_range(0..test.len() - 1)) % test.len();
+            let (src, tar) = (&test[s], &test[t]);
+            let fit = model.fit(input(src), &tar.points)?;
+            let target = Cloud::new(&tar.points)?;
+            cd += chamfer(&Cloud::new(&fit.deformed_points)?, &target);
+            cd0 += chamfer(&Cloud::new(&src.points)?, &target);
+            let deformed =
+                deform(&src.vertices, src.weights.view(), &control_offsets(&fit.handles, &fit.coefficients)?)?;
+            lap += cot_laplacian_distortion(src, &deformed, &device)?;
+        }
+        let k = n as f64;
+        Some(TargetDriven {
+            pairs: n,
+            cd_x100: 100.0 * cd / k,
+            cd_undeformed_x100: 100.0 * cd0 / k,
+            cotlap_x10: 10.0 * lap / k,
+        })
+    } else {
+        None
+    };
+    let generation = if train.is_empty() {
+        None
+    } else {
+        let sources: Vec<Source<'_>> = train
+            .iter()
+            .take(opts.generation_sources.max(1))
+            .map(|shape| {
+                let h = model.predict_handles(input(shape))?;
+                Ok(Source { shape, handles: h.handles, ranges: h.ranges })
+            })
+            .collect::<Result<_>>()?;
+        Some(generation(&sources, test, opts, &mut rng, progress)?)
+    };
+    let mut measured = Vec::with_capacity(test.len());
+    for (i, shape) in test.iter().enumerate() {
+        progress(&format!("{group} sliders"), i, test.len());
+        measured.push(handle_quality::measure(model, shape)?);
+    }
+    let handles = handle_quality::summarize(group, &measured, model.metadata.handles);
+    let directions = motion::direction_agreement(model, &test.iter().collect::<Vec<_>>())?;
+    Ok(GroupReport { group: group.to_string(), target_driven, generation, handles, directions })
 }
 
 /// The authors' cot-Laplacian term between a source mesh and its deformation.

@@ -35,6 +35,23 @@ pub struct HandleMotion {
 }
 
 impl HandleMotion {
+    /// How it moves, the part a name's direction must match: "shifts +z", "stretches along x",
+    /// "shrinks along y", "bends along z" or "moves nothing".
+    pub fn direction(&self) -> String {
+        if self.max_move < 1e-4 {
+            return "moves nothing".into();
+        }
+        let axis = main_axis(self.axis_share);
+        let name = ["x", "y", "z"][axis];
+        if self.shift.abs() >= 0.5 {
+            format!("shifts {}{name}", if self.shift > 0.0 { "+" } else { "-" })
+        } else if self.stretch.abs() >= 0.3 {
+            format!("{} along {name}", if self.stretch > 0.0 { "stretches" } else { "shrinks" })
+        } else {
+            format!("bends along {name}")
+        }
+    }
+
     /// A few words for the table ("top back, shifts +z").
     pub fn reads_as(&self) -> String {
         if self.max_move < 1e-4 {
@@ -59,21 +76,48 @@ impl HandleMotion {
         } else if x < -0.2 {
             place.push("x- side");
         }
-        let axis = main_axis(self.axis_share);
-        let name = ["x", "y", "z"][axis];
-        let how = if self.shift.abs() >= 0.5 {
-            format!("shifts {}{name}", if self.shift > 0.0 { "+" } else { "-" })
-        } else if self.stretch.abs() >= 0.3 {
-            format!("{} along {name}", if self.stretch > 0.0 { "stretches" } else { "shrinks" })
-        } else {
-            format!("bends along {name}")
-        };
+        let how = self.direction();
         format!("{}, {how}", place.join(" "))
     }
 }
 
+/// How consistently one handle moves across shapes: the direction most shapes show at its R end
+/// and on how many of them it shows. A name states that direction, so it is right on `agree`
+/// of `of` shapes.
+#[derive(Debug, Clone, Serialize)]
+pub struct DirectionAgreement {
+    pub handle: usize,
+    pub direction: String,
+    pub agree: usize,
+    pub of: usize,
+}
+
+/// Per handle, the majority direction over `shapes` and how many shapes agree with it.
+pub fn direction_agreement(model: &Model, shapes: &[&Shape]) -> Result<Vec<DirectionAgreement>> {
+    let per_shape = per_shape_motions(model, shapes)?;
+    Ok(per_shape
+        .iter()
+        .enumerate()
+        .map(|(j, motions)| {
+            let mut counts: std::collections::BTreeMap<String, usize> = std::collections::BTreeMap::new();
+            for m in motions {
+                *counts.entry(m.direction()).or_insert(0) += 1;
+            }
+            let (direction, agree) =
+                counts.into_iter().max_by(|a, b| a.1.cmp(&b.1).then(b.0.cmp(&a.0))).unwrap_or(("".into(), 0));
+            DirectionAgreement { handle: j, direction, agree, of: motions.len() }
+        })
+        .collect())
+}
+
 /// The motions of every handle of `model`, each at its R end, averaged over `shapes`.
 pub fn handle_motions(model: &Model, shapes: &[&Shape]) -> Result<Vec<HandleMotion>> {
+    let per_shape = per_shape_motions(model, shapes)?;
+    Ok(per_shape.into_iter().enumerate().map(|(j, motions)| average(j, &motions)).collect())
+}
+
+/// motions[j][s]: handle j at its R end on shape s.
+fn per_shape_motions(model: &Model, shapes: &[&Shape]) -> Result<Vec<Vec<HandleMotion>>> {
     let m = model.metadata.handles;
     let mut per_shape: Vec<Vec<HandleMotion>> = vec![Vec::with_capacity(shapes.len()); m];
     for shape in shapes {
@@ -92,7 +136,7 @@ pub fn handle_motions(model: &Model, shapes: &[&Shape]) -> Result<Vec<HandleMoti
             motions.push(motion(j, &shape.vertices, &displacement));
         }
     }
-    Ok(per_shape.into_iter().enumerate().map(|(j, motions)| average(j, &motions)).collect())
+    Ok(per_shape)
 }
 
 fn main_axis(share: Vec3) -> usize {

@@ -54,6 +54,7 @@ pub fn markdown(r: &EvalReport) -> String {
     let _ = writeln!(s, "| orthogonality (S1) | {:.3} | | {} |", d.orthogonality, paper("orthogonality"));
     let _ = writeln!(s, "| SVD (S1) | {:.5} | | {} |", d.svd, paper("svd"));
     let _ = writeln!(s, "| mean abs(r) between handles' coefficients | {:.2} | | |", d.coefficient_correlation);
+    groups(&mut s, r);
     if !r.parameters.is_empty() {
         let _ = writeln!(s, "\n| generative parameter | best handle | correlation | runner-up abs(r) | pairs |");
         let _ = writeln!(s, "|---|---|---|---|---|");
@@ -87,4 +88,78 @@ pub fn markdown(r: &EvalReport) -> String {
         );
     }
     s
+}
+
+fn opt(v: Option<f64>, digits: usize) -> String {
+    v.map_or("".into(), |x| format!("{x:.digits$}"))
+}
+
+/// Real and procedural held-out shapes apart: the paper's metrics and the sliders' measures.
+fn groups(s: &mut String, r: &EvalReport) {
+    if r.groups.is_empty() {
+        return;
+    }
+    let names: Vec<String> = r.groups.iter().map(|g| format!("{} ({} shapes)", g.group, g.handles.shapes)).collect();
+    let _ = writeln!(s, "\n| by group | {} |", names.join(" | "));
+    let _ = writeln!(s, "|---|{}", "---|".repeat(r.groups.len()));
+    let row = |s: &mut String, label: &str, f: &dyn Fn(&super::GroupReport) -> String| {
+        let cells: Vec<String> = r.groups.iter().map(f).collect();
+        let _ = writeln!(s, "| {label} | {} |", cells.join(" | "));
+    };
+    row(s, "target-driven CD x100 (undeformed)", &|g| {
+        g.target_driven.as_ref().map_or("".into(), |t| format!("{:.3} ({:.3})", t.cd_x100, t.cd_undeformed_x100))
+    });
+    row(s, "CD ratio", &|g| {
+        g.target_driven.as_ref().map_or("".into(), |t| format!("{:.3}", t.cd_x100 / t.cd_undeformed_x100.max(1e-300)))
+    });
+    row(s, "CotLap x10", &|g| g.target_driven.as_ref().map_or("".into(), |t| format!("{:.3}", t.cotlap_x10)));
+    row(s, "COV % (undeformed)", &|g| {
+        g.generation.as_ref().map_or("".into(), |x| format!("{:.1} ({:.1})", x.cov, x.cov_undeformed))
+    });
+    row(s, "MMD x100 (undeformed)", &|g| {
+        g.generation.as_ref().map_or("".into(), |x| format!("{:.3} ({:.3})", x.mmd_x100, x.mmd_undeformed_x100))
+    });
+    row(s, "sliders", &|g| g.handles.handles.to_string());
+    row(s, "travel, median % of the diagonal", &|g| format!("{:.2}", g.handles.travel_median));
+    row(s, "balance, median", &|g| format!("{:.2}", g.handles.balance_median));
+    row(s, "asymmetry, mean (symmetric shapes)", &|g| {
+        format!("{} ({})", opt(g.handles.asymmetry_mean, 3), g.handles.symmetric_shapes)
+    });
+    row(s, "twins per shape (abs cos > 0.8)", &|g| format!("{:.2}", g.handles.twins_per_shape));
+    let _ = writeln!(
+        s,
+        "\nPer handle, mean over each group's shapes: travel % / balance / asymmetry; then the direction most of \
+         the group's shapes show at the R end (on how many):\n"
+    );
+    let _ = writeln!(s, "| handle | {} |", r.groups.iter().map(|g| g.group.clone()).collect::<Vec<_>>().join(" | "));
+    let _ = writeln!(s, "|---|{}", "---|".repeat(r.groups.len()));
+    let m = r.groups[0].handles.handle_travel.len();
+    for j in 0..m {
+        let cells: Vec<String> = r
+            .groups
+            .iter()
+            .map(|g| {
+                let h = &g.handles;
+                format!(
+                    "{} / {} / {}",
+                    opt(h.handle_travel[j], 2),
+                    opt(h.handle_balance[j], 2),
+                    opt(h.handle_asymmetry[j], 2)
+                )
+            })
+            .collect();
+        let _ = writeln!(s, "| {j} | {} |", cells.join(" | "));
+    }
+    for g in &r.groups {
+        let pairs: Vec<String> = g
+            .handles
+            .twin_pairs
+            .iter()
+            .filter(|p| p.2 >= 50.0)
+            .map(|(i, j, share)| format!("{i}-{j} ({share:.0} %)"))
+            .collect();
+        if !pairs.is_empty() {
+            let _ = writeln!(s, "\nTwins on at least half the {} shapes: {}", g.group, pairs.join(", "));
+        }
+    }
 }

@@ -77,7 +77,7 @@ impl TrainConfig {
     /// coefficients on held-out chairs), with 0.02 they part (0.32) and the fits get closer.
     /// And what an artist needs of the handles: mirror-symmetric handles and balanced ranges
     /// (the data's control points in mirror pairs: `dataset preprocess --mirror-pairs`),
-    /// distinct fields (0.05) and travel to 10 % of the diagonal (0.01).
+    /// distinct fields (0.05) and travel to 10 % of the diagonal (0.03).
     pub fn cpu() -> TrainConfig {
         let iterations = 2_400;
         TrainConfig {
@@ -88,7 +88,7 @@ impl TrainConfig {
             epoch_iterations: iterations / 30,
             lr: 1e-3,
             range_scale: 0.1,
-            weights: LossWeights { decorrelation: 0.02, distinctness: 0.05, travel: 0.01, ..LossWeights::default() },
+            weights: LossWeights { decorrelation: 0.02, distinctness: 0.05, travel: 0.03, ..LossWeights::default() },
             layout: HandleLayout::symmetric_balanced(),
             checkpoint_every: 100,
             ..TrainConfig::paper(0)
@@ -179,7 +179,7 @@ mod tests {
         assert_eq!(TrainConfig::paper(10).layout, HandleLayout::default());
         assert_eq!(
             TrainConfig::cpu().weights,
-            LossWeights { decorrelation: 0.02, distinctness: 0.05, travel: 0.01, ..LossWeights::default() }
+            LossWeights { decorrelation: 0.02, distinctness: 0.05, travel: 0.03, ..LossWeights::default() }
         );
         assert_eq!(TrainConfig::cpu().layout, HandleLayout::symmetric_balanced());
     }

@@ -26,6 +26,7 @@ from ._native import (
     load_model,
     prepare_mesh,
     read_tet_mesh,
+    rigid_part_offsets,
     sample_surface,
     write_tet_mesh,
 )
@@ -47,6 +48,7 @@ __all__ = [
     "load_model",
     "prepare_mesh",
     "read_tet_mesh",
+    "rigid_part_offsets",
     "sample_surface",
     "write_tet_mesh",
 ]

@@ -76,6 +76,11 @@ def compute_weights(
     mirror_pairs: bool = False,  # control points in mirror pairs about X = 0 (see Model.mirror_pairs)
 ) -> Weights: ...
 
+def rigid_part_offsets(vertices: npt.ArrayLike, faces: npt.ArrayLike, offsets: npt.ArrayLike) -> FloatArray:
+    """Offsets (k, n, 3), one field per handle over the mesh's vertices, with each edge-connected
+    part's field replaced by its least-squares affine part ("keep parts rigid"): straight parts
+    stay straight, and the result is linear in the offsets, so shape keys stay exact."""
+
 class Model:
     """MetaHandleNet + DeformNet, eval mode. ``handles`` are (m, c, 3), each of unit norm;
     ``ranges`` (m, 2) hold L and R per handle; coefficients a move control points by

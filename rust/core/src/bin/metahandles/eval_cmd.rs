@@ -30,6 +30,10 @@ pub struct Args {
     /// that every dataset folder gets some.
     #[arg(long, default_value_t = 3)]
     sheets: usize,
+    /// Real held-out shapes (no generative parameters) on the joint sheet: every slider at a
+    /// soft end together (joint-sheet.png; 0 for none).
+    #[arg(long, default_value_t = 4)]
+    joint_shapes: usize,
     #[arg(long, default_value_t = 0)]
     seed: u64,
     /// Write the metrics into the model file's metadata.
@@ -67,6 +71,14 @@ pub fn run(args: Args) -> Result<()> {
         let shape = &test[i * test.len() / sheets];
         let path = args.out.join(format!("sheet-{i}-{}.png", sanitize(&shape.name)));
         eval::handle_sheets::contact_sheet(&model, shape, &path)?;
+        eprintln!("wrote {}", path.display());
+    }
+    let real: Vec<_> = test.iter().filter(|s| eval::group_of(s) == "real").collect();
+    let joint = args.joint_shapes.min(real.len());
+    if joint > 0 {
+        let spread: Vec<_> = (0..joint).map(|i| real[i * real.len() / joint]).collect();
+        let path = args.out.join("joint-sheet.png");
+        eval::handle_sheets::joint_sheet(&model, &spread, args.seed, &path)?;
         eprintln!("wrote {}", path.display());
     }
     println!("{markdown}");

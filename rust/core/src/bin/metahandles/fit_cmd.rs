@@ -38,7 +38,14 @@ pub fn run(args: Args) -> Result<()> {
     let fit = model.fit(shape(&weights), &target_points)?;
     // V' = V + W (C - C0) in the normalized frame, then back to the file's frame and order.
     let offsets = control_offsets(&fit.handles, &fit.coefficients)?;
-    let moved = deform(&source.mesh.vertices, weights.weights.view(), &offsets)?;
+    let mut moved = deform(&source.mesh.vertices, weights.weights.view(), &offsets)?;
+    if args.common.rigid_parts {
+        let parts = metahandles::rigid_parts::RigidParts::new(&source.mesh.vertices, &source.mesh.faces)?;
+        let mut shift: Vec<[f64; 3]> =
+            moved.iter().zip(&source.mesh.vertices).map(|(a, b)| std::array::from_fn(|d| a[d] - b[d])).collect();
+        parts.project(&mut shift)?;
+        moved = source.mesh.vertices.iter().zip(&shift).map(|(v, s)| std::array::from_fn(|d| v[d] + s[d])).collect();
+    }
     let file_vertices: Vec<[f64; 3]> =
         source.vertex_map.iter().map(|&v| source.normalization.invert(moved[v])).collect();
     let mut npz = Npz::create(&args.output)?;

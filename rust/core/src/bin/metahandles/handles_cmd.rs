@@ -8,8 +8,10 @@ use metahandles::embed::lattice::DEFAULT_RESOLUTION;
 use metahandles::mesh::{self, PreparedMesh};
 use metahandles::nets::infer::HandlesResult;
 use metahandles::nets::{Model, ShapeInput};
+use metahandles::rigid_parts::RigidParts;
 use metahandles::weights::{compute_weights_with_progress, ControlPoints, Method, WeightOptions, Weights};
 use metahandles::{Error, Result};
+use ndarray::Array3;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -39,6 +41,10 @@ pub struct Common {
     /// Seed of the surface sample.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Keep parts rigid: each edge-connected part of the mesh moves by an affine map of itself
+    /// (its handle fields projected onto them; the rig stays linear).
+    #[arg(long)]
+    pub rigid_parts: bool,
 }
 
 impl Common {
@@ -77,6 +83,30 @@ pub fn shape(w: &Weights) -> ShapeInput<'_> {
     ShapeInput { points: &w.points, point_weights: w.point_weights.view(), control_positions: &w.control_positions }
 }
 
+/// Each handle's vertex field W M_j (m x n x 3, normalized frame, welded vertex order), with
+/// every part kept rigid.
+fn rigid_vertex_offsets(prepared: &PreparedMesh, weights: &Weights, h: &HandlesResult) -> Result<Array3<f64>> {
+    let parts = RigidParts::new(&prepared.mesh.vertices, &prepared.mesh.faces)?;
+    let (m, c, _) = h.handles.dim();
+    let n = prepared.mesh.vertices.len();
+    let mut out = Array3::zeros((m, n, 3));
+    for j in 0..m {
+        let mut field: Vec<[f64; 3]> = weights
+            .weights
+            .rows()
+            .into_iter()
+            .map(|w| std::array::from_fn(|d| (0..c).map(|k| w[k] * h.handles[[j, k, d]]).sum()))
+            .collect();
+        parts.project(&mut field)?;
+        for (i, v) in field.iter().enumerate() {
+            for d in 0..3 {
+                out[[j, i, d]] = v[d];
+            }
+        }
+    }
+    Ok(out)
+}
+
 pub fn add_handles(npz: &mut Npz, h: &HandlesResult) -> Result<()> {
     npz.add("handles", &h.handles)?;
     npz.add("ranges", &h.ranges)
@@ -91,6 +121,9 @@ pub fn run(args: Args) -> Result<()> {
     let mut npz = Npz::create(&args.output)?;
     add_weights(&mut npz, &prepared, &weights)?;
     add_handles(&mut npz, &handles)?;
+    if args.common.rigid_parts {
+        npz.add("vertex_offsets", &rigid_vertex_offsets(&prepared, &weights, &handles)?)?;
+    }
     npz.finish()?;
     eprintln!(
         "wrote {}: {} meta-handles over {} control points, {:.2} s",

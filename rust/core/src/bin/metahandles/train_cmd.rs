@@ -44,7 +44,7 @@ pub struct Args {
     /// Weight of our loss on cos^2 between two handles' displacement fields (cpu 0.05, paper 0).
     #[arg(long)]
     distinctness: Option<f64>,
-    /// Weight of our travel loss (cpu 0.01, paper 0) and its share of the diagonal (0.1).
+    /// Weight of our travel loss (cpu 0.03, paper 0) and its share of the diagonal (0.1).
     #[arg(long)]
     travel: Option<f64>,
     #[arg(long)]
