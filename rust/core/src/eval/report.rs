@@ -140,8 +140,10 @@ fn groups(s: &mut String, r: &EvalReport) {
             .iter()
             .map(|g| {
                 let h = &g.handles;
+                let dir =
+                    g.directions.get(j).map_or(String::new(), |d| format!("; {} ({}/{})", d.direction, d.agree, d.of));
                 format!(
-                    "{} / {} / {}",
+                    "{} / {} / {}{dir}",
                     opt(h.handle_travel[j], 2),
                     opt(h.handle_balance[j], 2),
                     opt(h.handle_asymmetry[j], 2)
