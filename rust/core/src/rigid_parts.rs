@@ -179,10 +179,9 @@ mod tests {
         for (a, b) in d.iter().zip(&affine) {
             assert!((0..3).all(|k| (a[k] - b[k]).abs() < 1e-12), "{a:?} {b:?}");
         }
-        // a bend (x moves with z^2) is replaced by an affine field: applying it keeps the box's
-        // edges straight, so the four vertical edges' midpoints... here: the projected field is
-        // affine, i.e. projecting again changes nothing, and it is the least-squares fit
-        let bend: Vec<Vec3> = v.iter().map(|p| [0.1 * p[2] * p[2], 0.0, 0.0]).collect();
+        // a twist (x moves with y z: not affine on a box's corners) is replaced by an affine
+        // field: projecting again changes nothing, and the residual is least-squares
+        let bend: Vec<Vec3> = v.iter().map(|p| [0.1 * p[1] * p[2], 0.0, 0.0]).collect();
         let mut once = bend.clone();
         parts.project(&mut once).unwrap();
         let mut twice = once.clone();
