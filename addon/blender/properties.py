@@ -71,6 +71,9 @@ class MetaHandlesSettings(bpy.types.PropertyGroup):
                           description="The mesh's up axis in world coordinates (the models expect Z up)")
     front_axis: EnumProperty(name="Front", items=FRONT_ITEMS, default=frames.AUTO,
                              description="The axis the mesh's front faces, in world coordinates (the models: -Y)")
+    rigid_parts: BoolProperty(name="Keep parts rigid", default=False,
+                              description="Each connected part (a leg, a rail, a seat) moves by an affine map of "
+                                          "itself, so straight parts stay straight")
     seed: IntProperty(name="Seed", default=0, min=0, description="Seed of the next Randomize (then advanced)")
     active_handle: IntProperty(name="Active meta-handle", default=0, min=0,
                                description="Meta-handle whose arrows the viewport overlay shows")

@@ -32,6 +32,8 @@ class Analysis:
     center: np.ndarray  # (3,) model frame
     scale: float
     weights: dict  # compute_weights' result
+    mesh_vertices: np.ndarray | None = None  # (n_welded, 3) normalized, the rows of weights["weights"]
+    mesh_faces: np.ndarray | None = None  # (f, 3) into mesh_vertices
 
 
 @dataclass
@@ -66,9 +68,10 @@ def _check(positions, triangles):
 
 
 def analyze(positions, triangles, *, up="Z", count=50, control_vertices=None, resolution=None,
-            points=4096, seed=0, progress: Progress = _quiet) -> Analysis:
+            points=4096, seed=0, mirror_pairs=False, progress: Progress = _quiet) -> Analysis:
     """Weld, normalize and compute W. `control_vertices` (caller indices) replaces automatic
-    placement of `count` points."""
+    placement of `count` points; `mirror_pairs` places them in mirror pairs about X = 0, as a
+    model with mirror-symmetric handles wants (its `mirror_pairs`)."""
     import metahandles
 
     positions, triangles = _check(positions, triangles)
@@ -94,11 +97,16 @@ def analyze(positions, triangles, *, up="Z", count=50, control_vertices=None, re
         kwargs["control_points"] = control
     else:
         kwargs["count"] = count
+        if mirror_pairs:
+            kwargs["mirror_pairs"] = True
     w = metahandles.compute_weights(prep["vertices"], prep["faces"], **kwargs)
-    return Analysis(up, vmap, np.asarray(prep["center"], dtype=np.float64), float(prep["scale"]), w)
+    return Analysis(up, vmap, np.asarray(prep["center"], dtype=np.float64), float(prep["scale"]), w,
+                    np.asarray(prep["vertices"], dtype=np.float64), np.asarray(prep["faces"], dtype=np.int64))
 
 
-def meta_handles(model, analysis: Analysis, progress: Progress = _quiet) -> Result:
+def meta_handles(model, analysis: Analysis, progress: Progress = _quiet, *, rigid_parts: bool = False) -> Result:
+    """`rigid_parts`: each connected part of the (welded) mesh moves by an affine map of itself
+    (metahandles.rigid_part_offsets); the offsets stay linear in the sliders."""
     w = analysis.weights
     progress(0.6, "predicting meta-handles")
     pred = model.predict_handles(w["points"], w["point_weights"], w["control_positions"])
@@ -113,6 +121,14 @@ def meta_handles(model, analysis: Analysis, progress: Progress = _quiet) -> Resu
     M_local = frames.to_local(M * analysis.scale, analysis.up)
     k, c, _ = M_local.shape
     welded = (W @ M_local.transpose(1, 0, 2).reshape(c, 3 * k)).reshape(-1, k, 3)  # BLAS
+    if rigid_parts:
+        import metahandles
+
+        if analysis.mesh_vertices is None or analysis.mesh_faces is None:
+            raise ValueError("keeping parts rigid needs the analysis' welded mesh (made by analyze)")
+        # The projection onto each part's affine maps commutes with the rotation to local.
+        welded = metahandles.rigid_part_offsets(analysis.mesh_vertices, analysis.mesh_faces,
+                                                welded.transpose(1, 0, 2)).transpose(1, 0, 2)
     c0 = np.asarray(w["control_positions"], dtype=np.float64) * analysis.scale + analysis.center
     inverse = _first_caller_vertex(analysis.vertex_map)
     return Result(

@@ -151,3 +151,57 @@ def test_generate_shows_progress(ext, model_file, capfd):
                            "building the offsets", "writing shape keys and sliders"]
     assert lines[0].startswith("Meta-Handles: Generate 'chair' (336 vertices): preparing the mesh (5%, ")
     assert stages[-1].startswith("done in ") and lines[-1].endswith(" s")
+
+
+def _parts(n, faces):
+    """Edge-connected parts of a mesh: a list of vertex index arrays."""
+    parent = np.arange(n)
+
+    def find(x):
+        while parent[x] != x:
+            parent[x] = parent[parent[x]]
+            x = parent[x]
+        return x
+
+    for a, b, c in faces:
+        for u, v in ((a, b), (b, c)):
+            ru, rv = find(u), find(v)
+            if ru != rv:
+                parent[ru] = rv
+    roots = np.array([find(i) for i in range(n)])
+    return [np.flatnonzero(roots == r) for r in np.unique(roots)]
+
+
+def test_keep_parts_rigid_moves_each_part_by_an_affine_map(ext, model_file):
+    import metahandles
+
+    obj = mhtest.chair()  # seat, four legs, back: six separate boxes
+    V, T = mhtest.positions(obj.data), mhtest.triangles(obj.data)
+    generate(obj, model_file, rigid_parts=True)
+    assert json.loads(obj["_metahandles"]["record"])["rigid_parts"] is True
+    # what the sliders should do, straight from the native module: each welded part's free
+    # field W M a replaced by its least-squares affine fit (numpy's lstsq, not the add-on's code)
+    prep = metahandles.prepare_mesh(V, T)
+    vmap = np.asarray(prep["vertex_map"])
+    w = metahandles.compute_weights(prep["vertices"], prep["faces"], points=4096, seed=0, count=50)
+    pred = metahandles.load_model(model_file).predict_handles(w["points"], w["point_weights"], w["control_positions"])
+    D = np.einsum("nc,kcd->knd", w["weights"], pred["handles"]) * prep["scale"]  # welded, local units
+    parts = _parts(len(prep["vertices"]), np.asarray(prep["faces"]))
+    assert len(parts) == 6
+    rest = np.asarray(prep["vertices"]) * prep["scale"] + prep["center"]
+    props = mhtest.handle_props(obj)
+    rng = np.random.default_rng(4)
+    a = np.zeros(len(pred["ranges"]))
+    for i, _ in props:
+        a[i] = rng.uniform(*pred["ranges"][i])
+    free = np.tensordot(a, D, axes=1)
+    want = np.empty_like(free)
+    for p in parts:
+        x = np.hstack([rest[p], np.ones((len(p), 1))])
+        coef, *_ = np.linalg.lstsq(x, free[p], rcond=None)
+        want[p] = x @ coef
+    mhtest.set_props(obj, {p: a[i] for i, p in props})
+    got = mhtest.evaluated(obj) - V
+    TOL = tol(V)
+    assert np.abs(free[vmap] - want[vmap]).max() > 100 * TOL  # the free field bends parts: rigid differs
+    assert np.abs(got - want[vmap]).max() < TOL

@@ -46,6 +46,7 @@ pub mod nets;
 pub mod ops;
 pub mod orient;
 pub mod render;
+pub mod rigid_parts;
 pub mod train;
 pub mod eval;
 pub mod fit;

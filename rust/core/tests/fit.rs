@@ -9,7 +9,7 @@ use metahandles::mesh;
 use metahandles::nets::infer::deform;
 use metahandles::nets::{FitResult, Model, ShapeInput};
 use metahandles::sampling::sample_surface;
-use metahandles::weights::{compute_weights, ControlPoints, Method, WeightOptions, Weights};
+use metahandles::weights::{compute_weights, Method, WeightOptions, Weights};
 use ndarray::{Array0, Array1};
 use ndarray_npy::NpzReader;
 use std::path::{Path, PathBuf};
@@ -38,7 +38,7 @@ fn weights(model: &Model, path: &Path) -> (mesh::PreparedMesh, Weights) {
     let prepared = mesh::load(path).unwrap();
     let options = WeightOptions {
         method: Method::Lattice { resolution: 32 },
-        control_points: ControlPoints::Count(model.metadata.control_points),
+        control_points: model.control_point_placement(),
         points: POINTS,
         seed: 0,
     };

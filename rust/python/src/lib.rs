@@ -7,6 +7,7 @@ mod errors;
 mod mesh;
 mod nets;
 mod orient;
+mod rigid;
 mod weights;
 
 use pyo3::prelude::*;
@@ -18,6 +19,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     mesh::register(m)?;
     nets::register(m)?;
     orient::register(m)?;
+    rigid::register(m)?;
     weights::register(m)?;
     Ok(())
 }

@@ -14,6 +14,7 @@ pub mod model;
 pub use infer::{FitResult, HandlesResult, Model, ShapeInput};
 pub use io::model_file::{ModelMetadata, FORMAT_VERSION};
 pub use model::generator::{Generator, GeneratorConfig, GeneratorOutput};
+pub use model::handle_layout::HandleLayout;
 pub use model::layers::Mode;
 
 use crate::Error;

@@ -13,6 +13,7 @@ use super::losses::{self, LossWeights, Term};
 use super::optimizer::{Adam, AdamConfig};
 use crate::data::Shape;
 use crate::nets::model::discriminator::Discriminator;
+use crate::nets::model::handle_layout::MIRROR_TOLERANCE;
 use crate::nets::model::metahandle_net::combine;
 use crate::nets::{GeneratorOutput, Mode, Model, ModelMetadata};
 use crate::render::{discriminator_images, Camera, SoftRasterizer};
@@ -70,6 +71,9 @@ impl Trainer {
                 shapes.len()
             )));
         }
+        if config.layout.mirror {
+            check_mirror_pairs(shapes)?;
+        }
         let device = Device::Cpu;
         let shapes = shapes.iter().map(|s| TrainShape::new(s, &device)).collect::<Result<Vec<_>>>()?;
         for s in &shapes {
@@ -92,7 +96,8 @@ impl Trainer {
         }
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
         let gconfig = crate::nets::GeneratorConfig { control_points: config.control_points, handles: config.handles };
-        let metadata = ModelMetadata { points: config.points, range_scale: config.range_scale, ..metadata };
+        let mut metadata = ModelMetadata { points: config.points, range_scale: config.range_scale, ..metadata };
+        config.layout.record(&mut metadata);
         let model = Model::init(gconfig, config.seed, metadata)?;
         let discriminator = Discriminator::new(config.seed ^ DISCRIMINATOR_SEED, &device)?;
         let g_adam =
@@ -264,6 +269,11 @@ impl Trainer {
         terms.push((Term::Decorrelation, losses::decorrelation(&out.ratios)?));
         terms.push((Term::Orthogonality, losses::orthogonality(&out.meta.handles)?));
         terms.push((Term::Svd, losses::svd(&out.meta.handles)?));
+        terms.push((Term::Distinctness, losses::distinctness(&out.meta.handles, &batch.point_weights)?));
+        let w = &self.config.weights;
+        let travel =
+            losses::travel(&out.meta.handles, &out.meta.ranges, &batch.point_weights, &batch.points, w.travel_target)?;
+        terms.push((Term::Travel, travel));
 
         // how far the predicted ranges let shapes move: they start near 0 and must grow
         logged.insert("range_width".into(), scalar(&(&hi - &lo)?.mean_all()?)?);
@@ -358,6 +368,24 @@ impl Stages {
         self.seconds.insert(name.to_string(), self.clock.elapsed().as_secs_f64());
         self.clock = Instant::now();
     }
+}
+
+/// Mirror-symmetric handles are exact only where control points come in mirror pairs: refuse
+/// data where most do not (preprocessed without `--mirror-pairs`).
+fn check_mirror_pairs(shapes: &[Shape]) -> Result<()> {
+    let (mut paired, mut total) = (0, 0);
+    for s in shapes {
+        let partners = crate::sampling::mirror_partners(&s.control_positions, MIRROR_TOLERANCE);
+        paired += partners.iter().filter(|p| p.is_some()).count();
+        total += partners.len();
+    }
+    if 2 * paired < total {
+        return Err(Error::InvalidArgument(format!(
+            "mirror-symmetric handles need control points in mirror pairs, but only {paired} of {total} have a \
+             partner: preprocess the data with --mirror-pairs, or train with --mirror-handles false"
+        )));
+    }
+    Ok(())
 }
 
 fn scalar(t: &Tensor) -> Result<f64> {

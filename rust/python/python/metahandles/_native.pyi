@@ -74,7 +74,13 @@ def compute_weights(
     seed: int = 0,
     tet_vertices: npt.ArrayLike | None = None,
     tets: npt.ArrayLike | None = None,
+    mirror_pairs: bool = False,  # control points in mirror pairs about X = 0 (see Model.mirror_pairs)
 ) -> Weights: ...
+
+def rigid_part_offsets(vertices: npt.ArrayLike, faces: npt.ArrayLike, offsets: npt.ArrayLike) -> FloatArray:
+    """Offsets (k, n, 3), one field per handle over the mesh's vertices, with each edge-connected
+    part's field replaced by its least-squares affine part ("keep parts rigid"): straight parts
+    stay straight, and the result is linear in the offsets, so shape keys stay exact."""
 
 class Model:
     """MetaHandleNet + DeformNet, eval mode. ``handles`` are (m, c, 3), each of unit norm;
@@ -83,6 +89,8 @@ class Model:
 
     @property
     def metadata(self) -> dict[str, str | int]: ...
+    @property
+    def mirror_pairs(self) -> bool: ...  # mirror-symmetric handles: compute weights with mirror_pairs=True
     def predict_handles(
         self, points: npt.ArrayLike, point_weights: npt.ArrayLike, control_positions: npt.ArrayLike
     ) -> dict[str, FloatArray]: ...  # handles, ranges

@@ -16,7 +16,7 @@ use metahandles::geometry::{sub, Vec3};
 use metahandles::nets::infer::deform;
 use metahandles::nets::{FitResult, Model, ShapeInput};
 use metahandles::sampling::sample_surface;
-use metahandles::weights::{compute_weights, ControlPoints, Method, WeightOptions};
+use metahandles::weights::{compute_weights, Method, WeightOptions};
 use metahandles::{mesh, Error, Result};
 use ndarray::{Array2, Axis};
 use std::path::PathBuf;
@@ -184,7 +184,7 @@ fn timing(model: &Model, args: &Args) -> Result<()> {
     let (refined, _) = refine_until(prepared.mesh, args.vertices);
     let options = WeightOptions {
         method: Method::Lattice { resolution: metahandles::embed::lattice::DEFAULT_RESOLUTION },
-        control_points: ControlPoints::Count(model.metadata.control_points),
+        control_points: model.control_point_placement(),
         points: crate::fit_cmd::FIT_POINTS,
         seed: 0,
     };

@@ -12,8 +12,10 @@ use metahandles::mesh::{self, PreparedMesh};
 use metahandles::nets::infer::HandlesResult;
 use metahandles::nets::{Model, ShapeInput};
 use metahandles::orient::{apply, Frame, ShapePrior};
-use metahandles::weights::{compute_weights_with_progress, ControlPoints, Method, WeightOptions, Weights};
+use metahandles::rigid_parts::RigidParts;
+use metahandles::weights::{compute_weights_with_progress, Method, WeightOptions, Weights};
 use metahandles::Result;
+use ndarray::Array3;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -42,6 +44,10 @@ pub struct Common {
     /// Seed of the surface sample.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Keep parts rigid: each edge-connected part of the mesh moves by an affine map of itself
+    /// (its handle fields projected onto them; the rig stays linear).
+    #[arg(long)]
+    pub rigid_parts: bool,
 }
 
 impl Common {
@@ -80,7 +86,7 @@ impl Common {
     pub fn weights(&self, model: &Model, prepared: &PreparedMesh, label: &Path, points: usize) -> Result<Weights> {
         let options = WeightOptions {
             method: Method::Lattice { resolution: self.resolution },
-            control_points: ControlPoints::Count(model.metadata.control_points),
+            control_points: model.control_point_placement(),
             points: points.max(model.metadata.points),
             seed: self.seed,
         };
@@ -110,6 +116,36 @@ pub fn add_handles(npz: &mut Npz, h: &HandlesResult, w: &Weights, frame: Frame) 
     npz.add("global_ranges", &globals.ranges)
 }
 
+/// Each handle's vertex field W M_j (m x n x 3, normalized, welded vertex order) with every
+/// part kept rigid, its directions in the file's frame.
+fn rigid_vertex_offsets(
+    prepared: &PreparedMesh,
+    weights: &Weights,
+    h: &HandlesResult,
+    frame: Frame,
+) -> Result<Array3<f64>> {
+    let parts = RigidParts::new(&prepared.mesh.vertices, &prepared.mesh.faces)?;
+    let (m, c, _) = h.handles.dim();
+    let n = prepared.mesh.vertices.len();
+    let mut out = Array3::zeros((m, n, 3));
+    for j in 0..m {
+        let mut field: Vec<[f64; 3]> = weights
+            .weights
+            .rows()
+            .into_iter()
+            .map(|w| std::array::from_fn(|d| (0..c).map(|k| w[k] * h.handles[[j, k, d]]).sum()))
+            .collect();
+        parts.project(&mut field)?;
+        for (i, v) in field.iter().enumerate() {
+            let v = frame.to_file(*v);
+            for d in 0..3 {
+                out[[j, i, d]] = v[d];
+            }
+        }
+    }
+    Ok(out)
+}
+
 pub fn run(args: Args) -> Result<()> {
     let start = Instant::now();
     let model = args.common.load_model()?;
@@ -119,6 +155,9 @@ pub fn run(args: Args) -> Result<()> {
     let handles = model.predict_handles(shape(&weights))?;
     let mut npz = Npz::create(&args.output)?;
     add_handles(&mut npz, &handles, &weights, frame)?;
+    if args.common.rigid_parts {
+        npz.add("vertex_offsets", &rigid_vertex_offsets(&prepared, &weights, &handles, frame)?)?;
+    }
     // Everything written is in the file's frame.
     apply::mesh_to_file(&mut prepared.mesh, frame);
     apply::weights_to_file(&mut weights, frame);

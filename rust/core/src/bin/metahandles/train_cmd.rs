@@ -44,6 +44,16 @@ pub struct Args {
     decorrelation: Option<f64>,
     #[arg(long = "weight", value_name = "TERM=VALUE", value_parser = parse_weight, help = weight_help())]
     weights: Vec<(Term, f64)>,
+    /// The share of the bounding-box diagonal the travel term asks each handle to move some
+    /// point by (0.1).
+    #[arg(long)]
+    travel_target: Option<f64>,
+    /// Mirror-symmetric handles (cpu true, paper false): needs data preprocessed with --mirror-pairs.
+    #[arg(long)]
+    mirror_handles: Option<bool>,
+    /// Balanced ranges, the shorter end at least half the longer (cpu true, paper false).
+    #[arg(long)]
+    balanced_ranges: Option<bool>,
     #[arg(long, default_value_t = 0)]
     seed: u64,
 }
@@ -77,6 +87,15 @@ pub fn run(args: Args) -> Result<()> {
     }
     for &(term, v) in &args.weights {
         config.weights.set(term, v);
+    }
+    if let Some(v) = args.travel_target {
+        config.weights.travel_target = v;
+    }
+    if let Some(v) = args.mirror_handles {
+        config.layout.mirror = v;
+    }
+    if let Some(v) = args.balanced_ranges {
+        config.layout.balanced_ranges = v;
     }
     if let Some(v) = args.checkpoint_every {
         config.checkpoint_every = v;

@@ -64,12 +64,24 @@ impl Model {
         crate::limits::check_count("points", metadata.points, crate::limits::MAX_POINTS)?;
         let generator = Generator::new(config, seed, &Device::Cpu)?;
         generator.meta.set_range_scale(metadata.range_scale);
+        generator.meta.set_layout(crate::nets::HandleLayout::of(&metadata)?);
         Ok(Model { generator, metadata })
     }
 
     pub fn load(path: &Path) -> Result<Model> {
         let (generator, metadata) = model_file::load(path, &Device::Cpu)?;
         Ok(Model { generator, metadata })
+    }
+
+    /// How a shape's control points must be placed for this model: in mirror pairs when its
+    /// handles are mirror-symmetric, otherwise by plain farthest point sampling.
+    pub fn control_point_placement(&self) -> crate::weights::ControlPoints {
+        let count = self.metadata.control_points;
+        if self.generator.meta.layout().mirror {
+            crate::weights::ControlPoints::MirrorPairs(count)
+        } else {
+            crate::weights::ControlPoints::Count(count)
+        }
     }
 
     pub fn save(&self, path: &Path) -> Result<()> {

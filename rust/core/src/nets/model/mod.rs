@@ -5,6 +5,7 @@
 pub mod deform_net;
 pub mod discriminator;
 pub mod generator;
+pub mod handle_layout;
 pub mod layers;
 pub mod metahandle_net;
 pub mod param_store;

@@ -14,6 +14,7 @@
 //! `Trainer::generator_terms`.
 
 pub mod chamfer;
+mod fields;
 mod handles;
 pub(crate) mod mesh_terms;
 mod points;
@@ -29,6 +30,7 @@ pub use crate::ops::laplacian::{laplacian, laplacian_offsets};
 pub use crate::ops::normal::normal;
 pub use crate::ops::row_norm::row_norm;
 pub use chamfer::chamfer;
+pub use fields::{distinctness, travel};
 pub use handles::{covariance, decorrelation, orthogonality, sparsity};
 pub use mesh_terms::{face_cotangents, CotLaplacian, MeshTerms};
 pub use points::{fitting, symmetry};

@@ -27,10 +27,15 @@ pub enum Term {
     Covariance,
     /// Ours: mean squared correlation of the ratios r of distinct handles.
     Decorrelation,
+    /// Ours: cos^2 between two handles' displacement fields on the surface samples.
+    Distinctness,
+    /// Ours: how far each handle's farther end falls short of moving some point by
+    /// `travel_target` of the diagonal.
+    Travel,
 }
 
 impl Term {
-    pub const ALL: [Term; 10] = [
+    pub const ALL: [Term; 12] = [
         Term::Fit,
         Term::Symmetry,
         Term::Laplacian,
@@ -41,6 +46,8 @@ impl Term {
         Term::Orthogonality,
         Term::Covariance,
         Term::Decorrelation,
+        Term::Distinctness,
+        Term::Travel,
     ];
 
     /// The key of the term in logs, configs and the CLI.
@@ -56,6 +63,8 @@ impl Term {
             Term::Orthogonality => "orthogonality",
             Term::Covariance => "covariance",
             Term::Decorrelation => "decorrelation",
+            Term::Distinctness => "distinctness",
+            Term::Travel => "travel",
         }
     }
 }
@@ -86,6 +95,20 @@ pub struct LossWeights {
     /// Ours, not the authors' (0 by default; configs saved before it read as 0).
     #[serde(default)]
     pub decorrelation: f64,
+    /// Ours (0 by default; configs saved before it read as 0).
+    #[serde(default)]
+    pub distinctness: f64,
+    /// Ours (0 by default; configs saved before it read as 0).
+    #[serde(default)]
+    pub travel: f64,
+    /// Not a term's weight: the share of the bounding-box diagonal the travel term asks each
+    /// handle's farther end to move some point by.
+    #[serde(default = "default_travel_target")]
+    pub travel_target: f64,
+}
+
+fn default_travel_target() -> f64 {
+    0.1
 }
 
 impl Default for LossWeights {
@@ -102,6 +125,9 @@ impl Default for LossWeights {
             orthogonality: 0.001,
             covariance: 0.001,
             decorrelation: 0.0,
+            distinctness: 0.0,
+            travel: 0.0,
+            travel_target: default_travel_target(),
         }
     }
 }
@@ -128,6 +154,8 @@ impl LossWeights {
             Term::Orthogonality => &self.orthogonality,
             Term::Covariance => &self.covariance,
             Term::Decorrelation => &self.decorrelation,
+            Term::Distinctness => &self.distinctness,
+            Term::Travel => &self.travel,
         }
     }
 
@@ -143,6 +171,8 @@ impl LossWeights {
             Term::Orthogonality => &mut self.orthogonality,
             Term::Covariance => &mut self.covariance,
             Term::Decorrelation => &mut self.decorrelation,
+            Term::Distinctness => &mut self.distinctness,
+            Term::Travel => &mut self.travel,
         }
     }
 }
@@ -156,7 +186,7 @@ mod tests {
         let w = LossWeights::default();
         assert_eq!((w.fit, w.symmetry, w.laplacian, w.normal, w.adversarial), (1.0, 1.0, 3.0, 0.1, 0.006));
         assert_eq!((w.svd, w.sparsity, w.orthogonality, w.covariance), (0.4, 0.001, 0.001, 0.001));
-        assert_eq!(w.decorrelation, 0.0);
+        assert_eq!((w.decorrelation, w.distinctness, w.travel), (0.0, 0.0, 0.0));
     }
 
     #[test]
