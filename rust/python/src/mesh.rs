@@ -31,12 +31,18 @@ fn prepare_mesh<'py>(
     faces: &Bound<'py, PyAny>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let positions = points("positions", &positions)?;
-    let polygons: Vec<Vec<usize>> = match faces.extract::<IndexRows<'py>>() {
-        Ok(a) if a.as_array().ncols() == 3 => index_rows::<3>("faces", &a)?.into_iter().map(|f| f.to_vec()).collect(),
-        _ => faces.extract::<Vec<Vec<usize>>>()?,
-    };
-    let raw = RawMesh { positions, polygons };
-    let prepared = py.detach(|| mesh::prepare(&raw)).map_err(to_py)?;
+    let prepared = match faces.extract::<IndexRows<'py>>() {
+        // Triangles as they come from Blender: no list of polygons is built.
+        Ok(a) if a.as_array().ncols() == 3 => {
+            let triangles = index_rows::<3>("faces", &a)?;
+            py.detach(|| mesh::prepare_triangles(&positions, &triangles))
+        }
+        _ => {
+            let raw = RawMesh { positions, polygons: faces.extract::<Vec<Vec<usize>>>()? };
+            py.detach(|| mesh::prepare(&raw))
+        }
+    }
+    .map_err(to_py)?;
     prepared_dict(py, &prepared)
 }
 

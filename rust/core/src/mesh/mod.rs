@@ -19,7 +19,7 @@ mod weld;
 
 pub use format::{read, read_bytes, Format, MEDIT_EXTENSION};
 pub use medit::{read_medit, read_medit_bytes, write_medit, TetMesh};
-pub use prepare::{load, prepare, PrepareReport, PreparedMesh};
+pub use prepare::{load, prepare, prepare_triangles, PrepareReport, PreparedMesh};
 
 /// A mesh as the file has it: positions in file order, polygons (any size >= 3) indexing them.
 #[derive(Debug, Clone, Default, PartialEq)]

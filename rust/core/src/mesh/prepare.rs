@@ -8,6 +8,7 @@ use super::triangulate::Triangulator;
 use super::{read, weld::weld, Mesh, Normalization, RawMesh};
 use crate::geometry::cross;
 use crate::{Error, Result};
+use rayon::prelude::*;
 use std::path::Path;
 
 /// Welding tolerance, relative to the bounding-box diagonal.
@@ -52,51 +53,49 @@ pub fn load(path: &Path) -> Result<PreparedMesh> {
 }
 
 pub fn prepare(raw: &RawMesh) -> Result<PreparedMesh> {
-    check(raw)?;
-    let box_ = bounding_box(&raw.positions)
-        .ok_or_else(|| Error::InvalidMesh("the mesh is empty (it has no vertices)".into()))?;
+    prepare_polygons(&raw.positions, &raw.polygons)
+}
+
+/// `prepare` for triangles given as index triples (what Blender hands over), without building a
+/// polygon list first.
+pub fn prepare_triangles(positions: &[[f64; 3]], triangles: &[[usize; 3]]) -> Result<PreparedMesh> {
+    prepare_polygons(positions, triangles)
+}
+
+/// Polygons per parallel task: fixed, so the work is split the same way for any thread count.
+const POLYGONS_PER_TASK: usize = 1 << 14;
+
+fn prepare_polygons<P: AsRef<[usize]> + Sync>(positions: &[[f64; 3]], polygons: &[P]) -> Result<PreparedMesh> {
+    check(positions, polygons)?;
+    let box_ =
+        bounding_box(positions).ok_or_else(|| Error::InvalidMesh("the mesh is empty (it has no vertices)".into()))?;
     let diag = diagonal(box_);
     if !diag.is_finite() {
         return Err(Error::InvalidMesh(
             "the mesh is too large to process (its bounding box overflows double precision): scale it down".into(),
         ));
     }
-    let (welded, vertex_map) = weld(&raw.positions, box_.0, WELD * diag);
+    let (welded, vertex_map) = weld(positions, box_.0, WELD * diag);
     let normalization = Normalization::unit_sphere(&welded);
-    let vertices: Vec<[f64; 3]> = welded.iter().map(|&p| normalization.apply(p)).collect();
+    let vertices: Vec<[f64; 3]> = welded.par_iter().map(|&p| normalization.apply(p)).collect();
     let min_area = DEGENERATE_AREA * bounding_box(&vertices).map_or(0.0, diagonal).powi(2);
 
     let mut report = PrepareReport {
-        file_vertices: raw.positions.len(),
-        welded: raw.positions.len() - vertices.len(),
-        polygons: raw.polygons.len(),
+        file_vertices: positions.len(),
+        welded: positions.len() - vertices.len(),
+        polygons: polygons.len(),
         ..PrepareReport::default()
     };
-    let mut faces = Vec::new();
-    let mut triangulator = Triangulator::new();
-    let mut polygon = Vec::new();
-    let mut triangles = Vec::new();
-    for raw_polygon in &raw.polygons {
-        polygon.clear();
-        polygon.extend(raw_polygon.iter().filter_map(|&i| vertex_map.get(i).copied()));
-        // Welding can make neighbours one vertex: drop the repeats (the polygon is a cycle).
-        polygon.dedup();
-        while polygon.len() > 1 && polygon.first() == polygon.last() {
-            polygon.pop();
-        }
-        if polygon.len() < 3 {
-            report.degenerate_dropped += 1;
-            continue;
-        }
-        triangles.clear();
-        triangulator.triangulate(&polygon, &vertices, &mut triangles);
-        for &t in &triangles {
-            if area(&vertices, t) > min_area && t[0] != t[1] && t[1] != t[2] && t[0] != t[2] {
-                faces.push(t);
-            } else {
-                report.degenerate_dropped += 1;
-            }
-        }
+    let blocks: Vec<(Vec<[usize; 3]>, usize)> = polygons
+        .par_chunks(POLYGONS_PER_TASK)
+        .map_init(Triangulator::new, |triangulator, block| {
+            triangles_of(block, &vertex_map, &vertices, min_area, triangulator)
+        })
+        .collect();
+    let mut faces = Vec::with_capacity(blocks.iter().map(|b| b.0.len()).sum());
+    for (block, dropped) in blocks {
+        faces.extend_from_slice(&block);
+        report.degenerate_dropped += dropped;
     }
     let mut used = vec![false; vertices.len()];
     for &i in faces.iter().flatten() {
@@ -109,10 +108,48 @@ pub fn prepare(raw: &RawMesh) -> Result<PreparedMesh> {
     Ok(PreparedMesh { mesh: Mesh { vertices, faces }, normalization, vertex_map, report })
 }
 
+/// The triangles of `polygons` (file indices) on the welded `vertices`, in order, and how many
+/// were dropped as degenerate.
+fn triangles_of<P: AsRef<[usize]>>(
+    polygons: &[P],
+    vertex_map: &[usize],
+    vertices: &[[f64; 3]],
+    min_area: f64,
+    triangulator: &mut Triangulator,
+) -> (Vec<[usize; 3]>, usize) {
+    let mut faces = Vec::with_capacity(polygons.len());
+    let mut dropped = 0;
+    let mut polygon = Vec::new();
+    let mut triangles = Vec::new();
+    for raw_polygon in polygons {
+        polygon.clear();
+        polygon.extend(raw_polygon.as_ref().iter().filter_map(|&i| vertex_map.get(i).copied()));
+        // Welding can make neighbours one vertex: drop the repeats (the polygon is a cycle).
+        polygon.dedup();
+        while polygon.len() > 1 && polygon.first() == polygon.last() {
+            polygon.pop();
+        }
+        if polygon.len() < 3 {
+            dropped += 1;
+            continue;
+        }
+        triangles.clear();
+        triangulator.triangulate(&polygon, vertices, &mut triangles);
+        for &t in &triangles {
+            if area(vertices, t) > min_area && t[0] != t[1] && t[1] != t[2] && t[0] != t[2] {
+                faces.push(t);
+            } else {
+                dropped += 1;
+            }
+        }
+    }
+    (faces, dropped)
+}
+
 /// Finite coordinates and polygon indices in range (readers check indices; a `RawMesh` built
 /// by hand may not be).
-fn check(raw: &RawMesh) -> Result<()> {
-    if let Some((i, p)) = raw.positions.iter().enumerate().find(|(_, p)| p.iter().any(|x| !x.is_finite())) {
+fn check<P: AsRef<[usize]>>(positions: &[[f64; 3]], polygons: &[P]) -> Result<()> {
+    if let Some((i, p)) = positions.iter().enumerate().find(|(_, p)| p.iter().any(|x| !x.is_finite())) {
         return Err(Error::InvalidMesh(format!(
             "vertex {} (counting from 1, in file order) has a non-finite coordinate ({}, {}, {})",
             i + 1,
@@ -121,9 +158,9 @@ fn check(raw: &RawMesh) -> Result<()> {
             p[2]
         )));
     }
-    let n = raw.positions.len();
-    for (j, polygon) in raw.polygons.iter().enumerate() {
-        if let Some(&bad) = polygon.iter().find(|&&i| i >= n) {
+    let n = positions.len();
+    for (j, polygon) in polygons.iter().enumerate() {
+        if let Some(&bad) = polygon.as_ref().iter().find(|&&i| i >= n) {
             return Err(Error::InvalidMesh(format!("polygon {j} refers to vertex {bad}, but there are {n} vertices")));
         }
     }

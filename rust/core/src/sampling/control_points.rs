@@ -10,6 +10,7 @@
 use crate::geometry::{cross, distance, norm, sub, Vec3};
 use crate::{Error, Result};
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
+use rayon::prelude::*;
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
@@ -122,14 +123,15 @@ pub fn mirror_partners(points: &[Vec3], tolerance: f64) -> Vec<Option<usize>> {
     nearest.iter().enumerate().map(|(k, &(d, j))| (d <= tolerance && nearest[j].1 == k).then_some(j)).collect()
 }
 
+/// The surface vertex farthest from the points so far, the first one on ties (in parallel: the
+/// reduction keeps the larger distance, then the smaller index, whatever the split).
 fn farthest(dist: &[f64], graph: &EdgeGraph) -> usize {
-    let mut best = usize::MAX;
-    for (v, &d) in dist.iter().enumerate() {
-        if graph.on_surface(v) && (best == usize::MAX || d > dist[best]) {
-            best = v;
-        }
-    }
-    best
+    dist.par_iter()
+        .enumerate()
+        .filter(|&(v, _)| graph.on_surface(v))
+        .map(|(v, &d)| (d, v))
+        .reduce_with(|a, b| if b.0 > a.0 || (b.0 == a.0 && b.1 < a.1) { b } else { a })
+        .map_or(usize::MAX, |(_, v)| v)
 }
 
 /// Undirected edges of the faces, with Euclidean lengths, as adjacency lists.
@@ -140,23 +142,54 @@ struct EdgeGraph {
 }
 
 impl EdgeGraph {
+    /// Each vertex's neighbours in increasing order (what sorting all directed edges gives),
+    /// bucketed by vertex rather than sorted as one list: at millions of faces that sort and its
+    /// list of pairs were most of the control points' time.
     fn new(vertices: &[Vec3], faces: &[[usize; 3]]) -> Self {
-        let mut edges: Vec<(usize, usize)> = faces
-            .iter()
-            .flat_map(|f| [(f[0], f[1]), (f[1], f[2]), (f[2], f[0])])
-            .flat_map(|(a, b)| [(a, b), (b, a)])
-            .collect();
-        edges.sort_unstable();
-        edges.dedup();
-        let mut ptr = vec![0usize; vertices.len() + 1];
-        for &(a, _) in &edges {
-            ptr[a + 1] += 1;
+        let n = vertices.len();
+        let mut ptr = vec![0usize; n + 1];
+        for f in faces {
+            for v in f {
+                ptr[v + 1] += 2;
+            }
         }
-        for v in 0..vertices.len() {
+        for v in 0..n {
             ptr[v + 1] += ptr[v];
         }
-        let length = edges.iter().map(|&(a, b)| distance(vertices[a], vertices[b])).collect();
-        EdgeGraph { ptr, neighbour: edges.into_iter().map(|e| e.1).collect(), length }
+        let mut fill = ptr.clone();
+        let mut neighbour = vec![0usize; ptr[n]];
+        for f in faces {
+            for (a, b) in [(f[0], f[1]), (f[1], f[2]), (f[2], f[0])] {
+                neighbour[fill[a]] = b;
+                fill[a] += 1;
+                neighbour[fill[b]] = a;
+                fill[b] += 1;
+            }
+        }
+        // Sort and dedup each vertex's bucket, compacting in place (the write position never
+        // passes the read position).
+        let mut write = 0;
+        for v in 0..n {
+            let (start, end) = (ptr[v], ptr[v + 1]);
+            neighbour[start..end].sort_unstable();
+            ptr[v] = write;
+            let mut last = usize::MAX;
+            for r in start..end {
+                let u = neighbour[r];
+                if u != last {
+                    neighbour[write] = u;
+                    write += 1;
+                    last = u;
+                }
+            }
+        }
+        ptr[n] = write;
+        neighbour.truncate(write);
+        let length = (0..n)
+            .into_par_iter()
+            .flat_map_iter(|a| neighbour[ptr[a]..ptr[a + 1]].iter().map(move |&b| distance(vertices[a], vertices[b])))
+            .collect();
+        EdgeGraph { ptr, neighbour, length }
     }
 
     fn on_surface(&self, v: usize) -> bool {
