@@ -34,14 +34,19 @@ def install(obj, result, rec_base: dict):
     basis.value = 0.0
     handles = []
     V32 = V.astype(np.float32)
+    # One buffer of each kind for every key (fresh arrays of 2M vertices cost more in page
+    # faults than the arithmetic); the values are (V + u D) rounded to float32 as ever.
+    shifted, co = np.empty_like(V), np.empty(V.shape, dtype=np.float32)
     for j, (h, (lo, hi)) in enumerate(zip(result.handles, result.ranges)):
-        D = result.offset(j)
         u = unit(lo, hi)
         sk = obj.shape_key_add(name=h.prop, from_mix=False)
         sk.slider_min, sk.slider_max = -SLIDER_LIMIT, SLIDER_LIMIT
         sk.value = 0.0  # 4.5 starts new keys at 0, 5.0 at 1
         sk.relative_key = basis
-        co = (V + u * D).astype(np.float32)
+        result.offset_into(j, shifted)
+        np.multiply(shifted, u, out=shifted)
+        np.add(V, shifted, out=shifted)
+        np.copyto(co, shifted, casting="same_kind")
         sk.points.foreach_set("co", co.ravel())  # points: 100x faster than data at 2M vertices
         hmin, hmax = hard_limits(lo, hi)
         entry = {"index": h.index, "name": h.name, "prop": h.prop, "soft": [float(lo), float(hi)],

@@ -49,7 +49,17 @@ class Result:
     def offset(self, i: int) -> np.ndarray:
         """(n, 3) D_i in the caller's vertex order (one handle at a time: 2M vertices x 15
         handles would be 720 MB at once)."""
-        return self.welded_offsets[self.vertex_map, i]
+        return self.offset_into(i, np.empty((len(self.vertex_map), 3)))
+
+    def offset_into(self, i: int, out: np.ndarray) -> np.ndarray:
+        """offset(i) written into `out` ((n, 3) float64), for callers that reuse one buffer: at
+        millions of vertices every fresh array costs its page faults."""
+        welded = self.welded_offsets[:, i]
+        if len(welded) == len(self.vertex_map):  # nothing was welded: the map is the identity
+            np.copyto(out, welded)
+        else:
+            np.take(welded, self.vertex_map, axis=0, out=out, mode="clip")  # indices are in range
+        return out
 
     @property
     def offsets(self) -> np.ndarray:

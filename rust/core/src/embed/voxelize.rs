@@ -37,7 +37,10 @@ fn cells_touching(grid: &Grid, t: [Vec3; 3]) -> impl Iterator<Item = usize> + '_
         let m = t.iter().map(|p| p[k]).fold(f64::NEG_INFINITY, f64::max) + MARGIN;
         (m.floor().max(0.0) as usize).min(grid.dims[k] - 1)
     });
-    (lo[2]..=hi[2]).flat_map(move |z| {
+    // A triangle that can only touch one cell lies in the cell of its vertices, which `band`
+    // keeps anyway: skip its test (most triangles of a fine mesh).
+    let single = lo == hi;
+    (lo[2]..=hi[2]).filter(move |_| !single).flat_map(move |z| {
         (lo[1]..=hi[1]).flat_map(move |y| {
             (lo[0]..=hi[0]).filter_map(move |x| {
                 let centre = [x as f64 + 0.5, y as f64 + 0.5, z as f64 + 0.5];

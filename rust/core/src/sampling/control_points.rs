@@ -134,11 +134,11 @@ fn farthest(dist: &[f64], graph: &EdgeGraph) -> usize {
         .map_or(usize::MAX, |(_, v)| v)
 }
 
-/// Undirected edges of the faces, with Euclidean lengths, as adjacency lists.
+/// Undirected edges of the faces, with Euclidean lengths, as adjacency lists (neighbour and
+/// length side by side: Dijkstra reads them together).
 struct EdgeGraph {
     ptr: Vec<usize>,
-    neighbour: Vec<usize>,
-    length: Vec<f64>,
+    edge: Vec<(usize, f64)>,
 }
 
 impl EdgeGraph {
@@ -185,11 +185,13 @@ impl EdgeGraph {
         }
         ptr[n] = write;
         neighbour.truncate(write);
-        let length = (0..n)
+        let edge = (0..n)
             .into_par_iter()
-            .flat_map_iter(|a| neighbour[ptr[a]..ptr[a + 1]].iter().map(move |&b| distance(vertices[a], vertices[b])))
+            .flat_map_iter(|a| {
+                neighbour[ptr[a]..ptr[a + 1]].iter().map(move |&b| (b, distance(vertices[a], vertices[b])))
+            })
             .collect();
-        EdgeGraph { ptr, neighbour, length }
+        EdgeGraph { ptr, edge }
     }
 
     fn on_surface(&self, v: usize) -> bool {
@@ -209,8 +211,8 @@ impl EdgeGraph {
             if d > dist[v] {
                 continue;
             }
-            for r in self.ptr[v]..self.ptr[v + 1] {
-                let (u, nd) = (self.neighbour[r], d + self.length[r]);
+            for &(u, length) in &self.edge[self.ptr[v]..self.ptr[v + 1]] {
+                let nd = d + length;
                 if nd < dist[u] {
                     dist[u] = nd;
                     heap.push(Entry(nd, u));
