@@ -316,6 +316,30 @@ mod tests {
     }
 
     #[test]
+    fn edge_graph_is_the_sorted_list_of_directed_edges() {
+        // Shared edges, a repeated face, a face with a repeated vertex and a loose vertex.
+        let (mut v, mut f) = strip(5, 0.0);
+        f.push(f[3]);
+        f.push([0, 0, 2]);
+        v.push([9.0, 9.0, 9.0]);
+        let mut edges: Vec<(usize, usize)> = f
+            .iter()
+            .flat_map(|t| [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])])
+            .flat_map(|(a, b)| [(a, b), (b, a)])
+            .collect();
+        edges.sort_unstable();
+        edges.dedup();
+        let g = EdgeGraph::new(&v, &f);
+        let listed: Vec<(usize, usize)> =
+            (0..v.len()).flat_map(|a| g.edge[g.ptr[a]..g.ptr[a + 1]].iter().map(move |&(b, _)| (a, b))).collect();
+        assert_eq!(listed, edges);
+        for (&(a, b), &(_, length)) in edges.iter().zip(&g.edge) {
+            assert_eq!(length, distance(v[a], v[b]));
+        }
+        assert!(!g.on_surface(v.len() - 1));
+    }
+
+    #[test]
     fn farthest_points_on_a_strip() {
         let (v, f) = strip(11, 0.0);
         let c = farthest_point_sampling(&v, &f, 3).unwrap();
