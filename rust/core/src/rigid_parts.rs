@@ -9,6 +9,7 @@
 //! directions it does not span), so a part of one, two or three vertices moves as it did.
 
 use crate::geometry::Vec3;
+use crate::mesh::components::edge_components;
 use crate::{Error, Result};
 use faer::{Mat, Side};
 
@@ -34,31 +35,10 @@ impl RigidParts {
         if !vertices.iter().flatten().all(|x| x.is_finite()) {
             return Err(Error::InvalidMesh("a vertex has a non-finite coordinate".into()));
         }
-        let mut parent: Vec<usize> = (0..n).collect();
-        fn find(p: &mut [usize], mut x: usize) -> usize {
-            while p[x] != x {
-                p[x] = p[p[x]];
-                x = p[x];
-            }
-            x
-        }
-        for f in faces {
-            for k in 1..3 {
-                let (a, b) = (find(&mut parent, f[0]), find(&mut parent, f[k]));
-                if a != b {
-                    parent[a.max(b)] = a.min(b);
-                }
-            }
-        }
-        let mut label = vec![usize::MAX; n];
-        let mut parts: Vec<Vec<usize>> = Vec::new();
-        for v in 0..n {
-            let r = find(&mut parent, v);
-            if label[r] == usize::MAX {
-                label[r] = parts.len();
-                parts.push(Vec::new());
-            }
-            parts[label[r]].push(v);
+        let (of_vertex, count) = edge_components(n, faces);
+        let mut parts: Vec<Vec<usize>> = vec![Vec::new(); count];
+        for (v, &part) in of_vertex.iter().enumerate() {
+            parts[part].push(v);
         }
         let mut centroid = Vec::with_capacity(parts.len());
         let mut inverse = Vec::with_capacity(parts.len());

@@ -41,6 +41,17 @@ pub enum ControlPoints {
     Vertices(Vec<usize>),
 }
 
+impl ControlPoints {
+    /// `count` sampled points, in mirror pairs or not.
+    pub fn sampled(count: usize, mirror_pairs: bool) -> ControlPoints {
+        if mirror_pairs {
+            ControlPoints::MirrorPairs(count)
+        } else {
+            ControlPoints::Count(count)
+        }
+    }
+}
+
 #[derive(Debug, Clone)]
 pub struct WeightOptions<'a> {
     pub method: Method<'a>,

@@ -48,6 +48,14 @@ fn quick() -> Settings {
 
 fn silent(_: &metahandles::data::ShapeEntry) {}
 
+/// A folder of `count` procedural chairs from `seed`, preprocessed with `quick` settings.
+fn preprocessed_chairs(tag: &str, count: usize, seed: u64) -> TempDir {
+    let out = TempDir::new(tag);
+    synth::import(Kind::Chair, count, seed, &out.0, "test").unwrap();
+    preprocess(&out.0, &quick(), &silent).unwrap();
+    out
+}
+
 fn catalog_model(catalog: &str, model_path: &str) -> sweethome3d::CatalogModel {
     let path = furniture().join(catalog);
     sweethome3d::read_catalog(&path).unwrap().into_iter().find(|m| m.model == model_path).unwrap()
@@ -168,9 +176,7 @@ fn sweethome3d_by_name_through_preprocessing_to_shapes() {
 
 #[test]
 fn procedural_shapes_keep_their_geometry_and_parameters() {
-    let out = TempDir::new("synth");
-    synth::import(Kind::Chair, 6, 11, &out.0, "test").unwrap();
-    preprocess(&out.0, &quick(), &silent).unwrap();
+    let out = preprocessed_chairs("synth", 6, 11);
     let data = Dataset::open(&out.0).unwrap();
     assert_eq!(data.manifest().category, "chair");
     for index in 0..6 {
@@ -239,9 +245,7 @@ fn preprocessing_is_deterministic_and_resumes_from_the_cache() {
 
 #[test]
 fn pruning_and_the_face_budget_select_shapes_without_losing_them() {
-    let out = TempDir::new("prune");
-    synth::import(Kind::Chair, 10, 4, &out.0, "test").unwrap();
-    preprocess(&out.0, &quick(), &silent).unwrap();
+    let out = preprocessed_chairs("prune", 10, 4);
     let m = Manifest::read(&out.0).unwrap();
     let mut extremes: Vec<f64> = m.shapes.iter().map(|s| s.weight_max.unwrap().max(-s.weight_min.unwrap())).collect();
     extremes.sort_by(f64::total_cmp);

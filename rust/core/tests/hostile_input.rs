@@ -2,34 +2,18 @@
 //! bounded before anything is allocated, models that overflow refused at load, outputs written
 //! atomically (a failed write keeps the old file), special files refused without blocking.
 
+mod common;
+
+use common::{data, scratch, small_model, utf8};
 use metahandles::nets::{GeneratorConfig, Model, ModelMetadata};
 use metahandles::train::{TrainConfig, Trainer};
 use metahandles::Error;
 use safetensors::tensor::TensorView;
 use safetensors::SafeTensors;
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
-
-fn data(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/data").join(rel)
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("metahandles-hostile-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn small_model(dir: &Path) -> PathBuf {
-    let meta = ModelMetadata { points: 512, category: "test".into(), ..Default::default() };
-    let model = Model::init(GeneratorConfig { control_points: 12, handles: 4 }, 1, meta).unwrap();
-    let path = dir.join("small.safetensors");
-    model.save(&path).unwrap();
-    path
-}
 
 /// A copy of the model file at `from` with metadata `changes` and tensors passed through `edit`.
 fn doctored(from: &Path, to: &Path, changes: &[(&str, &str)], edit: impl Fn(&str, &mut Vec<u8>)) {
@@ -68,7 +52,7 @@ fn load_error(path: &Path) -> String {
 
 #[test]
 fn model_sizes_are_bounded_and_must_match_the_tensors() {
-    let dir = scratch("model-sizes");
+    let dir = scratch("hostile-model-sizes");
     let model = small_model(&dir);
     let bad = dir.join("bad.safetensors");
     for (key, value, expected) in [
@@ -91,7 +75,7 @@ fn model_sizes_are_bounded_and_must_match_the_tensors() {
 
 #[test]
 fn models_that_overflow_are_refused_at_load() {
-    let dir = scratch("overflow");
+    let dir = scratch("hostile-overflow");
     let model = small_model(&dir);
     let bad = dir.join("bad.safetensors");
     doctored(&model, &bad, &[("range_scale", "1e308")], |_, _| {});
@@ -126,7 +110,7 @@ fn init_and_training_sizes_are_bounded() {
         init(15, 1_000_000_000),
         "invalid argument: control points is 1000000000: it must be between 1 and 10000"
     );
-    let dir = scratch("train-sizes");
+    let dir = scratch("hostile-train-sizes");
     let open = |config: TrainConfig| Trainer::open(config, &[], ModelMetadata::default(), &dir).err().unwrap();
     let e = open(TrainConfig { batch: 100_000, ..TrainConfig::cpu() });
     assert_eq!(e.to_string(), "invalid argument: the batch is 100000: it must be between 1 and 1024");
@@ -137,7 +121,7 @@ fn init_and_training_sizes_are_bounded() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-fn cli(args: &[&std::ffi::OsStr]) -> Output {
+fn cli(args: &[&str]) -> Output {
     run_with_timeout(Command::new(env!("CARGO_BIN_EXE_metahandles")).args(args))
 }
 
@@ -161,30 +145,16 @@ fn stderr(r: &Output) -> String {
 
 #[test]
 fn weights_options_are_bounded() {
-    let dir = scratch("options");
+    let dir = scratch("hostile-options");
     let out = dir.join("w.npz");
     let mesh = data("meshes/clean/spot.obj");
-    let r = cli(&[
-        "weights".as_ref(),
-        mesh.as_os_str(),
-        "-o".as_ref(),
-        out.as_os_str(),
-        "--points".as_ref(),
-        "1000000000".as_ref(),
-    ]);
+    let r = cli(&["weights", utf8(&mesh), "-o", utf8(&out), "--points", "1000000000"]);
     assert_eq!(r.status.code(), Some(1));
     assert!(stderr(&r).contains("points is 1000000000: it must be between 1 and 4194304"), "{}", stderr(&r));
     // A resolution whose lattice no machine here holds: refused before it is built, naming the
     // option, the estimate, the free memory and the largest resolution that fits.
     let bunny = data("meshes/clean/bunny.off");
-    let r = cli(&[
-        "weights".as_ref(),
-        bunny.as_os_str(),
-        "-o".as_ref(),
-        out.as_os_str(),
-        "--resolution".as_ref(),
-        "256".as_ref(),
-    ]);
+    let r = cli(&["weights", utf8(&bunny), "-o", utf8(&out), "--resolution", "256"]);
     assert_eq!(r.status.code(), Some(1));
     let text = stderr(&r);
     let message = text.lines().find(|l| l.starts_with("error: ")).unwrap_or_default();
@@ -198,7 +168,7 @@ fn weights_options_are_bounded() {
 
 #[test]
 fn a_failed_write_keeps_the_old_output_and_says_why() {
-    let dir = scratch("atomic");
+    let dir = scratch("hostile-atomic");
     let out = dir.join("w.npz");
     std::fs::write(&out, b"the old weights").unwrap();
     let mesh = data("meshes/clean/spot.obj");
@@ -209,7 +179,7 @@ fn a_failed_write_keeps_the_old_output_and_says_why() {
             .arg("ulimit -f 64 && exec \"$@\"")
             .arg("bash")
             .arg(env!("CARGO_BIN_EXE_metahandles"))
-            .args(["weights".as_ref(), mesh.as_os_str(), "-o".as_ref(), out.as_os_str()])
+            .args(["weights", utf8(&mesh), "-o", utf8(&out)])
             .args(["--resolution", "16"]),
     );
     assert_eq!(r.status.code(), Some(1), "{}", stderr(&r));
@@ -226,14 +196,7 @@ fn a_failed_write_keeps_the_old_output_and_says_why() {
     let names: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
     assert_eq!(names, vec![std::ffi::OsString::from("w.npz")], "a temporary file was left behind");
     // Without the limit the same command replaces the file.
-    let r = cli(&[
-        "weights".as_ref(),
-        mesh.as_os_str(),
-        "-o".as_ref(),
-        out.as_os_str(),
-        "--resolution".as_ref(),
-        "16".as_ref(),
-    ]);
+    let r = cli(&["weights", utf8(&mesh), "-o", utf8(&out), "--resolution", "16"]);
     assert!(r.status.success(), "{}", stderr(&r));
     assert!(std::fs::read(&out).unwrap().starts_with(b"PK"));
     let _ = std::fs::remove_dir_all(&dir);
@@ -241,20 +204,20 @@ fn a_failed_write_keeps_the_old_output_and_says_why() {
 
 #[test]
 fn special_files_are_refused_without_blocking() {
-    let dir = scratch("special");
+    let dir = scratch("hostile-special");
     let out = dir.join("w.npz");
     let zero = dir.join("zero.obj");
     std::os::unix::fs::symlink("/dev/zero", &zero).unwrap();
     let fifo = dir.join("pipe.obj");
     assert!(Command::new("mkfifo").arg(&fifo).status().unwrap().success());
     for input in [&zero, &fifo] {
-        let r = cli(&["weights".as_ref(), input.as_os_str(), "-o".as_ref(), out.as_os_str()]);
+        let r = cli(&["weights", utf8(input), "-o", utf8(&out)]);
         assert_eq!(r.status.code(), Some(1));
         assert!(stderr(&r).contains("is not a regular file (a device, pipe or socket): give a file"), "{}", stderr(&r));
     }
     let folder = dir.join("folder.obj");
     std::fs::create_dir_all(&folder).unwrap();
-    let r = cli(&["weights".as_ref(), folder.as_os_str(), "-o".as_ref(), out.as_os_str()]);
+    let r = cli(&["weights", utf8(&folder), "-o", utf8(&out)]);
     assert!(stderr(&r).contains("is a folder"), "{}", stderr(&r));
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -2,48 +2,26 @@
 
 mod common;
 
-use common::{cli_in as cli, data};
+use common::{cli_in as cli, data, scratch, small_model, utf8};
 use metahandles::mesh;
-use metahandles::nets::{GeneratorConfig, Model, ModelMetadata};
 use ndarray::{Array1, Array2, Array3};
 use ndarray_npy::NpzReader;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-fn scratch() -> PathBuf {
-    let d = std::env::temp_dir().join(format!("metahandles-nets-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn small_model(dir: &Path) -> PathBuf {
-    let meta = ModelMetadata { points: 512, category: "test".into(), ..Default::default() };
-    let model = Model::init(GeneratorConfig { control_points: 12, handles: 4 }, 1, meta).unwrap();
-    let path = dir.join("small.safetensors");
-    model.save(&path).unwrap();
-    path
+/// The CLI run with `args` and `-o out` in `cwd`, which must succeed; the arrays it wrote.
+fn run_to_npz(args: &[&str], out: &Path, cwd: &Path) -> NpzReader<std::fs::File> {
+    let r = cli(&[args, &["-o", utf8(out)]].concat(), cwd);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    NpzReader::new(std::fs::File::open(out).unwrap()).unwrap()
 }
 
 #[test]
 fn handles_and_fit_write_their_arrays() {
-    let dir = scratch();
+    let dir = scratch("nets-cli-arrays");
     let model = small_model(&dir);
     let mesh_path = data("meshes/clean/decimated-knight.off");
     let out = dir.join("handles.npz");
-    let r = cli(
-        &[
-            "handles".as_ref(),
-            mesh_path.as_os_str(),
-            "--model".as_ref(),
-            model.as_os_str(),
-            "--resolution".as_ref(),
-            "16".as_ref(),
-            "-o".as_ref(),
-            out.as_os_str(),
-        ],
-        &dir,
-    );
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-    let mut npz = NpzReader::new(std::fs::File::open(&out).unwrap()).unwrap();
+    let mut npz = run_to_npz(&["handles", utf8(&mesh_path), "--model", utf8(&model), "--resolution", "16"], &out, &dir);
     let h: Array3<f64> = npz.by_name("handles").unwrap();
     let ranges: Array2<f64> = npz.by_name("ranges").unwrap();
     let w: Array2<f64> = npz.by_name("weights").unwrap();
@@ -56,22 +34,9 @@ fn handles_and_fit_write_their_arrays() {
     }
 
     let out = dir.join("fit.npz");
-    let r = cli(
-        &[
-            "fit".as_ref(),
-            mesh_path.as_os_str(),
-            data("meshes/clean/cow.obj").as_os_str(),
-            "--model".as_ref(),
-            model.as_os_str(),
-            "--resolution".as_ref(),
-            "16".as_ref(),
-            "-o".as_ref(),
-            out.as_os_str(),
-        ],
-        &dir,
-    );
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-    let mut npz = NpzReader::new(std::fs::File::open(&out).unwrap()).unwrap();
+    let cow = data("meshes/clean/cow.obj");
+    let fit = ["fit", utf8(&mesh_path), utf8(&cow), "--model", utf8(&model), "--resolution", "16"];
+    let mut npz = run_to_npz(&fit, &out, &dir);
     let a: Array1<f64> = npz.by_name("coefficients").unwrap();
     let v: Array2<f64> = npz.by_name("deformed_vertices").unwrap();
     let h2: Array3<f64> = npz.by_name("handles").unwrap();
@@ -92,54 +57,22 @@ fn handles_and_fit_write_their_arrays() {
 
 #[test]
 fn shipped_models_by_name_from_any_folder_and_bad_models_are_clear_errors() {
-    let dir = scratch();
+    let dir = scratch("nets-cli-names");
     let mesh_path = data("meshes/clean/decimated-knight.off");
     let out = dir.join("x.npz");
     // the default (shipped chair) model, run from a folder that is not the repository
-    let r = cli(
-        &[
-            "handles".as_ref(),
-            mesh_path.as_os_str(),
-            "--resolution".as_ref(),
-            "16".as_ref(),
-            "-o".as_ref(),
-            out.as_os_str(),
-        ],
-        &dir,
-    );
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-    let mut npz = NpzReader::new(std::fs::File::open(&out).unwrap()).unwrap();
+    let mut npz = run_to_npz(&["handles", utf8(&mesh_path), "--resolution", "16"], &out, &dir);
     let h: Array3<f64> = npz.by_name("handles").unwrap();
     let g: Array3<f64> = npz.by_name("global_handles").unwrap();
     assert_eq!(h.dim(), (15, 50, 3));
     assert_eq!(g.dim(), (4, 50, 3));
     // by name, and a name that is no model lists the ones there are
-    let r = cli(
-        &[
-            "handles".as_ref(),
-            mesh_path.as_os_str(),
-            "--model".as_ref(),
-            "sofa".as_ref(),
-            "-o".as_ref(),
-            out.as_os_str(),
-        ],
-        &dir,
-    );
+    let r = cli(&["handles", utf8(&mesh_path), "--model", "sofa", "-o", utf8(&out)], &dir);
     assert!(!r.status.success());
     let msg = String::from_utf8_lossy(&r.stderr);
     assert!(msg.contains("sofa") && msg.contains("chair, table"), "{msg}");
     // a mesh file given as a model
-    let r = cli(
-        &[
-            "handles".as_ref(),
-            mesh_path.as_os_str(),
-            "--model".as_ref(),
-            mesh_path.as_os_str(),
-            "-o".as_ref(),
-            out.as_os_str(),
-        ],
-        &dir,
-    );
+    let r = cli(&["handles", utf8(&mesh_path), "--model", utf8(&mesh_path), "-o", utf8(&out)], &dir);
     assert!(!r.status.success());
     assert!(String::from_utf8_lossy(&r.stderr).contains("not a usable metahandles model"));
 }

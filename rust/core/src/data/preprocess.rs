@@ -122,11 +122,7 @@ fn process_or_fail(dir: &Path, settings: &Settings, entry: &mut ShapeEntry) -> R
             }
             let options = WeightOptions {
                 method: Method::Lattice { resolution: settings.resolution },
-                control_points: if settings.mirror_pairs {
-                    ControlPoints::MirrorPairs(settings.control_points)
-                } else {
-                    ControlPoints::Count(settings.control_points)
-                },
+                control_points: ControlPoints::sampled(settings.control_points, settings.mirror_pairs),
                 points: settings.points,
                 seed: settings.sample_seed,
             };

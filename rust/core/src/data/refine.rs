@@ -16,7 +16,8 @@ pub fn refine_until(mesh: Mesh, min_vertices: usize) -> (Mesh, usize) {
     (mesh, rounds)
 }
 
-fn split_once(mesh: &Mesh) -> Mesh {
+/// Each triangle into 4 through its edge midpoints (shared midpoints are one vertex).
+pub fn split_once(mesh: &Mesh) -> Mesh {
     let mut vertices = mesh.vertices.clone();
     let mut midpoint: HashMap<(usize, usize), usize> = HashMap::new();
     let mut mid = |a: usize, b: usize, vertices: &mut Vec<[f64; 3]>| -> usize {

@@ -9,7 +9,7 @@ use super::grid::Grid;
 use super::memory;
 use super::tet::orient_positive;
 use super::voxelize;
-use crate::geometry::{affine_rank, distance, Vec3};
+use crate::geometry::{affine_rank, bounding_box, distance, Vec3};
 use crate::{Error, Result};
 use ndarray::Array2;
 use rayon::prelude::*;
@@ -132,18 +132,6 @@ impl Lattice {
         });
         out
     }
-}
-
-fn bounding_box(vertices: &[Vec3]) -> (Vec3, Vec3) {
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    for v in vertices {
-        for k in 0..3 {
-            lo[k] = lo[k].min(v[k]);
-            hi[k] = hi[k].max(v[k]);
-        }
-    }
-    (lo, hi)
 }
 
 /// Where each control point can sit: the corners of its vertex's cell, nearest first, and the

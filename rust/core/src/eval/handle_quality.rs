@@ -11,8 +11,8 @@
 
 use crate::data::symmetry::asymmetry as shape_asymmetry;
 use crate::data::Shape;
-use crate::geometry::{norm, Vec3};
-use crate::nets::{Model, ShapeInput};
+use crate::geometry::{bounding_box, norm, Vec3};
+use crate::nets::Model;
 use crate::Result;
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use serde::Serialize;
@@ -67,11 +67,7 @@ pub fn slider_handles(model: &Model) -> Vec<bool> {
 
 /// The measures of every slider handle of `model` on one shape.
 pub fn measure(model: &Model, shape: &Shape) -> Result<ShapeHandles> {
-    let input = ShapeInput {
-        points: &shape.points,
-        point_weights: shape.point_weights.view(),
-        control_positions: &shape.control_positions,
-    };
+    let input = super::input(shape);
     let h = model.predict_handles(input)?;
     let (m, c, _) = h.handles.dim();
     let sliders = slider_handles(model);
@@ -165,14 +161,7 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 pub fn diagonal(vertices: &[Vec3]) -> f64 {
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    for v in vertices {
-        for a in 0..3 {
-            lo[a] = lo[a].min(v[a]);
-            hi[a] = hi[a].max(v[a]);
-        }
-    }
+    let (lo, hi) = bounding_box(vertices);
     norm(std::array::from_fn(|a| hi[a] - lo[a]))
 }
 

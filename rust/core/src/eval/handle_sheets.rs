@@ -5,7 +5,7 @@
 
 use crate::data::Shape;
 use crate::nets::infer::{control_offsets, deform};
-use crate::nets::{Model, ShapeInput};
+use crate::nets::Model;
 use crate::render::preview::DEFAULT_COLOUR;
 use crate::render::{contact_sheet as grid, write_png, Colouring, Preview};
 use crate::Result;
@@ -23,11 +23,7 @@ pub fn handle_names(model: &Model) -> Option<Vec<String>> {
 }
 
 pub fn contact_sheet(model: &Model, shape: &Shape, path: &Path) -> Result<()> {
-    let input = ShapeInput {
-        points: &shape.points,
-        point_weights: shape.point_weights.view(),
-        control_positions: &shape.control_positions,
-    };
+    let input = super::input(shape);
     let h = model.predict_handles(input)?;
     let m = h.ranges.nrows();
     let preview = Preview { size: 200, ..Preview::default() };
@@ -79,11 +75,7 @@ pub fn joint_sheet(model: &Model, shapes: &[&Shape], seed: u64, path: &Path) -> 
     let mut rows = Vec::with_capacity(shapes.len());
     let mut labels = Vec::with_capacity(shapes.len());
     for shape in shapes {
-        let input = ShapeInput {
-            points: &shape.points,
-            point_weights: shape.point_weights.view(),
-            control_positions: &shape.control_positions,
-        };
+        let input = super::input(shape);
         let h = model.predict_handles(input)?;
         let m = h.ranges.nrows();
         let mut ends: Vec<Vec<usize>> = vec![vec![0; m], vec![1; m]];

@@ -134,6 +134,7 @@ struct Source<'a> {
     ranges: ndarray::Array2<f64>,
 }
 
+/// A dataset shape as the networks take it.
 fn input(s: &Shape) -> ShapeInput<'_> {
     ShapeInput { points: &s.points, point_weights: s.point_weights.view(), control_positions: &s.control_positions }
 }

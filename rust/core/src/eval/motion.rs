@@ -6,7 +6,7 @@
 use crate::data::Shape;
 use crate::geometry::{norm, Vec3};
 use crate::nets::infer::{control_offsets, deform};
-use crate::nets::{Model, ShapeInput};
+use crate::nets::Model;
 use crate::Result;
 use ndarray::Array1;
 use serde::Serialize;
@@ -121,11 +121,7 @@ fn per_shape_motions(model: &Model, shapes: &[&Shape]) -> Result<Vec<Vec<HandleM
     let m = model.metadata.handles;
     let mut per_shape: Vec<Vec<HandleMotion>> = vec![Vec::with_capacity(shapes.len()); m];
     for shape in shapes {
-        let input = ShapeInput {
-            points: &shape.points,
-            point_weights: shape.point_weights.view(),
-            control_positions: &shape.control_positions,
-        };
+        let input = super::input(shape);
         let h = model.predict_handles(input)?;
         for (j, motions) in per_shape.iter_mut().enumerate() {
             let mut coefficients = Array1::zeros(m);

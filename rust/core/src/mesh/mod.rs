@@ -4,6 +4,7 @@
 //! Data flow: `read` (file, in its own order) -> `RawMesh` -> `prepare` (weld, triangulate,
 //! drop degenerate faces, keep loose vertices, normalize into the unit sphere) -> `PreparedMesh`.
 
+pub mod components;
 mod format;
 mod gltf;
 mod lexer;

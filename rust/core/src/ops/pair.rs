@@ -255,25 +255,23 @@ fn shape_sums(u: &[f32], v: &[f32], wt: &[f32], d: Dims) -> ShapeSums {
             sw2 += x * x;
         }
     }
-    let (mut su, mut su2, mut suw) = (vec![0.0; c], vec![0.0; c], vec![0.0; c]);
-    for (row, &wn) in u.chunks_exact(c).zip(&w_n) {
-        for j in 0..c {
-            let x = row[j] as f64;
-            su[j] += x;
-            su2[j] += x * x;
-            suw[j] += x * wn;
-        }
-    }
-    let (mut sv, mut sv2, mut svw) = (vec![0.0; c], vec![0.0; c], vec![0.0; c]);
-    for (row, &wk) in v.chunks_exact(c).zip(&w_k) {
-        for j in 0..c {
-            let x = row[j] as f64;
-            sv[j] += x;
-            sv2[j] += x * x;
-            svw[j] += x * wk;
-        }
-    }
+    let (su, su2, suw) = column_sums(u, &w_n, c);
+    let (sv, sv2, svw) = column_sums(v, &w_k, c);
     ShapeSums { w_n, w_k, su, su2, suw, sv, sv2, svw, sw, sw2 }
+}
+
+/// Per column j of the rows x (c wide): sum x_j, sum x_j^2 and sum x_j w_row.
+fn column_sums(rows: &[f32], row_weight: &[f64], c: usize) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let (mut s, mut s2, mut sw) = (vec![0.0; c], vec![0.0; c], vec![0.0; c]);
+    for (row, &w) in rows.chunks_exact(c).zip(row_weight) {
+        for j in 0..c {
+            let x = row[j] as f64;
+            s[j] += x;
+            s2[j] += x * x;
+            sw[j] += x * w;
+        }
+    }
+    (s, s2, sw)
 }
 
 /// Mean and biased variance of h = U_n + w_nk v + V_k over all (b, k, n), in closed form.

@@ -8,19 +8,14 @@
 //! face uses are never chosen: they are not part of the surface.
 
 use crate::geometry::{cross, distance, norm, sub, Vec3};
+use crate::mesh::components::edge_components;
 use crate::{Error, Result};
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
 pub fn farthest_point_sampling(vertices: &[Vec3], faces: &[[usize; 3]], count: usize) -> Result<Vec<usize>> {
-    let graph = EdgeGraph::new(vertices, faces);
-    let candidates = graph.surface_vertex_count();
-    if count > candidates {
-        return Err(Error::InvalidArgument(format!(
-            "{count} control points requested but the surface has only {candidates} vertices"
-        )));
-    }
+    let graph = surface_graph(vertices, faces, count)?;
     let parts = Parts::new(vertices, faces);
     let mut dist = vec![f64::INFINITY; vertices.len()];
     let mut reached_part = vec![false; parts.count];
@@ -37,13 +32,8 @@ pub fn farthest_point_sampling(vertices: &[Vec3], faces: &[[usize; 3]], count: u
     Ok(chosen)
 }
 
-/// Farthest point sampling in mirror pairs about the plane X = 0, for models whose handles are
-/// mirror-symmetric: each point chosen brings the vertex nearest its mirror image, so every
-/// point off the plane has a partner at (-x, y, z) on a symmetric mesh. A point whose nearest
-/// mirror vertex is itself lies on the plane and comes alone; when one place is left, the
-/// farthest such point takes it. An asymmetric mesh still gets `count` points (partners are then
-/// only near mirror images). `mirror_partners` recovers the pairs from the positions.
-pub fn mirror_pair_sampling(vertices: &[Vec3], faces: &[[usize; 3]], count: usize) -> Result<Vec<usize>> {
+/// The mesh's edge graph, once it is known to have `count` surface vertices to choose from.
+fn surface_graph(vertices: &[Vec3], faces: &[[usize; 3]], count: usize) -> Result<EdgeGraph> {
     let graph = EdgeGraph::new(vertices, faces);
     let candidates = graph.surface_vertex_count();
     if count > candidates {
@@ -51,6 +41,17 @@ pub fn mirror_pair_sampling(vertices: &[Vec3], faces: &[[usize; 3]], count: usiz
             "{count} control points requested but the surface has only {candidates} vertices"
         )));
     }
+    Ok(graph)
+}
+
+/// Farthest point sampling in mirror pairs about the plane X = 0, for models whose handles are
+/// mirror-symmetric: each point chosen brings the vertex nearest its mirror image, so every
+/// point off the plane has a partner at (-x, y, z) on a symmetric mesh. A point whose nearest
+/// mirror vertex is itself lies on the plane and comes alone; when one place is left, the
+/// farthest such point takes it. An asymmetric mesh still gets `count` points (partners are then
+/// only near mirror images). `mirror_partners` recovers the pairs from the positions.
+pub fn mirror_pair_sampling(vertices: &[Vec3], faces: &[[usize; 3]], count: usize) -> Result<Vec<usize>> {
+    let graph = surface_graph(vertices, faces, count)?;
     let surface: Vec<usize> = (0..vertices.len()).filter(|&v| graph.on_surface(v)).collect();
     let points: Vec<Vec3> = surface.iter().map(|&v| vertices[v]).collect();
     let tree: ImmutableKdTree<f64, 3> = ImmutableKdTree::new_from_slice(&points)
@@ -216,34 +217,11 @@ struct Parts {
 
 impl Parts {
     fn new(vertices: &[Vec3], faces: &[[usize; 3]]) -> Self {
-        let mut parent: Vec<usize> = (0..vertices.len()).collect();
-        fn find(p: &mut [usize], mut x: usize) -> usize {
-            while p[x] != x {
-                p[x] = p[p[x]];
-                x = p[x];
-            }
-            x
+        let (of_vertex, count) = edge_components(vertices.len(), faces);
+        let mut first_vertex = vec![usize::MAX; count];
+        for (v, &part) in of_vertex.iter().enumerate().rev() {
+            first_vertex[part] = v;
         }
-        for f in faces {
-            for k in 1..3 {
-                let (a, b) = (find(&mut parent, f[0]), find(&mut parent, f[k]));
-                if a != b {
-                    parent[a.max(b)] = a.min(b);
-                }
-            }
-        }
-        let mut label = vec![usize::MAX; vertices.len()];
-        let mut of_vertex = vec![usize::MAX; vertices.len()];
-        let mut first_vertex = Vec::new();
-        for v in 0..vertices.len() {
-            let r = find(&mut parent, v);
-            if label[r] == usize::MAX {
-                label[r] = first_vertex.len();
-                first_vertex.push(v);
-            }
-            of_vertex[v] = label[r];
-        }
-        let count = first_vertex.len();
         let mut area = vec![0.0; count];
         for f in faces {
             let [a, b, c] = f.map(|v| vertices[v]);
@@ -264,6 +242,7 @@ impl Parts {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::train::losses::test_util::grid_faces;
 
     fn strip(n: usize, offset: f64) -> (Vec<Vec3>, Vec<[usize; 3]>) {
         let mut v = Vec::new();
@@ -317,15 +296,7 @@ mod tests {
                 v.push([x, y, 0.2 * (3.0 * y).sin() * x * x]);
             }
         }
-        let mut f = Vec::new();
-        for j in 0..n - 1 {
-            for i in 0..n - 1 {
-                let a = j * n + i;
-                f.push([a, a + 1, a + n]);
-                f.push([a + 1, a + n + 1, a + n]);
-            }
-        }
-        (v, f)
+        (v, grid_faces(n, n))
     }
 
     #[test]

@@ -3,6 +3,7 @@
 // Every test file is its own crate and uses only part of this module.
 #![allow(dead_code)]
 
+use metahandles::nets::{GeneratorConfig, Model, ModelMetadata};
 use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -30,4 +31,26 @@ pub fn cli<S: AsRef<OsStr>>(args: &[S]) -> Output {
 /// The CLI run with `args` in the folder `cwd`.
 pub fn cli_in<S: AsRef<OsStr>>(args: &[S], cwd: &Path) -> Output {
     Command::new(env!("CARGO_BIN_EXE_metahandles")).args(args).current_dir(cwd).output().unwrap()
+}
+
+/// A path as the text a CLI argument list takes (the tests' paths are UTF-8).
+pub fn utf8(path: &Path) -> &str {
+    path.to_str().unwrap()
+}
+
+/// An empty folder `metahandles-{name}-{pid}` in the temporary folder, cleared of an earlier run.
+pub fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("metahandles-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// An untrained model of 12 control points and 4 handles, saved in `dir`.
+pub fn small_model(dir: &Path) -> PathBuf {
+    let meta = ModelMetadata { points: 512, category: "test".into(), ..Default::default() };
+    let model = Model::init(GeneratorConfig { control_points: 12, handles: 4 }, 1, meta).unwrap();
+    let path = dir.join("small.safetensors");
+    model.save(&path).unwrap();
+    path
 }

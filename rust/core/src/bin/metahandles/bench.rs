@@ -4,6 +4,7 @@
 //! the shape stays the same while n grows. Prints a markdown table.
 
 use crate::memory::{peak_memory_mb, reset_peak_memory};
+use metahandles::data::refine::split_once;
 use metahandles::mesh::{self, Mesh};
 use metahandles::weights::{compute_weights_with_progress, ControlPoints, Method, Stage, WeightOptions};
 use metahandles::Result;
@@ -57,7 +58,7 @@ fn case(args: &Args, path: &std::path::Path, name: &str, subdivisions: usize, re
         let start = Instant::now();
         let mut prepared = mesh::load(path)?;
         for _ in 0..subdivisions {
-            prepared.mesh = subdivide(&prepared.mesh);
+            prepared.mesh = split_once(&prepared.mesh);
         }
         let load = start.elapsed().as_secs_f64();
         let options = WeightOptions {
@@ -93,24 +94,4 @@ fn case(args: &Args, path: &std::path::Path, name: &str, subdivisions: usize, re
         get(Stage::Interpolate) + get(Stage::SurfaceSamples),
     );
     Ok(())
-}
-
-/// Each triangle into 4 through its edge midpoints (shared midpoints are one vertex).
-fn subdivide(m: &Mesh) -> Mesh {
-    let mut vertices = m.vertices.clone();
-    let mut midpoint: HashMap<(usize, usize), usize> = HashMap::new();
-    let mut mid = |a: usize, b: usize, vertices: &mut Vec<[f64; 3]>| {
-        let key = (a.min(b), a.max(b));
-        *midpoint.entry(key).or_insert_with(|| {
-            let (p, q) = (vertices[a], vertices[b]);
-            vertices.push(std::array::from_fn(|k| 0.5 * (p[k] + q[k])));
-            vertices.len() - 1
-        })
-    };
-    let mut faces = Vec::with_capacity(4 * m.faces.len());
-    for &[a, b, c] in &m.faces {
-        let (ab, bc, ca) = (mid(a, b, &mut vertices), mid(b, c, &mut vertices), mid(c, a, &mut vertices));
-        faces.extend([[a, ab, ca], [ab, b, bc], [ca, bc, c], [ab, bc, ca]]);
-    }
-    Mesh { vertices, faces }
 }

@@ -2,6 +2,7 @@
 //! authors' sizes (batch 8, 4096 points, 50 control points, 15 handles, real meshes of about
 //! 10k faces), and of the per-shape precomputation of the mesh terms.
 
+use crate::bench_sizes::Sizes;
 use crate::memory::{peak_memory_mb, reset_peak_memory};
 use candle_core::{DType, Device, Tensor, Var};
 use metahandles::train::losses::{self, MeshTerms};
@@ -18,12 +19,8 @@ pub struct Args {
     meshes: Vec<PathBuf>,
     #[arg(long, default_value_t = 8)]
     batch: usize,
-    #[arg(long, default_value_t = 4096)]
-    points: usize,
-    #[arg(long, default_value_t = 50)]
-    control_points: usize,
-    #[arg(long, default_value_t = 15)]
-    handles: usize,
+    #[command(flatten)]
+    sizes: Sizes,
     /// Timed runs per loss (after one warm-up); the median is reported.
     #[arg(long, default_value_t = 10)]
     runs: usize,
@@ -39,7 +36,7 @@ fn random(rng: &mut ChaCha8Rng, dims: &[usize], scale: f32) -> Result<Tensor> {
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let (b, p, k, m) = (args.batch, args.points, args.control_points, args.handles);
+    let (b, p, k, m) = (args.batch, args.sizes.points, args.sizes.control_points, args.sizes.handles);
     let dev = Device::Cpu;
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     let loaded = args.meshes.iter().map(|path| mesh::load(path).map(|m| m.mesh)).collect::<Result<Vec<_>>>()?;

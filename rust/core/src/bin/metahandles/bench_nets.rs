@@ -3,6 +3,7 @@
 //! for one shape (MetaHandleNet + DeformNet, eval mode) and one training step (forward, the
 //! fitting and symmetry chamfer losses, backward, Adam) at a batch size.
 
+use crate::bench_sizes::Sizes;
 use crate::memory::{peak_memory_mb, reset_peak_memory};
 use candle_core::{Device, Tensor};
 use candle_nn::{AdamW, Optimizer, ParamsAdamW};
@@ -17,13 +18,8 @@ use std::time::Instant;
 
 #[derive(ClapArgs)]
 pub struct Args {
-    /// Points per cloud (p).
-    #[arg(long, default_value_t = 4096)]
-    points: usize,
-    #[arg(long, default_value_t = 50)]
-    control_points: usize,
-    #[arg(long, default_value_t = 15)]
-    handles: usize,
+    #[command(flatten)]
+    sizes: Sizes,
     /// Batch of the training step; 0 skips it.
     #[arg(long, default_value_t = 8)]
     batch: usize,
@@ -36,18 +32,24 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let config = GeneratorConfig { control_points: args.control_points, handles: args.handles };
-    println!("threads={} p={} c={} m={}", rayon::current_num_threads(), args.points, args.control_points, args.handles);
+    let config = GeneratorConfig { control_points: args.sizes.control_points, handles: args.sizes.handles };
+    println!(
+        "threads={} p={} c={} m={}",
+        rayon::current_num_threads(),
+        args.sizes.points,
+        args.sizes.control_points,
+        args.sizes.handles
+    );
     if args.runs > 0 {
         // through the public API: f64 in and out, the fast eval path
         let model = Model::init(config, 0, ModelMetadata::default())?;
-        let (src, tar, key, w) = inputs(1, args.points, args.control_points, 1)?;
+        let (src, tar, key, w) = inputs(1, args.sizes.points, args.sizes.control_points, 1)?;
         let rows = |t: &Tensor| -> Result<Vec<[f64; 3]>> {
             Ok(t.squeeze(0)?.to_vec2::<f32>()?.iter().map(|r| [r[0] as f64, r[1] as f64, r[2] as f64]).collect())
         };
         let (src, tar, key) = (rows(&src)?, rows(&tar)?, rows(&key)?);
         let w: Vec<f64> = w.flatten_all()?.to_vec1::<f32>()?.iter().map(|&x| x as f64).collect();
-        let w = ndarray::Array2::from_shape_vec((args.points, args.control_points), w)
+        let w = ndarray::Array2::from_shape_vec((args.sizes.points, args.sizes.control_points), w)
             .map_err(|e| metahandles::Error::Network(e.to_string()))?;
         let shape = ShapeInput { points: &src, point_weights: w.view(), control_positions: &key };
         let step = || -> Result<()> { model.predict_fit(shape, &tar).map(|_| ()) };
@@ -55,7 +57,7 @@ pub fn run(args: Args) -> Result<()> {
     }
     if args.batch > 0 && args.train_runs > 0 {
         let g = Generator::new(config, 0, &Device::Cpu)?;
-        let (src, tar, key, w) = inputs(args.batch, args.points, args.control_points, 2)?;
+        let (src, tar, key, w) = inputs(args.batch, args.sizes.points, args.sizes.control_points, 2)?;
         // torch.optim.Adam(lr 1e-4, betas (0.9, 0.999), eps 1e-8) as train.py; the coupled L2
         // term is left out of this timing (its cost is one axpy per parameter).
         let params = ParamsAdamW { lr: 1e-4, beta1: 0.9, beta2: 0.999, eps: 1e-8, weight_decay: 0.0 };
@@ -65,7 +67,7 @@ pub fn run(args: Args) -> Result<()> {
         let step = || -> Result<()> {
             let out = g.forward(&src, &tar, &key, &w, Mode::Train)?;
             let fit = chamfer(&out.deformed_points, &tar)?.mean_all()?;
-            let (b, m) = (args.batch, args.handles);
+            let (b, m) = (args.batch, args.sizes.handles);
             let ratio: Vec<f32> = (0..b * m).map(|_| rng.borrow_mut().random::<f32>()).collect();
             let ratio = Tensor::from_vec(ratio, (b, m), &Device::Cpu)?;
             let lo = out.meta.ranges.narrow(2, 0, 1)?.squeeze(2)?;

@@ -6,6 +6,7 @@ mod bench_fit;
 mod bench_losses;
 mod bench_nets;
 mod bench_render;
+mod bench_sizes;
 mod dataset_cmd;
 mod eval_cmd;
 mod fit_cmd;

@@ -90,11 +90,7 @@ pub fn run(args: Args) -> Result<()> {
     };
     let options = WeightOptions {
         method,
-        control_points: if args.mirror_pairs {
-            ControlPoints::MirrorPairs(args.control_points)
-        } else {
-            ControlPoints::Count(args.control_points)
-        },
+        control_points: ControlPoints::sampled(args.control_points, args.mirror_pairs),
         points: args.points,
         seed: args.seed,
     };

@@ -76,12 +76,7 @@ impl Model {
     /// How a shape's control points must be placed for this model: in mirror pairs when its
     /// handles are mirror-symmetric, otherwise by plain farthest point sampling.
     pub fn control_point_placement(&self) -> crate::weights::ControlPoints {
-        let count = self.metadata.control_points;
-        if self.generator.meta.layout().mirror {
-            crate::weights::ControlPoints::MirrorPairs(count)
-        } else {
-            crate::weights::ControlPoints::Count(count)
-        }
+        crate::weights::ControlPoints::sampled(self.metadata.control_points, self.generator.meta.layout().mirror)
     }
 
     pub fn save(&self, path: &Path) -> Result<()> {

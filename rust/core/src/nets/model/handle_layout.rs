@@ -109,10 +109,7 @@ pub fn balanced_ranges(r: &Tensor) -> Result<Tensor> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn t(v: Vec<f64>, dims: &[usize]) -> Tensor {
-        Tensor::from_vec(v, dims, &Device::Cpu).unwrap()
-    }
+    use crate::train::losses::test_util::tensor as t;
 
     #[test]
     fn symmetrized_handles_are_mirror_images_across_pairs() {

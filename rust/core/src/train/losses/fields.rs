@@ -73,12 +73,8 @@ pub fn travel(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::train::losses::test_util::{finite_difference_check, noise};
+    use crate::train::losses::test_util::{finite_difference_check, noise, tensor as t};
     use candle_core::Device;
-
-    fn t(v: Vec<f64>, dims: &[usize]) -> Tensor {
-        Tensor::from_vec(v, dims, &Device::Cpu).unwrap()
-    }
 
     /// Identity point weights: the fields are the handles themselves (N = K).
     fn identity(b: usize, k: usize) -> Tensor {

@@ -89,12 +89,8 @@ pub fn orthogonality(handles: &Tensor) -> Result<Tensor> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::train::losses::test_util::{finite_difference_check, noise};
-    use candle_core::{Device, Var};
-
-    fn t(v: Vec<f64>, dims: &[usize]) -> Tensor {
-        Tensor::from_vec(v, dims, &Device::Cpu).unwrap()
-    }
+    use crate::train::losses::test_util::{finite_difference_check, noise, tensor as t};
+    use candle_core::Var;
 
     #[test]
     fn sparsity_by_hand() {

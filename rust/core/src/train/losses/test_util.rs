@@ -16,6 +16,12 @@ pub fn grid_mesh(nx: usize, ny: usize) -> (Vec<[f64; 3]>, Vec<[usize; 3]>) {
             v.push([x, y, 0.3 * (x * 0.9).sin() * (y * 1.3).cos()]);
         }
     }
+    (v, grid_faces(nx, ny))
+}
+
+/// The triangles of an nx x ny grid of vertices numbered row by row: two per cell, every cell
+/// cut along the same diagonal.
+pub fn grid_faces(nx: usize, ny: usize) -> Vec<[usize; 3]> {
     let mut f = Vec::new();
     for j in 0..ny - 1 {
         for i in 0..nx - 1 {
@@ -24,7 +30,12 @@ pub fn grid_mesh(nx: usize, ny: usize) -> (Vec<[f64; 3]>, Vec<[usize; 3]>) {
             f.push([a + 1, a + nx + 1, a + nx]);
         }
     }
-    (v, f)
+    f
+}
+
+/// A CPU tensor of f64 values.
+pub fn tensor(v: Vec<f64>, dims: &[usize]) -> Tensor {
+    Tensor::from_vec(v, dims, &Device::Cpu).unwrap()
 }
 
 /// Seeded normal-ish noise (uniform in [-scale, scale]), f64.
