@@ -17,14 +17,15 @@
 //!    import), `infer` (the fast inference path for one shape).
 //! 9. [`ops`]: custom candle ops with hand-written backward passes, for the layers, the
 //!    renderer and the losses.
-//!
-//! Beside the pipeline, [`orient`]: a mesh file's frame (up and front among the 24 axis-aligned
-//! ones), found by a model's shape prior when not given, with the category check.
 //! 10. [`render`]: the soft silhouettes the discriminator sees; previews, contact sheets, plots.
 //! 11. [`train`]: the losses (typed `Term`s), Adam, the schedule, checkpoints, the training loop.
 //! 12. [`eval`]: the paper's metrics on held-out shapes, what each handle does, reports.
 //! 13. [`fit`]: a source fitted to a target: learned and global handles, Chamfer distance
 //!     minimized inside the sliders' limits.
+//!
+//! Beside the pipeline: [`orient`], a mesh file's frame (up and front among the 24 axis-aligned
+//! ones), found by a model's shape prior when not given, with the category check; and
+//! [`rigid_parts`], "keep parts rigid": handle fields projected onto each part's affine maps.
 //!
 //! Shared by all: [`geometry`] (3-D vector helpers), [`error`] (the one error type, mapped
 //! once onto Python exceptions), [`files`] (regular-file reads bounded by size, atomic writes),
