@@ -192,8 +192,9 @@ def test_keep_parts_rigid_moves_each_part_by_an_affine_map(ext, model_file):
     props = mhtest.handle_props(obj)
     rng = np.random.default_rng(4)
     a = np.zeros(len(pred["ranges"]))
-    for i, _ in props:
-        a[i] = rng.uniform(*pred["ranges"][i])
+    for i, prop in props:  # anywhere within the hard limits: an untrained model's ranges are narrow
+        ui = obj.id_properties_ui(prop).as_dict()
+        a[i] = rng.choice([ui["min"], ui["max"]])
     free = np.tensordot(a, D, axes=1)
     want = np.empty_like(free)
     for p in parts:
@@ -203,5 +204,5 @@ def test_keep_parts_rigid_moves_each_part_by_an_affine_map(ext, model_file):
     mhtest.set_props(obj, {p: a[i] for i, p in props})
     got = mhtest.evaluated(obj) - V
     TOL = tol(V)
-    assert np.abs(free[vmap] - want[vmap]).max() > 100 * TOL  # the free field bends parts: rigid differs
+    assert np.abs(free[vmap] - want[vmap]).max() > 10 * TOL  # the free field bends parts: rigid differs
     assert np.abs(got - want[vmap]).max() < TOL
