@@ -158,6 +158,8 @@ class METAHANDLES_OT_generate(_Operator):
                              description="The axis the mesh's front faces in world coordinates (models: -Y); Auto: found")
     rigid_parts: BoolProperty(name="Keep parts rigid", default=False,
                               description="Each connected part moves by an affine map of itself (straight parts stay straight)")
+    global_handles: BoolProperty(name="Size sliders", default=False,
+                                 description="Four more sliders: wider, deeper, taller, and lift (feet stay on the floor)")
     seed: IntProperty(name="Seed", default=0, min=0, description="Seed of the surface sample")
 
     def run(self, context):
@@ -190,7 +192,8 @@ class METAHANDLES_OT_generate(_Operator):
                                         count=needed, control_vertices=control, resolution=self.resolution or None,
                                         points=int(model.metadata["points"]), seed=self.seed,
                                         mirror_pairs=getattr(model, "mirror_pairs", False), progress=progress)
-            result = pipeline.meta_handles(model, analysis, progress, rigid_parts=self.rigid_parts)
+            result = pipeline.meta_handles(model, analysis, progress, rigid_parts=self.rigid_parts,
+                                           global_handles=self.global_handles)
             result.handles = [models.HandleInfo(h.index, names[h.index], models.property_name(h.index, names[h.index]))
                               if h.index in names else h for h in result.handles]
             progress(0.92, "writing shape keys and sliders")
@@ -199,7 +202,8 @@ class METAHANDLES_OT_generate(_Operator):
             rec = {"model": ref, "category": str(model.metadata.get("category", "")),
                    "up_axis": self.up_axis, "front_axis": self.front_axis, "rotation": rotation.tolist(),
                    "frame": frame["description"], "category_warning": warning,
-                   "resolution": self.resolution, "rigid_parts": self.rigid_parts, "seed": self.seed,
+                   "resolution": self.resolution, "rigid_parts": self.rigid_parts,
+                   "global_handles": self.global_handles, "seed": self.seed,
                    "control_vertices": result.control_vertices.tolist(), "last_seed": None, "presets": presets}
             rigging.install(obj, result, rec)
             done = "done"

@@ -25,9 +25,10 @@ class METAHANDLES_PT_main(bpy.types.Panel):
         row = col.row()
         row.prop(s, "control_points")
         row.prop(s, "use_selected", text="Selected")
+        col.prop(s, "resolution")
         row = col.row()
-        row.prop(s, "resolution")
         row.prop(s, "rigid_parts", text="Rigid parts")
+        row.prop(s, "global_handles", text="Size sliders")
         ready = True
         if s.use_selected and obj is not None and obj.type == "MESH":
             needed = properties.control_points(s)
@@ -131,7 +132,7 @@ def _generate_button(layout, s, text="Generate", enabled=True):
     op = row.operator("metahandles.generate", text=text, icon="MOD_SIMPLEDEFORM")
     op.model, op.control_points, op.use_selected = properties.model_choice(s), properties.control_points(s), s.use_selected
     op.resolution, op.up_axis, op.front_axis = s.resolution, s.up_axis, s.front_axis
-    op.rigid_parts = s.rigid_parts
+    op.rigid_parts, op.global_handles = s.rigid_parts, s.global_handles
 
 
 def _wrap(text, width=38):

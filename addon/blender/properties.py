@@ -74,6 +74,9 @@ class MetaHandlesSettings(bpy.types.PropertyGroup):
     rigid_parts: BoolProperty(name="Keep parts rigid", default=False,
                               description="Each connected part (a leg, a rail, a seat) moves by an affine map of "
                                           "itself, so straight parts stay straight")
+    global_handles: BoolProperty(name="Size sliders", default=True,
+                                 description="Four more sliders after the model's: wider, deeper, taller, and lift "
+                                             "(the feet stay on the floor); Fit sets them too")
     seed: IntProperty(name="Seed", default=0, min=0, description="Seed of the next Randomize (then advanced)")
     active_handle: IntProperty(name="Active meta-handle", default=0, min=0,
                                description="Meta-handle whose arrows the viewport overlay shows")

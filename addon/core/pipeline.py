@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import frames
-from .models import HandleInfo, used_handles
+from .models import HandleInfo, property_name, used_handles
 
 Progress = Callable[[float, str], None]
 
@@ -104,9 +104,14 @@ def analyze(positions, triangles, *, up="Z", count=50, control_vertices=None, re
                     np.asarray(prep["vertices"], dtype=np.float64), np.asarray(prep["faces"], dtype=np.int64))
 
 
-def meta_handles(model, analysis: Analysis, progress: Progress = _quiet, *, rigid_parts: bool = False) -> Result:
+def meta_handles(model, analysis: Analysis, progress: Progress = _quiet, *, rigid_parts: bool = False,
+                 global_handles: bool = False) -> Result:
     """`rigid_parts`: each connected part of the (welded) mesh moves by an affine map of itself
-    (metahandles.rigid_part_offsets); the offsets stay linear in the sliders."""
+    (metahandles.rigid_part_offsets); the offsets stay linear in the sliders. `global_handles`:
+    four more sliders after the learned ones (wider, deeper, taller, lift: exact affine maps,
+    `metahandles.global_handles`), numbered on from the model's handles, as Fit uses them."""
+    import metahandles
+
     w = analysis.weights
     progress(0.6, "predicting meta-handles")
     pred = model.predict_handles(w["points"], w["point_weights"], w["control_positions"])
@@ -115,6 +120,13 @@ def meta_handles(model, analysis: Analysis, progress: Progress = _quiet, *, rigi
         raise ValueError("the model gives no usable meta-handle for this mesh (all ranges empty)")
     idx = [h.index for h in handles]
     M = np.asarray(pred["handles"], dtype=np.float64)[idx]  # (k, c, 3), normalized frame
+    ranges = np.asarray(pred["ranges"], dtype=np.float64)[idx]
+    if global_handles:
+        g = metahandles.global_handles(w["points"], w["control_positions"])
+        first = len(pred["ranges"])
+        handles = handles + [HandleInfo(first + j, n, property_name(first + j, n)) for j, n in enumerate(g["names"])]
+        M = np.concatenate([M, np.asarray(g["handles"], dtype=np.float64)])
+        ranges = np.concatenate([ranges, np.asarray(g["ranges"], dtype=np.float64)])
     progress(0.85, "building the offsets")
     W = np.asarray(w["weights"], dtype=np.float64)  # (welded, c): duplicates share their offsets
     # Normalized offsets times scale are model-frame offsets; rotate back to local.
@@ -122,8 +134,6 @@ def meta_handles(model, analysis: Analysis, progress: Progress = _quiet, *, rigi
     k, c, _ = M_local.shape
     welded = (W @ M_local.transpose(1, 0, 2).reshape(c, 3 * k)).reshape(-1, k, 3)  # BLAS
     if rigid_parts:
-        import metahandles
-
         if analysis.mesh_vertices is None or analysis.mesh_faces is None:
             raise ValueError("keeping parts rigid needs the analysis' welded mesh (made by analyze)")
         # The projection onto each part's affine maps commutes with the rotation to local.
@@ -133,7 +143,7 @@ def meta_handles(model, analysis: Analysis, progress: Progress = _quiet, *, rigi
     inverse = _first_caller_vertex(analysis.vertex_map)
     return Result(
         handles=handles,
-        ranges=np.asarray(pred["ranges"], dtype=np.float64)[idx],
+        ranges=ranges,
         welded_offsets=welded,
         vertex_map=analysis.vertex_map,
         control_vertices=inverse[np.asarray(w["control_points"], dtype=np.int64)],
@@ -160,12 +170,16 @@ def target_points(positions, triangles, *, up="Z", points=4096, seed=0) -> np.nd
 
 
 def fit(model, analysis: Analysis, handles: list[HandleInfo], target: np.ndarray):
-    """DeformNet's coefficients for the used handles, fitting the analyzed source to `target`, and
-    (before, after): the source's distance to the target undeformed and fitted, when the model
-    reports it (None otherwise)."""
+    """The fitted coefficients of the used handles (the learned ones, then the global ones,
+    numbered as `meta_handles` numbers them), bringing the analyzed source closest to `target`,
+    and (before, after): the source's distance to the target undeformed and fitted, when the
+    model reports it (None otherwise). A rig without global sliders gets the learned values of
+    a fit that also moved the global handles."""
     w = analysis.weights
     out = model.fit(w["points"], w["point_weights"], w["control_positions"], target)
     coeffs = np.asarray(out["coefficients"], dtype=np.float64)
+    if "global_coefficients" in out:
+        coeffs = np.concatenate([coeffs, np.asarray(out["global_coefficients"], dtype=np.float64)])
     distances = None
     if "distance_before" in out and "distance_after" in out:
         distances = (float(out["distance_before"]), float(out["distance_after"]))

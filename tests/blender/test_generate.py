@@ -206,3 +206,36 @@ def test_keep_parts_rigid_moves_each_part_by_an_affine_map(ext, model_file):
     TOL = tol(V)
     assert np.abs(free[vmap] - want[vmap]).max() > 10 * TOL  # the free field bends parts: rigid differs
     assert np.abs(got - want[vmap]).max() < TOL
+
+
+def test_size_sliders_are_exact_affine_maps_and_fit_sets_them(ext, model_file, capfd):
+    import metahandles
+
+    obj = mhtest.chair()
+    V = mhtest.positions(obj.data)
+    generate(obj, model_file, global_handles=True)
+    props = mhtest.handle_props(obj)
+    assert [p for _, p in props][-4:] == ["MH15 wider", "MH16 deeper", "MH17 taller", "MH18 lift"]
+    assert len(props) == 19 and json.loads(obj["_metahandles"]["record"])["global_handles"] is True
+    # the weights reproduce affine maps: "wider" at 0.2 stretches x by 1.2 about the middle of the
+    # surface samples, exactly (to float32 shape keys), and moves nothing else
+    prep = metahandles.prepare_mesh(V, mhtest.triangles(obj.data))
+    w = metahandles.compute_weights(prep["vertices"], prep["faces"], points=4096, seed=0, count=50)
+    samples = np.asarray(w["points"]) * prep["scale"] + prep["center"]
+    cx = 0.5 * (samples[:, 0].min() + samples[:, 0].max())
+    mhtest.set_props(obj, {"MH15 wider": 0.2})
+    want = V.copy()
+    want[:, 0] = cx + 1.2 * (V[:, 0] - cx)
+    assert np.abs(mhtest.evaluated(obj) - want).max() < tol(V)
+    mhtest.set_props(obj, {"MH15 wider": 0.0})
+    # a target 30 % wider and 20 % shallower: Fit finds it with the size sliders (the target is
+    # normalized into the unit sphere on its own, so only the proportions are sure)
+    target = mhtest.chair("target")
+    TV = mhtest.positions(target.data) * [1.3, 0.8, 1.0]
+    target.data.vertices.foreach_set("co", TV.astype(np.float32).ravel())
+    target.data.update()
+    mhtest.activate(obj)
+    msg = mhtest.report(capfd, "fit_target", target="target")
+    before, after = (float(x) for x in msg.split("distance ")[1].split(";")[0].split(" \u2192 "))
+    assert after < 0.5 * before, msg
+    assert obj["MH15 wider"] - obj["MH16 deeper"] > 0.25, (obj["MH15 wider"], obj["MH16 deeper"])
