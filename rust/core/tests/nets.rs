@@ -74,12 +74,19 @@ fn pair_block(seed: u64) -> PairBlock {
     pb
 }
 
+/// A pair block's inputs: point weights and keys from `inputs(seeds.0)`, point features d (b, n,
+/// 64) from a generator seeded with seeds.1, and that generator for what else the test draws.
+fn pair_inputs(b: usize, n: usize, k: usize, seeds: (u64, u64)) -> (Tensor, Tensor, Tensor, ChaCha8Rng) {
+    let (_, w, key) = inputs(b, n, k, seeds.0);
+    let mut rng = ChaCha8Rng::seed_from_u64(seeds.1);
+    let d = rand_tensor(&mut rng, &[b, n, 64], 0.0, 1.0);
+    (w, key, d, rng)
+}
+
 #[test]
 fn fused_pair_block_equals_the_plain_formulation() {
     let (b, n, k) = (2, 37, 4);
-    let (_, w, key) = inputs(b, n, k, 1);
-    let mut rng = ChaCha8Rng::seed_from_u64(2);
-    let d = rand_tensor(&mut rng, &[b, n, 64], 0.0, 1.0);
+    let (w, key, d, _) = pair_inputs(b, n, k, (1, 2));
     for mode in [Mode::Eval, Mode::Train] {
         let (fused, plain) = (pair_block(7), pair_block(7));
         let a = fused.forward(&d, &w, &key, mode).unwrap();
@@ -100,9 +107,7 @@ fn fused_pair_block_equals_the_plain_formulation() {
 #[test]
 fn fused_pair_block_gradients_equal_autograd_of_the_plain_formulation() {
     let (b, n, k) = (2, 29, 3);
-    let (_, w, key) = inputs(b, n, k, 3);
-    let mut rng = ChaCha8Rng::seed_from_u64(4);
-    let d0 = rand_tensor(&mut rng, &[b, n, 64], 0.0, 1.0);
+    let (w, key, d0, mut rng) = pair_inputs(b, n, k, (3, 4));
     let r = rand_tensor(&mut rng, &[b, k, 64], -1.0, 1.0);
     for mode in [Mode::Train, Mode::Eval] {
         let grads = |fused: bool| {

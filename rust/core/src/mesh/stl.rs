@@ -166,25 +166,18 @@ mod tests {
         assert!(parse(b"garbage").unwrap_err().starts_with("neither an ASCII STL"));
         let cut = format!("solid x\n{}", &FACET[..60]);
         assert_eq!(parse(cut.as_bytes()).unwrap_err(), "line 5: the file ends inside a facet (truncated file?)");
-        assert_eq!(
-            parse(b"solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0\nendloop\n").unwrap_err(),
-            "line 4: a vertex needs 3 coordinates"
-        );
-        assert_eq!(
-            parse(b"solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 zero\n").unwrap_err(),
-            "line 4: 'zero' is not a number"
-        );
-        assert_eq!(
-            parse(b"solid x\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nendloop\n").unwrap_err(),
-            "line 5: a facet needs 3 vertices, this one has 2"
-        );
-        assert_eq!(
-            parse(b"solid x\nvertex 0 0 0\n").unwrap_err(),
-            "line 2: unexpected 'vertex' outside a facet's loop"
-        );
-        assert_eq!(
-            parse(b"solid x\nouter loop\nendfacet\n").unwrap_err(),
-            "line 3: expected 'vertex' or 'endloop', found 'endfacet'"
-        );
+        let ascii: [(&[u8], &str); 5] = [
+            (b"solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0\nendloop\n", "line 4: a vertex needs 3 coordinates"),
+            (b"solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 zero\n", "line 4: 'zero' is not a number"),
+            (
+                b"solid x\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nendloop\n",
+                "line 5: a facet needs 3 vertices, this one has 2",
+            ),
+            (b"solid x\nvertex 0 0 0\n", "line 2: unexpected 'vertex' outside a facet's loop"),
+            (b"solid x\nouter loop\nendfacet\n", "line 3: expected 'vertex' or 'endloop', found 'endfacet'"),
+        ];
+        for (text, message) in ascii {
+            assert_eq!(parse(text).unwrap_err(), message, "{}", String::from_utf8_lossy(text));
+        }
     }
 }

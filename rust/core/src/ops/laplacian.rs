@@ -65,7 +65,7 @@ pub fn laplacian(deformed: &[Tensor], meshes: &[&MeshTerms]) -> Result<Tensor> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::train::losses::test_util::{finite_difference_check, grid_mesh, noise};
+    use crate::train::losses::test_util::{finite_difference_check, grid_mesh, noisy_grid};
     use crate::Error;
     use candle_core::{DType, Device, Var};
 
@@ -101,12 +101,8 @@ mod tests {
 
     #[test]
     fn gradient_matches_finite_differences() {
-        let (v, f) = grid_mesh(4, 3);
-        let m = MeshTerms::new(&v, &f, &Device::Cpu).unwrap();
-        let (v2, f2) = grid_mesh(3, 3);
-        let m2 = MeshTerms::new(&v2, &f2, &Device::Cpu).unwrap();
-        let x1 = (m.vertices.clone() + noise(m.vertices.dims(), 0.05, 7)).unwrap();
-        let x2 = (m2.vertices.clone() + noise(m2.vertices.dims(), 0.05, 8)).unwrap();
+        let (_, _, m, x1) = noisy_grid(4, 3, 0.05, 7);
+        let (_, _, m2, x2) = noisy_grid(3, 3, 0.05, 8);
         finite_difference_check(&[x1, x2], |xs| laplacian(xs, &[&m, &m2]), 1e-6);
     }
 

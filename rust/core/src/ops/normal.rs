@@ -116,7 +116,7 @@ pub fn normal(deformed: &[Tensor], meshes: &[&MeshTerms]) -> Result<Tensor> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::train::losses::test_util::{check_gradient, grid_mesh, noise, plain_normal_loss, rows};
+    use crate::train::losses::test_util::{check_gradient, grid_mesh, noisy_grid, plain_normal_loss, rows};
     use candle_core::{DType, Device};
 
     fn tensor(v: &[[f64; 3]]) -> Tensor {
@@ -158,12 +158,8 @@ mod tests {
     fn gradient_matches_finite_differences_with_omega_held_constant() {
         // the gradient treats omega as a constant; finite differences would see it move, so
         // they are taken of the plain reference with omega frozen at the evaluation point
-        let (v, f) = grid_mesh(4, 3);
-        let m = MeshTerms::new(&v, &f, &Device::Cpu).unwrap();
-        let (v2, f2) = grid_mesh(3, 4);
-        let m2 = MeshTerms::new(&v2, &f2, &Device::Cpu).unwrap();
-        let x1 = (m.vertices.clone() + noise(m.vertices.dims(), 0.1, 1)).unwrap();
-        let x2 = (m2.vertices.clone() + noise(m2.vertices.dims(), 0.1, 2)).unwrap();
+        let (v, f, m, x1) = noisy_grid(4, 3, 0.1, 1);
+        let (v2, f2, m2, x2) = noisy_grid(3, 4, 0.1, 2);
         let meshes = [(&v, &f), (&v2, &f2)];
         let at = [rows(&x1), rows(&x2)];
         let frozen = |xs: &[Tensor]| -> Result<Tensor> {

@@ -33,6 +33,15 @@ pub fn grid_faces(nx: usize, ny: usize) -> Vec<[usize; 3]> {
     f
 }
 
+/// A grid_mesh(nx, ny), its mesh terms on the CPU, and its vertices moved by noise(scale, seed):
+/// a deformed shape to check a mesh loss's gradient at.
+pub fn noisy_grid(nx: usize, ny: usize, scale: f64, seed: u64) -> (V, F, super::MeshTerms, Tensor) {
+    let (v, f) = grid_mesh(nx, ny);
+    let m = super::MeshTerms::new(&v, &f, &Device::Cpu).unwrap();
+    let x = (m.vertices.clone() + noise(m.vertices.dims(), scale, seed)).unwrap();
+    (v, f, m, x)
+}
+
 /// A CPU tensor of f64 values.
 pub fn tensor(v: Vec<f64>, dims: &[usize]) -> Tensor {
     Tensor::from_vec(v, dims, &Device::Cpu).unwrap()
