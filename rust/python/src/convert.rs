@@ -6,6 +6,7 @@ use ndarray::{Array1, Array2};
 use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLike1, PyArrayLike2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
 pub type Points<'py> = PyArrayLike2<'py, f64, AllowTypeChange>;
 pub type IndexRows<'py> = PyArrayLike2<'py, i64, AllowTypeChange>;
@@ -54,4 +55,13 @@ pub fn rows_array<'py, const N: usize>(py: Python<'py>, r: &[[usize; N]]) -> Bou
 
 pub fn indices_array<'py>(py: Python<'py>, r: &[usize]) -> Bound<'py, PyArray1<i64>> {
     Array1::from_iter(r.iter().map(|&i| i as i64)).into_pyarray(py)
+}
+
+/// A dict of named counts (a report's fields), as Python ints.
+pub fn counts_dict<'py>(py: Python<'py>, counts: &[(&str, usize)]) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for &(name, count) in counts {
+        d.set_item(name, count)?;
+    }
+    Ok(d)
 }

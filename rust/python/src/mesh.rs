@@ -1,6 +1,6 @@
 //! Mesh input from Python: read a file, or prepare arrays (e.g. from Blender) the same way.
 
-use crate::convert::{index_rows, indices_array, points, points_array, rows_array, IndexRows, Points};
+use crate::convert::{counts_dict, index_rows, indices_array, points, points_array, rows_array, IndexRows, Points};
 use crate::errors::to_py;
 use metahandles::mesh::{self, PreparedMesh, RawMesh};
 use pyo3::prelude::*;
@@ -48,14 +48,15 @@ fn prepared_dict<'py>(py: Python<'py>, p: &PreparedMesh) -> PyResult<Bound<'py, 
     d.set_item("center", p.normalization.center.to_vec())?;
     d.set_item("scale", p.normalization.scale)?;
     let r = &p.report;
-    let report = PyDict::new(py);
-    report.set_item("file_vertices", r.file_vertices)?;
-    report.set_item("welded", r.welded)?;
-    report.set_item("polygons", r.polygons)?;
-    report.set_item("triangles", r.triangles)?;
-    report.set_item("degenerate_dropped", r.degenerate_dropped)?;
-    report.set_item("loose_vertices", r.loose_vertices)?;
-    d.set_item("report", report)?;
+    let report = [
+        ("file_vertices", r.file_vertices),
+        ("welded", r.welded),
+        ("polygons", r.polygons),
+        ("triangles", r.triangles),
+        ("degenerate_dropped", r.degenerate_dropped),
+        ("loose_vertices", r.loose_vertices),
+    ];
+    d.set_item("report", counts_dict(py, &report)?)?;
     Ok(d)
 }
 

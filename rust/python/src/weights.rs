@@ -1,6 +1,8 @@
 //! Control points, biharmonic coordinates and the whole weights pipeline, from Python.
 
-use crate::convert::{index_rows, indices, indices_array, points, points_array, IndexRows, Indices, Points};
+use crate::convert::{
+    counts_dict, index_rows, indices, indices_array, points, points_array, IndexRows, Indices, Points,
+};
 use crate::errors::to_py;
 use metahandles::bihar::{biharmonic_coordinates as bihar, Elements};
 use metahandles::embed::lattice::DEFAULT_RESOLUTION;
@@ -106,8 +108,7 @@ fn compute_weights<'py>(
     check_faces(&mesh.faces, mesh.vertices.len())?;
     let control = match control_points {
         Some(c) => ControlPoints::Vertices(indices("control_points", &c)?),
-        None if mirror_pairs => ControlPoints::MirrorPairs(count),
-        None => ControlPoints::Count(count),
+        None => ControlPoints::sampled(count, mirror_pairs),
     };
     let tet = match (method, tet_vertices, tets) {
         ("tet", Some(v), Some(t)) => Some((crate::convert::points("tet_vertices", &v)?, index_rows::<4>("tets", &t)?)),
@@ -133,13 +134,14 @@ fn compute_weights<'py>(
     d.set_item("point_weights", w.point_weights.into_pyarray(py))?;
     match w.lattice {
         Some(r) => {
-            let l = PyDict::new(py);
-            l.set_item("resolution", r.resolution)?;
-            l.set_item("cells", r.cells)?;
-            l.set_item("nodes", r.nodes)?;
-            l.set_item("tets", r.tets)?;
-            l.set_item("bridges", r.bridges)?;
-            d.set_item("lattice", l)?;
+            let lattice = [
+                ("resolution", r.resolution),
+                ("cells", r.cells),
+                ("nodes", r.nodes),
+                ("tets", r.tets),
+                ("bridges", r.bridges),
+            ];
+            d.set_item("lattice", counts_dict(py, &lattice)?)?;
         }
         None => d.set_item("lattice", py.None())?,
     }
