@@ -61,9 +61,3 @@ pub fn report(label: &Path, detection: &Detection, judge: &Judge<'_>) {
         );
     }
 }
-
-/// The shape prior a model carries (shipped by name, or a file), if any (without one, detection
-/// falls back to heuristics).
-pub fn load_prior(model: &str) -> Result<Option<ShapePrior>> {
-    ShapePrior::from_named(model)
-}

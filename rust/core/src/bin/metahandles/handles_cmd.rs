@@ -2,7 +2,7 @@
 //! mesh's meta-handles (m x c x 3) and their ranges (m x 2, columns L and R), and the global
 //! handles, all in the file's frame.
 
-use crate::frame_args::{load_prior, FrameArgs, Judge};
+use crate::frame_args::{FrameArgs, Judge};
 use crate::npz::Npz;
 use crate::progress::StageSpinner;
 use crate::weights_cmd::add_weights;
@@ -57,7 +57,7 @@ impl Common {
 
     /// The model's shape prior, for detecting frames (None in older model files).
     pub fn load_prior(&self) -> Result<Option<ShapePrior>> {
-        load_prior(&self.model)
+        ShapePrior::from_named(&self.model)
     }
 
     /// Loads a mesh, finds its frame (printed) and turns it into the models' frame.

@@ -1,13 +1,13 @@
 //! `metahandles weights MESH -o OUT.npz`: the public interface scripts rely on.
 
-use crate::frame_args::{load_prior, FrameArgs, Judge};
+use crate::frame_args::{FrameArgs, Judge};
 use crate::npz::Npz;
 use crate::progress::StageSpinner;
 use clap::ValueEnum;
 use metahandles::embed::lattice::DEFAULT_RESOLUTION;
 use metahandles::mesh::{self, PreparedMesh, TetMesh};
 use metahandles::nets::Model;
-use metahandles::orient::{apply, Frame};
+use metahandles::orient::{apply, Frame, ShapePrior};
 use metahandles::weights::{
     compute_weights_with_progress, ControlPoints, Method, WeightOptions, Weights, DEFAULT_CONTROL_POINTS,
     DEFAULT_SAMPLE_POINTS,
@@ -66,7 +66,7 @@ pub fn run(args: Args) -> Result<()> {
     let start = Instant::now();
     let mut prepared = mesh::load(&args.mesh)?;
     let prior = match &args.model {
-        Some(m) => Some((load_prior(m)?, Model::load_named(m)?.metadata.category)),
+        Some(m) => Some((ShapePrior::from_named(m)?, Model::load_named(m)?.metadata.category)),
         None => None,
     };
     let judge = match &prior {
