@@ -109,8 +109,8 @@ bench: cli $(VENV)/.installed
 	$(CLI) bench
 	$(PY) tests/bench/bench_tet_vs_libigl.py target/bench-data
 	$(MAKE) sweethome3d-furniture
-	for k in chair table; do test -d data/sh3d-$$k || $(CLI) dataset sweethome3d --category $$k -o data/sh3d-$$k; \
-		$(CLI) bench-fit --model $$k --data data/sh3d-$$k --timing-mesh tests/data/meshes/clean/fandisk.obj --vertices 20000 || exit 1; done
+	for k in chair table; do test -d data/sym-sh3d-$$k || $(CLI) dataset sweethome3d --category $$k --mirror-pairs -o data/sym-sh3d-$$k; \
+		$(CLI) bench-fit --model $$k --data data/sym-sh3d-$$k --timing-mesh tests/data/meshes/clean/fandisk.obj --vertices 20000 || exit 1; done
 	$(MAKE) extension $(BPY_VERSIONS:%=.venv-bpy%/.installed)
 	for v in $(BPY_VERSIONS); do .venv-bpy$$v/bin/python tests/bench/bench_blender.py --zip $(EXT_ZIP) || exit 1; done
 
