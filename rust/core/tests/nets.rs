@@ -453,6 +453,58 @@ fn fast_inference_equals_the_eval_graph() {
     }
 }
 
+/// The fused training unit (conv, BatchNorm, ReLU in one op) equals the same unit in candle ops:
+/// values, the gradients of the input and of every parameter, the running update.
+#[test]
+fn fused_unit_equals_the_formula() {
+    for relu in [true, false] {
+        let mut rng = ChaCha8Rng::seed_from_u64(22);
+        let x0 = rand_tensor(&mut rng, &[700, 7], -1.0, 3.0);
+        let r = rand_tensor(&mut rng, &[700, 9], -1.0, 1.0);
+        let run = |fused: bool| {
+            let mut store = metahandles::nets::model::param_store::ParamStore::new(1, &CPU);
+            let unit = metahandles::nets::model::layers::Unit::new(&mut store, "conv", Some("bn"), 7, 9, relu).unwrap();
+            let bn = unit.bn.as_ref().unwrap();
+            bn.weight.set(&rand_tensor(&mut ChaCha8Rng::seed_from_u64(2), &[9], -1.0, 2.0)).unwrap();
+            bn.bias.set(&rand_tensor(&mut ChaCha8Rng::seed_from_u64(3), &[9], -1.0, 1.0)).unwrap();
+            let x = Var::from_tensor(&x0).unwrap();
+            let y = if fused {
+                unit.forward(x.as_tensor(), Mode::Train).unwrap()
+            } else {
+                let v = unit.conv.forward(x.as_tensor()).unwrap();
+                let mean = v.mean(0).unwrap();
+                let var = v.broadcast_sub(&mean).unwrap().sqr().unwrap().mean(0).unwrap();
+                bn.update_running(&mean.detach(), &var.detach(), 700).unwrap();
+                let y = bn.forward_with(&v, &mean, &var).unwrap();
+                if relu { y.relu().unwrap() } else { y }
+            };
+            let g = (&y * &r).unwrap().sum_all().unwrap().backward().unwrap();
+            let conv_bias = unit.conv.bias.as_ref().unwrap();
+            let grads: Vec<Tensor> = [
+                x.as_tensor(),
+                unit.conv.weight.as_tensor(),
+                conv_bias.as_tensor(),
+                bn.weight.as_tensor(),
+                bn.bias.as_tensor(),
+            ]
+            .iter()
+            .map(|t| g.get(t).unwrap().clone())
+            .collect();
+            (y, grads, bn.running_mean.as_tensor().clone(), bn.running_var.as_tensor().clone())
+        };
+        let (a, e) = (run(true), run(false));
+        assert!(max_abs_diff(&a.0, &e.0) < 1e-5, "relu {relu}: {}", max_abs_diff(&a.0, &e.0));
+        if relu {
+            let clipped = a.0.flatten_all().unwrap().to_vec1::<f32>().unwrap().iter().filter(|&&v| v == 0.0).count();
+            assert!(clipped > 700, "the ReLU clips some outputs ({clipped})");
+        }
+        for (x, y) in a.1.iter().zip(&e.1) {
+            assert!(max_abs_diff(x, y) < 1e-4 * (1.0 + max_abs(y)), "relu {relu}: {}", max_abs_diff(x, y));
+        }
+        assert!(max_abs_diff(&a.2, &e.2) < 1e-6 && max_abs_diff(&a.3, &e.3) < 1e-5);
+    }
+}
+
 /// The fused training BatchNorm equals the formula in candle ops (values, gradients, running update).
 #[test]
 fn fused_batch_norm_equals_the_formula() {

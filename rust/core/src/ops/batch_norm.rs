@@ -16,8 +16,11 @@ const ROWS: usize = 256;
 /// Batch mean and biased variance of the last forward pass (for the running update).
 pub type Moments = Arc<Mutex<Option<(Vec<f32>, Vec<f32>)>>>;
 
+/// BatchNorm on batch statistics, followed by a ReLU when `relu` is set (the authors' units:
+/// fusing it saves candle's comparison, mask and product passes in both directions).
 pub struct BnTrainOp {
     pub moments: Moments,
+    pub relu: bool,
 }
 
 fn slice<'a>(s: &'a CpuStorage, l: &Layout, what: &str) -> candle_core::Result<&'a [f32]> {
@@ -25,7 +28,7 @@ fn slice<'a>(s: &'a CpuStorage, l: &Layout, what: &str) -> candle_core::Result<&
 }
 
 /// Per channel sums of f(row values) over all rows, in f64, in parallel.
-fn column_sums(x: &[f32], c: usize, f: impl Fn(usize, &[f32], &mut [f64]) + Sync) -> Vec<f64> {
+pub(crate) fn column_sums(x: &[f32], c: usize, f: impl Fn(usize, &[f32], &mut [f64]) + Sync) -> Vec<f64> {
     x.par_chunks(ROWS * c)
         .enumerate()
         .map(|(i, chunk)| {
@@ -55,6 +58,93 @@ fn inv_std(var: &[f32]) -> Vec<f32> {
     var.iter().map(|&v| (1.0 / (v as f64 + BN_EPS).sqrt()) as f32).collect()
 }
 
+/// The normalization as a per channel affine map, y = x * scale + shift.
+fn fold(gamma: &[f32], beta: &[f32], mean: &[f32], var: &[f32]) -> (Vec<f32>, Vec<f32>) {
+    let inv = inv_std(var);
+    let scale: Vec<f32> = (0..gamma.len()).map(|j| gamma[j] * inv[j]).collect();
+    let shift = (0..gamma.len()).map(|j| beta[j] - mean[j] * scale[j]).collect();
+    (scale, shift)
+}
+
+/// Training BatchNorm of x (rows x c), then the optional ReLU: (y, batch mean, biased variance).
+pub(crate) fn normalize(x: &[f32], c: usize, gamma: &[f32], beta: &[f32], relu: bool) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
+    let rows = x.len() / c;
+    let sums = column_sums(x, c, |_, row, acc| {
+        for j in 0..c {
+            let v = row[j] as f64;
+            acc[j] += v;
+            acc[c + j] += v * v;
+        }
+    });
+    let n = rows as f64;
+    let mean: Vec<f32> = (0..c).map(|j| (sums[j] / n) as f32).collect();
+    let var: Vec<f32> = (0..c).map(|j| (sums[c + j] / n - (sums[j] / n).powi(2)).max(0.0) as f32).collect();
+    let (scale, shift) = fold(gamma, beta, &mean, &var);
+    let mut y = vec![0.0f32; rows * c];
+    y.par_chunks_mut(ROWS * c).zip(x.par_chunks(ROWS * c)).for_each(|(yc, xc)| {
+        for (yr, xr) in yc.chunks_exact_mut(c).zip(xc.chunks_exact(c)) {
+            for j in 0..c {
+                let v = xr[j] * scale[j] + shift[j];
+                yr[j] = if relu { v.max(0.0) } else { v };
+            }
+        }
+    });
+    (y, mean, var)
+}
+
+/// Gradients of `normalize` through the batch statistics, given its input x, the gradient g of
+/// its output and the statistics it used: (dx, dgamma, dbeta). The ReLU passes the gradient
+/// where its input is at least 0 (candle's rule), recomputed with the forward pass's arithmetic.
+#[allow(clippy::too_many_arguments)] // the forward pass's inputs and statistics
+pub(crate) fn normalize_backward(
+    x: &[f32],
+    g: &[f32],
+    c: usize,
+    gamma: &[f32],
+    beta: &[f32],
+    mean: &[f32],
+    var: &[f32],
+    relu: bool,
+) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
+    let rows = x.len() / c;
+    let inv = inv_std(var);
+    let (scale, shift) = fold(gamma, beta, mean, var);
+    let passes = |xr: &[f32], j: usize| !relu || xr[j] * scale[j] + shift[j] >= 0.0;
+    // sum g and sum g * xhat per channel
+    let sums = column_sums(g, c, |r, g, acc| {
+        let xr = &x[r * c..(r + 1) * c];
+        for j in 0..c {
+            if passes(xr, j) {
+                let xh = (xr[j] - mean[j]) * inv[j];
+                acc[j] += g[j] as f64;
+                acc[c + j] += (g[j] * xh) as f64;
+            }
+        }
+    });
+    let n = rows as f64;
+    let (mg, mgx): (Vec<f32>, Vec<f32>) =
+        ((0..c).map(|j| (sums[j] / n) as f32).collect(), (0..c).map(|j| (sums[c + j] / n) as f32).collect());
+    let mut dx = vec![0.0f32; rows * c];
+    dx.par_chunks_mut(ROWS * c).zip(g.par_chunks(ROWS * c)).zip(x.par_chunks(ROWS * c)).for_each(|((dc, gc), xc)| {
+        for ((dr, gr), xr) in dc.chunks_exact_mut(c).zip(gc.chunks_exact(c)).zip(xc.chunks_exact(c)) {
+            for j in 0..c {
+                let xh = (xr[j] - mean[j]) * inv[j];
+                let gj = if passes(xr, j) { gr[j] } else { 0.0 };
+                dr[j] = gamma[j] * inv[j] * (gj - mg[j] - xh * mgx[j]);
+            }
+        }
+    });
+    let dgamma = (0..c).map(|j| sums[c + j] as f32).collect();
+    let dbeta = (0..c).map(|j| sums[j] as f32).collect();
+    (dx, dgamma, dbeta)
+}
+
+/// Stores the batch statistics of a forward pass for the running update.
+pub(crate) fn keep(moments: &Moments, mean: Vec<f32>, var: Vec<f32>) -> candle_core::Result<()> {
+    *moments.lock().map_err(|_| candle_core::Error::Msg("batch norm state poisoned".into()))? = Some((mean, var));
+    Ok(())
+}
+
 impl CustomOp3 for BnTrainOp {
     fn name(&self) -> &'static str {
         "metahandles-batch-norm-train"
@@ -74,29 +164,8 @@ impl CustomOp3 for BnTrainOp {
         if gamma.len() != c || beta.len() != c || rows == 0 {
             candle_core::bail!("batch norm: {rows} x {c} input with {} weights and {} biases", gamma.len(), beta.len());
         }
-        let sums = column_sums(x, c, |_, row, acc| {
-            for j in 0..c {
-                let v = row[j] as f64;
-                acc[j] += v;
-                acc[c + j] += v * v;
-            }
-        });
-        let n = rows as f64;
-        let mean: Vec<f32> = (0..c).map(|j| (sums[j] / n) as f32).collect();
-        let var: Vec<f32> = (0..c).map(|j| (sums[c + j] / n - (sums[j] / n).powi(2)).max(0.0) as f32).collect();
-        let inv = inv_std(&var);
-        let scale: Vec<f32> = (0..c).map(|j| gamma[j] * inv[j]).collect();
-        let shift: Vec<f32> = (0..c).map(|j| beta[j] - mean[j] * scale[j]).collect();
-        let mut y = vec![0.0f32; rows * c];
-        y.par_chunks_mut(ROWS * c).zip(x.par_chunks(ROWS * c)).for_each(|(yc, xc)| {
-            for (yr, xr) in yc.chunks_exact_mut(c).zip(xc.chunks_exact(c)) {
-                for j in 0..c {
-                    yr[j] = xr[j] * scale[j] + shift[j];
-                }
-            }
-        });
-        *self.moments.lock().map_err(|_| candle_core::Error::Msg("batch norm state poisoned".into()))? =
-            Some((mean, var));
+        let (y, mean, var) = normalize(x, c, gamma, beta, self.relu);
+        keep(&self.moments, mean, var)?;
         Ok((CpuStorage::F32(y), l1.shape().clone()))
     }
 
@@ -104,46 +173,21 @@ impl CustomOp3 for BnTrainOp {
         &self,
         x: &Tensor,
         gamma: &Tensor,
-        _beta: &Tensor,
+        beta: &Tensor,
         _res: &Tensor,
         grad: &Tensor,
     ) -> candle_core::Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
         let (rows, c) = x.dims2()?;
         let (mean, var) = self.stats().map_err(|e| candle_core::Error::Msg(e.to_string()))?;
-        let inv = inv_std(&var);
         let xs = x.contiguous()?.flatten_all()?.to_vec1::<f32>()?;
         let gs = grad.contiguous()?.flatten_all()?.to_vec1::<f32>()?;
-        let gamma = gamma.to_vec1::<f32>()?;
-        // sum g and sum g * xhat per channel
-        let sums = column_sums(&gs, c, |r, g, acc| {
-            let xr = &xs[r * c..(r + 1) * c];
-            for j in 0..c {
-                let xh = (xr[j] - mean[j]) * inv[j];
-                acc[j] += g[j] as f64;
-                acc[c + j] += (g[j] * xh) as f64;
-            }
-        });
-        let n = rows as f64;
-        let (mg, mgx): (Vec<f32>, Vec<f32>) =
-            ((0..c).map(|j| (sums[j] / n) as f32).collect(), (0..c).map(|j| (sums[c + j] / n) as f32).collect());
-        let mut dx = vec![0.0f32; rows * c];
-        dx.par_chunks_mut(ROWS * c).zip(gs.par_chunks(ROWS * c)).zip(xs.par_chunks(ROWS * c)).for_each(
-            |((dc, gc), xc)| {
-                for ((dr, gr), xr) in dc.chunks_exact_mut(c).zip(gc.chunks_exact(c)).zip(xc.chunks_exact(c)) {
-                    for j in 0..c {
-                        let xh = (xr[j] - mean[j]) * inv[j];
-                        dr[j] = gamma[j] * inv[j] * (gr[j] - mg[j] - xh * mgx[j]);
-                    }
-                }
-            },
-        );
+        let (gamma, beta) = (gamma.to_vec1::<f32>()?, beta.to_vec1::<f32>()?);
+        let (dx, dgamma, dbeta) = normalize_backward(&xs, &gs, c, &gamma, &beta, &mean, &var, self.relu);
         let dev = x.device();
-        let dgamma: Vec<f32> = (0..c).map(|j| sums[c + j] as f32).collect();
-        let dbeta: Vec<f32> = (0..c).map(|j| sums[j] as f32).collect();
         Ok((
             Some(Tensor::from_vec(dx, (rows, c), dev)?),
-            Some(Tensor::new(dgamma.as_slice(), dev)?),
-            Some(Tensor::new(dbeta.as_slice(), dev)?),
+            Some(Tensor::from_vec(dgamma, c, dev)?),
+            Some(Tensor::from_vec(dbeta, c, dev)?),
         ))
     }
 }

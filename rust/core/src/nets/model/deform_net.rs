@@ -5,6 +5,7 @@ use super::layers::{Mlp, Mode};
 use super::metahandle_net::{over_handles, MetaHandles};
 use super::param_store::ParamStore;
 use super::pointnet::GLOBAL_FEATURES;
+use crate::ops::max_pool::max_middle;
 use crate::ops::pair::PAIR_FEATURES;
 use crate::Result;
 use candle_core::Tensor;
@@ -78,7 +79,7 @@ impl DeformNet {
         let h = self.key_mlp.forward_from_first_conv(&y, mode)?.reshape((b, k, 128))?;
         let y =
             Tensor::cat(&[&over_handles(&h, m)?, &mh.handles, &over_handles(key, m)?], 3)?.reshape((b * m * k, 134))?;
-        let g = self.handle_mlp.forward(&y, mode)?.reshape((b, m, k, 128))?.max(2)?;
+        let g = max_middle(&self.handle_mlp.forward(&y, mode)?.reshape((b * m, k, 128))?)?.reshape((b, m, 128))?;
         let z = Tensor::cat(&[&g, &mh.ranges], 2)?.reshape((b * m, 130))?;
         let r = candle_nn::ops::sigmoid(&self.coef_mlp.forward(&z, mode)?)?.reshape((b, m))?;
         let lo = mh.ranges.narrow(2, 0, 1)?.squeeze(2)?;

@@ -3,6 +3,7 @@
 
 use super::param_store::{Kind, ParamStore};
 use crate::ops::batch_norm::{BnTrainOp, Moments};
+use crate::ops::unit::UnitTrainOp;
 use crate::Result;
 use candle_core::{Tensor, Var, D};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -80,28 +81,37 @@ impl BatchNorm {
     }
 
     pub fn forward(&self, x: &Tensor, mode: Mode) -> Result<Tensor> {
+        self.forward_then(x, mode, false)
+    }
+
+    /// BatchNorm, then a ReLU when `relu` is set (in training mode both in one op).
+    pub fn forward_then(&self, x: &Tensor, mode: Mode, relu: bool) -> Result<Tensor> {
         match mode {
-            Mode::Eval => self.forward_with(x, self.running_mean.as_tensor(), self.running_var.as_tensor()),
+            Mode::Eval => {
+                let y = self.forward_with(x, self.running_mean.as_tensor(), self.running_var.as_tensor())?;
+                Ok(if relu { y.relu()? } else { y })
+            }
             Mode::Train => {
                 let moments: Moments = Default::default();
-                let op = BnTrainOp { moments: moments.clone() };
+                let op = BnTrainOp { moments: moments.clone(), relu };
                 let y = x.contiguous()?.apply_op3_arc(
                     self.weight.as_tensor(),
                     self.bias.as_tensor(),
                     Arc::new(Box::new(op)),
                 )?;
-                let guard = moments.lock().map_err(|_| crate::Error::Network("batch norm state poisoned".into()))?;
-                if let Some((mean, var)) = guard.as_ref() {
-                    let dev = x.device();
-                    self.update_running(
-                        &Tensor::new(mean.as_slice(), dev)?,
-                        &Tensor::new(var.as_slice(), dev)?,
-                        x.dim(0)?,
-                    )?;
-                }
+                self.update_from(&moments, x.dim(0)?, x.device())?;
                 Ok(y)
             }
         }
+    }
+
+    /// The running update from the batch statistics a training op kept.
+    fn update_from(&self, moments: &Moments, count: usize, dev: &candle_core::Device) -> Result<()> {
+        let guard = moments.lock().map_err(|_| crate::Error::Network("batch norm state poisoned".into()))?;
+        if let Some((mean, var)) = guard.as_ref() {
+            self.update_running(&Tensor::new(mean.as_slice(), dev)?, &Tensor::new(var.as_slice(), dev)?, count)?;
+        }
+        Ok(())
     }
 
     /// Normalization by given statistics, written with candle's ops (eval mode; and the
@@ -155,16 +165,27 @@ impl Unit {
     }
 
     pub fn forward(&self, x: &Tensor, mode: Mode) -> Result<Tensor> {
-        self.after_conv(&self.conv.forward(x)?, mode)
+        match (&self.bn, &self.conv.bias, mode) {
+            // the whole unit as one op (ops/unit.rs)
+            (Some(bn), Some(bias), Mode::Train) => {
+                let moments: Moments = Default::default();
+                let op = UnitTrainOp::new(moments.clone(), self.relu);
+                let packed = Tensor::cat(&[bias.as_tensor(), bn.weight.as_tensor(), bn.bias.as_tensor()], 0)?;
+                let y = x.contiguous()?.apply_op3_arc(self.conv.weight.as_tensor(), &packed, Arc::new(Box::new(op)))?;
+                bn.update_from(&moments, x.dim(0)?, x.device())?;
+                Ok(y)
+            }
+            _ => self.after_conv(&self.conv.forward(x)?, mode),
+        }
     }
 
     /// BN and ReLU on an already computed conv output (for factored first layers).
     pub fn after_conv(&self, y: &Tensor, mode: Mode) -> Result<Tensor> {
-        let y = match &self.bn {
-            Some(bn) => bn.forward(y, mode)?,
-            None => y.clone(),
-        };
-        Ok(if self.relu { y.relu()? } else { y })
+        match &self.bn {
+            Some(bn) => bn.forward_then(y, mode, self.relu),
+            None if self.relu => Ok(y.relu()?),
+            None => Ok(y.clone()),
+        }
     }
 
     pub fn set_momentum(&self, m: f64) {

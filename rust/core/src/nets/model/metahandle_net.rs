@@ -5,6 +5,7 @@ use super::handle_layout::{self, HandleLayout};
 use super::layers::{l2_normalize_last, Mlp, Mode};
 use super::param_store::ParamStore;
 use super::pointnet::{PointFeatures, GLOBAL_FEATURES, POINT_FEATURES};
+use crate::ops::max_pool::max_middle;
 use crate::ops::pair::{PairBlock, PAIR_FEATURES};
 use crate::Result;
 use candle_core::Tensor;
@@ -139,7 +140,8 @@ impl MetaHandleNet {
         let handles = l2_normalize_last(&raw.reshape((b, m, k * 3))?)?.reshape((b, m, k, 3))?;
         let r_in = Tensor::cat(&[&over_handles(features, m)?, &over_handles(key, m)?, &handles], 3)?
             .reshape((b * m * k, f + 6))?;
-        let r = (self.range_mlp.forward(&r_in, mode)?.reshape((b, m, k, 2))?.max(2)? * self.range_scale())?;
+        let r = max_middle(&self.range_mlp.forward(&r_in, mode)?.reshape((b * m, k, 2))?)?.reshape((b, m, 2))?;
+        let r = (r * self.range_scale())?;
         let ranges = if layout.balanced_ranges {
             handle_layout::balanced_ranges(&r)?
         } else {

@@ -6,6 +6,7 @@
 
 use super::layers::{Mode, Unit};
 use super::param_store::ParamStore;
+use crate::ops::max_pool::max_middle;
 use crate::Result;
 use candle_core::Tensor;
 
@@ -44,7 +45,7 @@ impl PointNet {
             let h = u.forward(&layers[layers.len() - 1], mode)?;
             layers.push(h);
         }
-        let global = layers[5].reshape((b, n, GLOBAL_FEATURES))?.max(1)?;
+        let global = max_middle(&layers[5].reshape((b, n, GLOBAL_FEATURES))?)?;
         Ok(PointFeatures { layers, global })
     }
 
