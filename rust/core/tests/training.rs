@@ -64,12 +64,14 @@ fn mean_fit_error(model: &Model, shapes: &[Shape]) -> f64 {
 
 #[test]
 fn a_short_run_lowers_the_target_driven_fitting_error() {
-    let shapes = chairs();
-    // the authors' loss set: the cpu preset's decorrelation term keeps the ranges narrow for the
-    // first hundreds of iterations (mean width about 0.05 against 0.18 after 150 on the chair
-    // data), so 60 iterations with it show no drop; it pays off by the preset's end
-    let config =
-        TrainConfig { iterations: 60, checkpoint_every: 60, weights: LossWeights::default(), ..small_config(60) };
+    // Two chairs, fitted to each other: 60 iterations on six chairs moved the error by 0.5 % to 5 %
+    // depending on the seed (the early ranges are narrow, and Adam's first steps are sign-like,
+    // so rounding-level changes pick another trajectory), too little to tell learning from luck.
+    // On one pair with the fitting term weighted 10 (the rest the authors' set) the drop is
+    // 26 % to 64 % over seeds 0 to 3.
+    let shapes = &chairs()[..2];
+    let weights = LossWeights { fit: 10.0, ..LossWeights::default() };
+    let config = TrainConfig { iterations: 60, checkpoint_every: 60, weights, ..small_config(60) };
     let g = GeneratorConfig { control_points: config.control_points, handles: config.handles };
     let untrained = Model::init(g, config.seed, ModelMetadata::default()).unwrap();
     let before = mean_fit_error(&untrained, shapes);
@@ -80,9 +82,9 @@ fn a_short_run_lowers_the_target_driven_fitting_error() {
     let trained = Model::load(&dir.join(MODEL_FILE)).unwrap();
     let after = mean_fit_error(&trained, shapes);
     eprintln!("mean target-driven CD: untrained {before:.5}, after 60 iterations {after:.5}");
-    // measured: 0.03818 -> 0.03621 (-5.2%); the untrained network's own coefficients move
+    // measured: 0.05951 -> 0.02158 (seed 0); the untrained network's own coefficients move
     // nothing (ranges about 0.06 wide), so any drop is learned
-    assert!(after < 0.97 * before, "training did not lower the fitting error: {before} -> {after}");
+    assert!(after < 0.85 * before, "training did not lower the fitting error: {before} -> {after}");
     let records = log::read(&dir.join(LOG_FILE)).unwrap();
     assert_eq!(records.len(), 60);
     for key in [
