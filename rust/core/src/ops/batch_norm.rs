@@ -4,10 +4,10 @@
 //! normalize) and two backward (sums, gradient), with PyTorch's semantics: biased variance to
 //! normalize, the gradient through the batch statistics.
 
-use super::storage;
+use super::f32_op3::F32Op3;
 use crate::nets::model::layers::BN_EPS;
 use crate::{Error, Result};
-use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};
+use candle_core::Shape;
 use rayon::prelude::*;
 use std::sync::{Arc, Mutex};
 
@@ -21,10 +21,6 @@ pub type Moments = Arc<Mutex<Option<(Vec<f32>, Vec<f32>)>>>;
 pub struct BnTrainOp {
     pub moments: Moments,
     pub relu: bool,
-}
-
-fn slice<'a>(s: &'a CpuStorage, l: &Layout, what: &str) -> candle_core::Result<&'a [f32]> {
-    storage::f32s(s, l, "batch norm", what)
 }
 
 /// Per channel sums of f(row values) over all rows, in f64, in parallel.
@@ -67,7 +63,13 @@ fn fold(gamma: &[f32], beta: &[f32], mean: &[f32], var: &[f32]) -> (Vec<f32>, Ve
 }
 
 /// Training BatchNorm of x (rows x c), then the optional ReLU: (y, batch mean, biased variance).
-pub(crate) fn normalize(x: &[f32], c: usize, gamma: &[f32], beta: &[f32], relu: bool) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
+pub(crate) fn normalize(
+    x: &[f32],
+    c: usize,
+    gamma: &[f32],
+    beta: &[f32],
+    relu: bool,
+) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
     let rows = x.len() / c;
     let sums = column_sums(x, c, |_, row, acc| {
         for j in 0..c {
@@ -140,54 +142,32 @@ pub(crate) fn normalize_backward(
 }
 
 /// Stores the batch statistics of a forward pass for the running update.
-pub(crate) fn keep(moments: &Moments, mean: Vec<f32>, var: Vec<f32>) -> candle_core::Result<()> {
-    *moments.lock().map_err(|_| candle_core::Error::Msg("batch norm state poisoned".into()))? = Some((mean, var));
+pub(crate) fn keep(moments: &Moments, mean: Vec<f32>, var: Vec<f32>) -> Result<()> {
+    *moments.lock().map_err(|_| Error::Network("batch norm state poisoned".into()))? = Some((mean, var));
     Ok(())
 }
 
-impl CustomOp3 for BnTrainOp {
-    fn name(&self) -> &'static str {
-        "metahandles-batch-norm-train"
-    }
+impl F32Op3 for BnTrainOp {
+    const NAME: &'static str = "metahandles-batch-norm-train";
+    const INPUTS: [&'static str; 3] = ["input", "weight", "bias"];
 
-    fn cpu_fwd(
-        &self,
-        s1: &CpuStorage,
-        l1: &Layout,
-        s2: &CpuStorage,
-        l2: &Layout,
-        s3: &CpuStorage,
-        l3: &Layout,
-    ) -> candle_core::Result<(CpuStorage, Shape)> {
-        let (rows, c) = l1.shape().dims2()?;
-        let (x, gamma, beta) = (slice(s1, l1, "input")?, slice(s2, l2, "weight")?, slice(s3, l3, "bias")?);
+    fn forward(&self, [x, gamma, beta]: [&[f32]; 3], [shape, _, _]: [&Shape; 3]) -> Result<(Vec<f32>, Shape)> {
+        let (rows, c) = shape.dims2()?;
         if gamma.len() != c || beta.len() != c || rows == 0 {
-            candle_core::bail!("batch norm: {rows} x {c} input with {} weights and {} biases", gamma.len(), beta.len());
+            return Err(Error::Network(format!(
+                "batch norm: {rows} x {c} input with {} weights and {} biases",
+                gamma.len(),
+                beta.len()
+            )));
         }
         let (y, mean, var) = normalize(x, c, gamma, beta, self.relu);
         keep(&self.moments, mean, var)?;
-        Ok((CpuStorage::F32(y), l1.shape().clone()))
+        Ok((y, shape.clone()))
     }
 
-    fn bwd(
-        &self,
-        x: &Tensor,
-        gamma: &Tensor,
-        beta: &Tensor,
-        _res: &Tensor,
-        grad: &Tensor,
-    ) -> candle_core::Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
-        let (rows, c) = x.dims2()?;
-        let (mean, var) = self.stats().map_err(|e| candle_core::Error::Msg(e.to_string()))?;
-        let xs = x.contiguous()?.flatten_all()?.to_vec1::<f32>()?;
-        let gs = grad.contiguous()?.flatten_all()?.to_vec1::<f32>()?;
-        let (gamma, beta) = (gamma.to_vec1::<f32>()?, beta.to_vec1::<f32>()?);
-        let (dx, dgamma, dbeta) = normalize_backward(&xs, &gs, c, &gamma, &beta, &mean, &var, self.relu);
-        let dev = x.device();
-        Ok((
-            Some(Tensor::from_vec(dx, (rows, c), dev)?),
-            Some(Tensor::from_vec(dgamma, c, dev)?),
-            Some(Tensor::from_vec(dbeta, c, dev)?),
-        ))
+    fn backward(&self, [x, gamma, beta]: [&[f32]; 3], [shape, _, _]: [&Shape; 3], g: &[f32]) -> Result<[Vec<f32>; 3]> {
+        let (mean, var) = self.stats()?;
+        let (dx, dgamma, dbeta) = normalize_backward(x, g, shape.dims2()?.1, gamma, beta, &mean, &var, self.relu);
+        Ok([dx, dgamma, dbeta])
     }
 }

@@ -16,14 +16,15 @@ impl CustomOp2 for Bce {
 
     fn cpu_fwd(
         &self,
-        s1: &CpuStorage,
-        l1: &Layout,
-        s2: &CpuStorage,
-        l2: &Layout,
+        logits: &CpuStorage,
+        logits_layout: &Layout,
+        targets: &CpuStorage,
+        targets_layout: &Layout,
     ) -> candle_core::Result<(CpuStorage, Shape)> {
-        let (x, t) = (cpu::read(s1, l1, self.name())?, cpu::read(s2, l2, self.name())?);
+        let x = cpu::read(logits, logits_layout, self.name())?;
+        let t = cpu::read(targets, targets_layout, self.name())?;
         let y = x.iter().zip(&t).map(|(&x, &t)| x.max(0.0) - x * t + (-x.abs()).exp().ln_1p()).collect();
-        Ok((cpu::write(y, cpu::dtype(s1)), l1.shape().clone()))
+        Ok((cpu::write(y, cpu::dtype(logits)), logits_layout.shape().clone()))
     }
 
     fn bwd(

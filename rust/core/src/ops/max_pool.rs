@@ -76,7 +76,10 @@ mod tests {
         let run = |ours: bool| {
             let m = if ours { max_middle(x.as_tensor()).unwrap() } else { x.as_tensor().max(1).unwrap() };
             let g = (&m * &weights).unwrap().sum_all().unwrap().backward().unwrap();
-            (m.flatten_all().unwrap().to_vec1::<f32>().unwrap(), g.get(&x).unwrap().flatten_all().unwrap().to_vec1::<f32>().unwrap())
+            (
+                m.flatten_all().unwrap().to_vec1::<f32>().unwrap(),
+                g.get(&x).unwrap().flatten_all().unwrap().to_vec1::<f32>().unwrap(),
+            )
         };
         let (ours, candle) = (run(true), run(false));
         assert_eq!(ours, candle);

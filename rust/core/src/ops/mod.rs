@@ -1,11 +1,13 @@
 //! Custom candle ops: forward and hand-written backward passes on the CPU storage, where
 //! candle's own ops would be slow, hold too much memory or give NaN. The networks' layers, the
 //! renderer and the losses call them through the safe functions each module exports; `storage`
-//! is how every op reads and writes candle's CPU storage, and `gemm` the raw matmul kernel of
-//! the fused paths.
+//! is how every op reads and writes candle's CPU storage, `f32_op3` the one adapter of the
+//! three-input f32 ops (BatchNorm, the fused unit, the pair block) to candle, and `gemm` the raw
+//! matmul kernel of the fused paths.
 
 pub(crate) mod batch_norm;
 pub(crate) mod bce;
+pub(crate) mod f32_op3;
 pub(crate) mod gemm;
 pub(crate) mod im2col;
 pub(crate) mod laplacian;

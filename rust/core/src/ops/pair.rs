@@ -14,12 +14,12 @@
 //!
 //! Gradients reach U, V and the block's parameters; w (the weights W_pc, data) gets none.
 
+use super::f32_op3::{self, F32Op3};
 use super::gemm::{matmul, Mat};
-use super::storage;
 use crate::nets::model::layers::{BatchNorm, Linear, Mode, BN_EPS};
 use crate::nets::model::param_store::ParamStore;
 use crate::{Error, Result};
-use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};
+use candle_core::{Shape, Tensor};
 use rayon::prelude::*;
 use std::sync::{Arc, Mutex};
 
@@ -113,7 +113,7 @@ impl PairBlock {
         };
         let saved = Arc::new(Mutex::new(None));
         let op = PairOp { dims: Dims { b, n, k, c: PAIR_FEATURES }, wt, running, rows: graph, saved: saved.clone() };
-        let out = u.contiguous()?.apply_op3_arc(&v.contiguous()?, &packed.contiguous()?, Arc::new(Box::new(op)))?;
+        let out = f32_op3::apply(op, &u, &v, &packed)?;
         if mode == Mode::Train {
             let guard = saved.lock().map_err(|_| Error::Network("pair block state poisoned".into()))?;
             let s = guard.as_ref().ok_or_else(|| Error::Network("pair block ran no forward pass".into()))?;
@@ -213,16 +213,11 @@ impl<'a> Packed<'a> {
     }
 }
 
-fn slice<'a>(s: &'a CpuStorage, l: &Layout, len: usize, what: &str) -> candle_core::Result<&'a [f32]> {
-    let data = storage::f32s(s, l, "pair block", what)?;
+fn check_len(data: &[f32], len: usize, what: &str, shape: &Shape) -> Result<()> {
     if data.len() != len {
-        candle_core::bail!("pair block: {what} must have {len} values, has shape {:?}", l.dims());
+        return Err(Error::Network(format!("pair block: {what} must have {len} values, has shape {:?}", shape.dims())));
     }
-    Ok(data)
-}
-
-fn err(e: Error) -> candle_core::Error {
-    candle_core::Error::Msg(e.to_string())
+    Ok(())
 }
 
 /// Sums over one shape of the factored first layer, for closed-form statistics.
@@ -405,7 +400,7 @@ impl PairOp {
         )
     }
 
-    fn forward(&self, u: &[f32], v: &[f32], p: &Packed<'_>) -> Result<Vec<f32>> {
+    fn compute(&self, u: &[f32], v: &[f32], p: &Packed<'_>) -> Result<Vec<f32>> {
         let d = self.dims;
         let (b, k, c) = (d.b, d.k, d.c);
         let (mean1, var1) = match &self.running {
@@ -475,7 +470,7 @@ impl PairOp {
         Ok(out)
     }
 
-    fn backward(&self, u: &[f32], v: &[f32], p: &Packed<'_>, grad: &[f32]) -> Result<(Vec<f32>, Vec<f32>, Vec<f32>)> {
+    fn gradients(&self, u: &[f32], v: &[f32], p: &Packed<'_>, grad: &[f32]) -> Result<(Vec<f32>, Vec<f32>, Vec<f32>)> {
         let d = self.dims;
         let (b, n, k, c) = (d.b, d.n, d.k, d.c);
         let guard = self.saved.lock().map_err(|_| Error::Network("pair block state poisoned".into()))?;
@@ -638,50 +633,20 @@ fn fold(mean1: &[f32], var1: &[f32], p: &Packed<'_>) -> Folded {
     Folded { s1, t1 }
 }
 
-impl CustomOp3 for PairOp {
-    fn name(&self) -> &'static str {
-        "metahandles-pair-block"
+impl F32Op3 for PairOp {
+    const NAME: &'static str = "metahandles-pair-block";
+    const INPUTS: [&'static str; 3] = ["U", "V", "parameters"];
+
+    fn forward(&self, [u, v, p]: [&[f32]; 3], shapes: [&Shape; 3]) -> Result<(Vec<f32>, Shape)> {
+        let d = self.dims;
+        check_len(u, d.b * d.n * d.c, "U", shapes[0])?;
+        check_len(v, d.b * d.k * d.c, "V", shapes[1])?;
+        check_len(p, packed_len(d.c), "parameters", shapes[2])?;
+        Ok((self.compute(u, v, &Packed::new(p, d.c)?)?, Shape::from((d.b, d.k, d.c))))
     }
 
-    fn cpu_fwd(
-        &self,
-        s1: &CpuStorage,
-        l1: &Layout,
-        s2: &CpuStorage,
-        l2: &Layout,
-        s3: &CpuStorage,
-        l3: &Layout,
-    ) -> candle_core::Result<(CpuStorage, Shape)> {
-        let d = self.dims;
-        let u = slice(s1, l1, d.b * d.n * d.c, "U")?;
-        let v = slice(s2, l2, d.b * d.k * d.c, "V")?;
-        let p = Packed::new(slice(s3, l3, packed_len(d.c), "parameters")?, d.c).map_err(err)?;
-        let out = self.forward(u, v, &p).map_err(err)?;
-        Ok((CpuStorage::F32(out), Shape::from((d.b, d.k, d.c))))
-    }
-
-    fn bwd(
-        &self,
-        u: &Tensor,
-        v: &Tensor,
-        p: &Tensor,
-        _res: &Tensor,
-        grad: &Tensor,
-    ) -> candle_core::Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
-        let d = self.dims;
-        let (uv, vv, pv) = (
-            u.flatten_all()?.to_vec1::<f32>()?,
-            v.flatten_all()?.to_vec1::<f32>()?,
-            p.flatten_all()?.to_vec1::<f32>()?,
-        );
-        let g = grad.flatten_all()?.to_vec1::<f32>()?;
-        let packed = Packed::new(&pv, d.c).map_err(err)?;
-        let (du, dv, dp) = self.backward(&uv, &vv, &packed, &g).map_err(err)?;
-        let dev = u.device();
-        Ok((
-            Some(Tensor::from_vec(du, u.shape(), dev)?),
-            Some(Tensor::from_vec(dv, v.shape(), dev)?),
-            Some(Tensor::from_vec(dp, p.shape(), dev)?),
-        ))
+    fn backward(&self, [u, v, p]: [&[f32]; 3], _: [&Shape; 3], grad: &[f32]) -> Result<[Vec<f32>; 3]> {
+        let (du, dv, dp) = self.gradients(u, v, &Packed::new(p, self.dims.c)?, grad)?;
+        Ok([du, dv, dp])
     }
 }

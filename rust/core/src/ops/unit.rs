@@ -7,9 +7,10 @@
 //! with the same mathematics.
 
 use super::batch_norm::{self, Moments};
+use super::f32_op3::F32Op3;
 use super::gemm::{self, Mat};
-use super::storage;
-use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};
+use crate::{Error, Result};
+use candle_core::Shape;
 use std::sync::Mutex;
 
 /// Inputs: x (rows, in), the conv's weight (out, in), and [bias | gamma | beta] (3 out).
@@ -27,92 +28,63 @@ impl UnitTrainOp {
     }
 }
 
-fn slice<'a>(s: &'a CpuStorage, l: &Layout, what: &str) -> candle_core::Result<&'a [f32]> {
-    storage::f32s(s, l, "unit", what)
-}
-
-fn msg(e: impl std::fmt::Display) -> candle_core::Error {
-    candle_core::Error::Msg(e.to_string())
-}
-
 fn threads() -> usize {
     rayon::current_num_threads()
 }
 
-impl CustomOp3 for UnitTrainOp {
-    fn name(&self) -> &'static str {
-        "metahandles-unit-train"
-    }
+impl F32Op3 for UnitTrainOp {
+    const NAME: &'static str = "metahandles-unit-train";
+    const INPUTS: [&'static str; 3] = ["input", "weight", "parameters"];
 
-    fn cpu_fwd(
-        &self,
-        s1: &CpuStorage,
-        l1: &Layout,
-        s2: &CpuStorage,
-        l2: &Layout,
-        s3: &CpuStorage,
-        l3: &Layout,
-    ) -> candle_core::Result<(CpuStorage, Shape)> {
-        let (rows, cin) = l1.shape().dims2()?;
-        let (cout, win) = l2.shape().dims2()?;
-        let (x, w, p) = (slice(s1, l1, "input")?, slice(s2, l2, "weight")?, slice(s3, l3, "parameters")?);
+    fn forward(&self, [x, w, p]: [&[f32]; 3], [xs, ws, _]: [&Shape; 3]) -> Result<(Vec<f32>, Shape)> {
+        let (rows, cin) = xs.dims2()?;
+        let (cout, win) = ws.dims2()?;
         if win != cin || p.len() != 3 * cout || rows == 0 {
-            candle_core::bail!("unit: {rows} x {cin} input, {cout} x {win} weight, {} parameters", p.len());
+            return Err(Error::Network(format!(
+                "unit: {rows} x {cin} input, {cout} x {win} weight, {} parameters",
+                p.len()
+            )));
         }
         let (bias, gamma, beta) = (&p[..cout], &p[cout..2 * cout], &p[2 * cout..]);
         let mut v = vec![0.0f32; rows * cout];
-        gemm::matmul(&mut v, rows, cout, cin, Mat::rows(x, cin), Mat::transposed(w, cin), false, threads())
-            .map_err(msg)?;
+        gemm::matmul(&mut v, rows, cout, cin, Mat::rows(x, cin), Mat::transposed(w, cin), false, threads())?;
         for row in v.chunks_exact_mut(cout) {
             row.iter_mut().zip(bias).for_each(|(y, b)| *y += b);
         }
         let (y, mean, var) = batch_norm::normalize(&v, cout, gamma, beta, self.relu);
         batch_norm::keep(&self.moments, mean, var)?;
-        *self.conv_out.lock().map_err(msg)? = Some(v);
-        Ok((CpuStorage::F32(y), Shape::from((rows, cout))))
+        *self.conv_out.lock().map_err(|_| poisoned())? = Some(v);
+        Ok((y, Shape::from((rows, cout))))
     }
 
-    fn bwd(
-        &self,
-        x: &Tensor,
-        w: &Tensor,
-        p: &Tensor,
-        _res: &Tensor,
-        grad: &Tensor,
-    ) -> candle_core::Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
-        let (rows, cin) = x.dims2()?;
-        let cout = w.dim(0)?;
-        let saved = self.conv_out.lock().map_err(msg)?;
-        let v = saved.as_ref().ok_or_else(|| msg("unit: backward before forward"))?;
-        let (mean, var) = self.moments.lock().map_err(msg)?.clone().ok_or_else(|| msg("unit: no batch statistics"))?;
-        let ps = p.to_vec1::<f32>()?;
-        let (gamma, beta) = (&ps[cout..2 * cout], &ps[2 * cout..]);
-        let gs = grad.contiguous()?.flatten_all()?.to_vec1::<f32>()?;
-        let (dv, dgamma, dbeta) = batch_norm::normalize_backward(v, &gs, cout, gamma, beta, &mean, &var, self.relu);
+    fn backward(&self, [x, w, p]: [&[f32]; 3], [xs, ws, _]: [&Shape; 3], g: &[f32]) -> Result<[Vec<f32>; 3]> {
+        let (rows, cin) = xs.dims2()?;
+        let cout = ws.dims2()?.0;
+        let saved = self.conv_out.lock().map_err(|_| poisoned())?;
+        let v = saved.as_ref().ok_or_else(|| Error::Network("unit: backward before forward".into()))?;
+        let stats = self.moments.lock().map_err(|_| poisoned())?.clone();
+        let (mean, var) = stats.ok_or_else(|| Error::Network("unit: no batch statistics".into()))?;
+        let (gamma, beta) = (&p[cout..2 * cout], &p[2 * cout..]);
+        let (dv, dgamma, dbeta) = batch_norm::normalize_backward(v, g, cout, gamma, beta, &mean, &var, self.relu);
         drop(saved);
         let sums = batch_norm::column_sums(&dv, cout, |_, row, acc| {
             for j in 0..cout {
                 acc[j] += row[j] as f64;
             }
         });
-        let xs = x.contiguous()?.flatten_all()?.to_vec1::<f32>()?;
-        let ws = w.contiguous()?.flatten_all()?.to_vec1::<f32>()?;
         // dW = dv^T x (out x in), dx = dv W (rows x in)
         let mut dw = vec![0.0f32; cout * cin];
-        gemm::matmul(&mut dw, cout, cin, rows, Mat::transposed(&dv, cout), Mat::rows(&xs, cin), false, threads())
-            .map_err(msg)?;
+        gemm::matmul(&mut dw, cout, cin, rows, Mat::transposed(&dv, cout), Mat::rows(x, cin), false, threads())?;
         let mut dx = vec![0.0f32; rows * cin];
-        gemm::matmul(&mut dx, rows, cin, cout, Mat::rows(&dv, cout), Mat::rows(&ws, cin), false, threads())
-            .map_err(msg)?;
+        gemm::matmul(&mut dx, rows, cin, cout, Mat::rows(&dv, cout), Mat::rows(w, cin), false, threads())?;
         let mut dp = Vec::with_capacity(3 * cout);
         dp.extend(sums[..cout].iter().map(|&s| s as f32));
         dp.extend(dgamma);
         dp.extend(dbeta);
-        let dev = x.device();
-        Ok((
-            Some(Tensor::from_vec(dx, (rows, cin), dev)?),
-            Some(Tensor::from_vec(dw, (cout, cin), dev)?),
-            Some(Tensor::from_vec(dp, 3 * cout, dev)?),
-        ))
+        Ok([dx, dw, dp])
     }
+}
+
+fn poisoned() -> Error {
+    Error::Network("unit state poisoned".into())
 }

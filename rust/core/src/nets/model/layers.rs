@@ -3,11 +3,11 @@
 
 use super::param_store::{Kind, ParamStore};
 use crate::ops::batch_norm::{BnTrainOp, Moments};
+use crate::ops::f32_op3;
 use crate::ops::unit::UnitTrainOp;
 use crate::Result;
 use candle_core::{Tensor, Var, D};
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::Arc;
 
 /// Training mode normalizes by batch statistics and updates the running ones; eval mode uses
 /// the running statistics (an affine map, deterministic).
@@ -94,11 +94,7 @@ impl BatchNorm {
             Mode::Train => {
                 let moments: Moments = Default::default();
                 let op = BnTrainOp { moments: moments.clone(), relu };
-                let y = x.contiguous()?.apply_op3_arc(
-                    self.weight.as_tensor(),
-                    self.bias.as_tensor(),
-                    Arc::new(Box::new(op)),
-                )?;
+                let y = f32_op3::apply(op, x, self.weight.as_tensor(), self.bias.as_tensor())?;
                 self.update_from(&moments, x.dim(0)?, x.device())?;
                 Ok(y)
             }
@@ -171,7 +167,7 @@ impl Unit {
                 let moments: Moments = Default::default();
                 let op = UnitTrainOp::new(moments.clone(), self.relu);
                 let packed = Tensor::cat(&[bias.as_tensor(), bn.weight.as_tensor(), bn.bias.as_tensor()], 0)?;
-                let y = x.contiguous()?.apply_op3_arc(self.conv.weight.as_tensor(), &packed, Arc::new(Box::new(op)))?;
+                let y = f32_op3::apply(op, x, self.conv.weight.as_tensor(), &packed)?;
                 bn.update_from(&moments, x.dim(0)?, x.device())?;
                 Ok(y)
             }
