@@ -16,10 +16,9 @@ from bpy.props import BoolProperty, EnumProperty, IntProperty, StringProperty
 
 from ..core import frames, models, pipeline
 from . import animation, api, meshdata, rigging, store
-from .properties import FRONT_ITEMS, UP_ITEMS
+from .properties import UP_ITEMS, GenerateOptions
 from .rigging import UserError
 
-MAX_RESOLUTION = pipeline.MAX_RESOLUTION
 # Paths that may start with `//` (resolved by api.absolute); 5.0 warns unless told so, 4.2 has no
 # such option for operator properties.
 RELATIVE_OK = {"PATH_SUPPORTS_BLEND_RELATIVE"} if bpy.app.version >= (4, 5, 0) else set()
@@ -139,7 +138,7 @@ class Progress:
         self.wm.progress_end()
 
 
-class METAHANDLES_OT_generate(_Operator):
+class METAHANDLES_OT_generate(GenerateOptions, _Operator):
     """Compute meta-handles for the active mesh: a Basis, one shape key and one slider per
     meta-handle. Generating again replaces them"""
 
@@ -148,16 +147,6 @@ class METAHANDLES_OT_generate(_Operator):
     model: StringProperty(name="Model", description="A shipped model's name (chair) or a model file path; empty: the first shipped model")
     control_points: IntProperty(name="Control points", default=0, min=0, max=100000,
                                 description="Control points placed automatically: the model's own count (0: that count)")
-    use_selected: BoolProperty(name="Selected vertices", default=False,
-                               description="Control points at the vertices selected in Edit Mode (exactly the model's count)")
-    resolution: IntProperty(name="Resolution", default=0, min=0, max=MAX_RESOLUTION,
-                            description="Lattice resolution (0: the default)")
-    up_axis: EnumProperty(name="Up", items=UP_ITEMS, default=frames.AUTO,
-                          description="The mesh's up axis in world coordinates (models expect Z); Auto: found")
-    front_axis: EnumProperty(name="Front", items=FRONT_ITEMS, default=frames.AUTO,
-                             description="The axis the mesh's front faces in world coordinates (models: -Y); Auto: found")
-    rigid_parts: BoolProperty(name="Keep parts rigid", default=False,
-                              description="Each connected part moves by an affine map of itself (straight parts stay straight)")
     global_handles: BoolProperty(name="Size sliders", default=False,
                                  description="Four more sliders: wider, deeper, taller, and lift (feet stay on the floor)")
     seed: IntProperty(name="Seed", default=0, min=0, description="Seed of the surface sample")
@@ -537,6 +526,15 @@ def _presets(rec) -> dict:
     return rec.get("presets", {})
 
 
+def _presets_with(obj, rec, name: str) -> dict:
+    """The object's presets, refusing a name that is not among them."""
+    presets = _presets(rec)
+    if name not in presets:
+        have = ", ".join(sorted(presets)) or "none yet"
+        raise UserError(f"no preset named {name!r} on '{obj.name}'; presets: {have}")
+    return presets
+
+
 def _preset_vector(obj, rec, values: dict) -> tuple[np.ndarray, int]:
     """Preset values (by model index) over the current ones; how many handles it sets."""
     vector = api.value_vector(obj, rec)
@@ -578,11 +576,7 @@ class METAHANDLES_OT_preset_load(_Operator):
     def run(self, context):
         obj = context.active_object
         rec = api.record(obj, check="quick")
-        presets = _presets(rec)
-        if self.name not in presets:
-            have = ", ".join(sorted(presets)) or "none yet"
-            raise UserError(f"no preset named {self.name!r} on '{obj.name}'; presets: {have}")
-        values = presets[self.name]
+        values = _presets_with(obj, rec, self.name)[self.name]
         if not isinstance(values, dict):
             raise UserError(f"preset {self.name!r} is damaged (not a table of values): remove it")
         vector, hit = _preset_vector(obj, rec, values)
@@ -600,9 +594,7 @@ class METAHANDLES_OT_preset_remove(_Operator):
     def run(self, context):
         obj = context.active_object
         rec = api.record(obj, check="quick", values=False)
-        presets = dict(_presets(rec))
-        if self.name not in presets:
-            raise UserError(f"no preset named {self.name!r} on '{obj.name}'")
+        presets = dict(_presets_with(obj, rec, self.name))
         del presets[self.name]
         store.update(obj, presets=presets)
         return f"removed preset '{self.name}'"

@@ -58,22 +58,29 @@ FRONT_ITEMS = [(frames.AUTO, "Auto", "Found from the mesh in its world orientati
     (a, a, f"The mesh's front faces world {a}") for a in frames.UP_AXES]
 
 
-class MetaHandlesSettings(bpy.types.PropertyGroup):
+class GenerateOptions:
+    """The Generate options the panel's settings and the operator share. A mixin of annotations
+    only: Blender registers a base class's properties on each class that derives from it."""
+
+    use_selected: BoolProperty(name="Selected vertices", default=False,
+                               description="Control points at the vertices selected in Edit Mode (exactly the model's count)")
+    resolution: IntProperty(name="Resolution", default=0, min=0, max=MAX_RESOLUTION,
+                            description="Embedding lattice cells along the longest side (0: the default)")
+    up_axis: EnumProperty(name="Up", items=UP_ITEMS, default=frames.AUTO,
+                          description="The mesh's up axis in world coordinates (the models expect Z up); Auto: found")
+    front_axis: EnumProperty(name="Front", items=FRONT_ITEMS, default=frames.AUTO,
+                             description="The axis the mesh's front faces, in world coordinates (the models: -Y); "
+                                         "Auto: found")
+    rigid_parts: BoolProperty(name="Keep parts rigid", default=False,
+                              description="Each connected part (a leg, a rail, a seat) moves by an affine map of "
+                                          "itself, so straight parts stay straight")
+
+
+class MetaHandlesSettings(GenerateOptions, bpy.types.PropertyGroup):
     model: EnumProperty(name="Model", description="Model of the object's category", items=model_items)
     model_file: StringProperty(name="Model file", subtype="FILE_PATH", description="A .safetensors model file")
     control_points: EnumProperty(name="Control points", items=control_point_items,
                                  description="Number of control points: the counts the chosen model works with")
-    use_selected: BoolProperty(name="Selected vertices", default=False,
-                               description="Use the vertices selected in Edit Mode as control points")
-    resolution: IntProperty(name="Resolution", default=0, min=0, max=MAX_RESOLUTION,
-                            description="Embedding lattice cells along the longest side (0: the default)")
-    up_axis: EnumProperty(name="Up", items=UP_ITEMS, default=frames.AUTO,
-                          description="The mesh's up axis in world coordinates (the models expect Z up)")
-    front_axis: EnumProperty(name="Front", items=FRONT_ITEMS, default=frames.AUTO,
-                             description="The axis the mesh's front faces, in world coordinates (the models: -Y)")
-    rigid_parts: BoolProperty(name="Keep parts rigid", default=False,
-                              description="Each connected part (a leg, a rail, a seat) moves by an affine map of "
-                                          "itself, so straight parts stay straight")
     global_handles: BoolProperty(name="Size sliders", default=True,
                                  description="Four more sliders after the model's: wider, deeper, taller, and lift "
                                              "(the feet stay on the floor); Fit sets them too")
