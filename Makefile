@@ -10,6 +10,8 @@ OUT     := out
 # Pinned test and build tools (bpy 4.5 pins numpy < 2).
 PY_DEPS := maturin==1.16.0 ziglang==0.17.1 numpy==1.26.4 libigl==2.6.3 pytest==9.2.0
 BENCH_DEPS := tetgen==0.8.4
+# The PyTorch anchor of the networks' benchmark, in a venv of its own (PyPI's torch wheel).
+TORCH_DEPS := torch==2.5.1 numpy==1.26.4
 RUFF := ruff==0.17.5
 
 .PHONY: demo lint test test-rust test-python test-blender bpy-libs sweethome3d-furniture native cli wheel extension extension-zip bench clean
@@ -104,15 +106,22 @@ extension-zip:
 	$(BPY_PY) $(BLENDER_EXT) build --source-dir addon --output-filepath $(EXT_ZIP)
 	$(BPY_PY) $(BLENDER_EXT) validate $(EXT_ZIP)
 
-bench: cli $(VENV)/.installed
+bench: cli $(VENV)/.installed .venv-torch/.installed
 	$(VENV)/bin/pip install -q $(BENCH_DEPS)
 	$(CLI) bench
-	$(PY) tests/bench/bench_tet_vs_libigl.py target/bench-data
 	$(MAKE) sweethome3d-furniture
+	test -d data/sym-sh3d-chair || $(CLI) dataset sweethome3d --category chair --mirror-pairs -o data/sym-sh3d-chair
+	$(PY) tests/bench/bench_nets_vs_torch.py --cli $(CLI) --torch-python .venv-torch/bin/python --train-data data/sym-sh3d-chair --paper
+	$(PY) tests/bench/bench_tet_vs_libigl.py target/bench-data
 	for k in chair table; do test -d data/sym-sh3d-$$k || $(CLI) dataset sweethome3d --category $$k --mirror-pairs -o data/sym-sh3d-$$k; \
 		$(CLI) bench-fit --model $$k --data data/sym-sh3d-$$k --timing-mesh tests/data/meshes/clean/fandisk.obj --vertices 20000 || exit 1; done
 	$(MAKE) extension $(BPY_VERSIONS:%=.venv-bpy%/.installed)
 	for v in $(BPY_VERSIONS); do .venv-bpy$$v/bin/python tests/bench/bench_blender.py --zip $(EXT_ZIP) || exit 1; done
 
+.venv-torch/.installed: Makefile
+	python3 -m venv .venv-torch
+	.venv-torch/bin/pip install -q $(TORCH_DEPS)
+	touch $@
+
 clean:
-	rm -rf target $(VENV) dist $(OUT) $(BPY_VERSIONS:%=.venv-bpy%) addon/wheels
+	rm -rf target $(VENV) .venv-torch dist $(OUT) $(BPY_VERSIONS:%=.venv-bpy%) addon/wheels
