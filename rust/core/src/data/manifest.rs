@@ -128,6 +128,8 @@ pub enum Status {
     Failed,
 }
 
+/// Fields left unset are left out of the JSON (and read back as unset).
+#[serde_with::skip_serializing_none]
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ShapeEntry {
     /// Unique in the folder (and across folders that are opened together).
@@ -136,51 +138,36 @@ pub struct ShapeEntry {
     pub mesh: String,
     /// Where it came from: "<catalog>.sh3f:<model path>", a file path, or the generator's seed.
     pub origin: String,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub catalog_name: Option<String>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub creator: Option<String>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub license: Option<String>,
     /// Width (X), depth (Y), height (Z) in the source's units (cm for sweethome3d and synth).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub size: Option<[f64; 3]>,
     /// Generative parameters (procedural shapes), in the mesh's units and degrees.
     #[serde(default)]
     pub params: BTreeMap<String, f64>,
     pub status: Status,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub error: Option<String>,
     /// Vertices and polygons of the imported file.
     pub file_vertices: usize,
     pub file_polygons: usize,
     /// After welding, triangulation and any refinement (set by preprocessing).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub vertices: Option<usize>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub faces: Option<usize>,
     /// normalized = (mesh - center) / scale (set by preprocessing).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub normalization_center: Option<[f64; 3]>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub normalization_scale: Option<f64>,
     /// Range of W_mesh (set by preprocessing).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub weight_min: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub weight_max: Option<f64>,
     /// Mean distance of the mirrored surface samples to the samples (unit sphere; see
     /// data/symmetry.rs): about 0.01 for a symmetric shape at p = 4096.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub asymmetry: Option<f64>,
     /// Times a low-poly mesh was split flat to carry the control points (data/refine.rs).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub subdivisions: Option<usize>,
     /// Seconds preprocessing took when it was computed (not on a cache hit).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub seconds: Option<f64>,
     /// The cached arrays, relative to the folder.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cache: Option<String>,
 }
 
