@@ -476,7 +476,11 @@ fn fused_unit_equals_the_formula() {
                 let var = v.broadcast_sub(&mean).unwrap().sqr().unwrap().mean(0).unwrap();
                 bn.update_running(&mean.detach(), &var.detach(), 700).unwrap();
                 let y = bn.forward_with(&v, &mean, &var).unwrap();
-                if relu { y.relu().unwrap() } else { y }
+                if relu {
+                    y.relu().unwrap()
+                } else {
+                    y
+                }
             };
             let g = (&y * &r).unwrap().sum_all().unwrap().backward().unwrap();
             let conv_bias = unit.conv.bias.as_ref().unwrap();
