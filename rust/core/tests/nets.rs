@@ -453,6 +453,22 @@ fn fast_inference_equals_the_eval_graph() {
     }
 }
 
+/// A BatchNorm's scale and shift set to fixed random values (not PyTorch's 1 and 0), so the
+/// tests below see them in every gradient.
+fn randomize_batch_norm(bn: &metahandles::nets::model::layers::BatchNorm) {
+    bn.weight.set(&rand_tensor(&mut ChaCha8Rng::seed_from_u64(2), bn.weight.dims(), -1.0, 2.0)).unwrap();
+    bn.bias.set(&rand_tensor(&mut ChaCha8Rng::seed_from_u64(3), bn.bias.dims(), -1.0, 1.0)).unwrap();
+}
+
+/// Training BatchNorm written with candle's ops: batch mean, biased variance, the running
+/// update, the normalization.
+fn batch_norm_formula(bn: &metahandles::nets::model::layers::BatchNorm, v: &Tensor) -> Tensor {
+    let mean = v.mean(0).unwrap();
+    let var = v.broadcast_sub(&mean).unwrap().sqr().unwrap().mean(0).unwrap();
+    bn.update_running(&mean.detach(), &var.detach(), v.dim(0).unwrap()).unwrap();
+    bn.forward_with(v, &mean, &var).unwrap()
+}
+
 /// The fused training unit (conv, BatchNorm, ReLU in one op) equals the same unit in candle ops:
 /// values, the gradients of the input and of every parameter, the running update.
 #[test]
@@ -465,17 +481,12 @@ fn fused_unit_equals_the_formula() {
             let mut store = metahandles::nets::model::param_store::ParamStore::new(1, &CPU);
             let unit = metahandles::nets::model::layers::Unit::new(&mut store, "conv", Some("bn"), 7, 9, relu).unwrap();
             let bn = unit.bn.as_ref().unwrap();
-            bn.weight.set(&rand_tensor(&mut ChaCha8Rng::seed_from_u64(2), &[9], -1.0, 2.0)).unwrap();
-            bn.bias.set(&rand_tensor(&mut ChaCha8Rng::seed_from_u64(3), &[9], -1.0, 1.0)).unwrap();
+            randomize_batch_norm(bn);
             let x = Var::from_tensor(&x0).unwrap();
             let y = if fused {
                 unit.forward(x.as_tensor(), Mode::Train).unwrap()
             } else {
-                let v = unit.conv.forward(x.as_tensor()).unwrap();
-                let mean = v.mean(0).unwrap();
-                let var = v.broadcast_sub(&mean).unwrap().sqr().unwrap().mean(0).unwrap();
-                bn.update_running(&mean.detach(), &var.detach(), 700).unwrap();
-                let y = bn.forward_with(&v, &mean, &var).unwrap();
+                let y = batch_norm_formula(bn, &unit.conv.forward(x.as_tensor()).unwrap());
                 if relu {
                     y.relu().unwrap()
                 } else {
@@ -518,16 +529,12 @@ fn fused_batch_norm_equals_the_formula() {
     let run = |fused: bool| {
         let mut store = metahandles::nets::model::param_store::ParamStore::new(1, &CPU);
         let bn = metahandles::nets::model::layers::BatchNorm::new(&mut store, "bn", 9).unwrap();
-        bn.weight.set(&rand_tensor(&mut ChaCha8Rng::seed_from_u64(2), &[9], -1.0, 2.0)).unwrap();
-        bn.bias.set(&rand_tensor(&mut ChaCha8Rng::seed_from_u64(3), &[9], -1.0, 1.0)).unwrap();
+        randomize_batch_norm(&bn);
         let x = Var::from_tensor(&x0).unwrap();
         let y = if fused {
             bn.forward(x.as_tensor(), Mode::Train).unwrap()
         } else {
-            let mean = x.as_tensor().mean(0).unwrap();
-            let var = x.as_tensor().broadcast_sub(&mean).unwrap().sqr().unwrap().mean(0).unwrap();
-            bn.update_running(&mean.detach(), &var.detach(), 700).unwrap();
-            bn.forward_with(x.as_tensor(), &mean, &var).unwrap()
+            batch_norm_formula(&bn, x.as_tensor())
         };
         let g = (&y * &r).unwrap().sum_all().unwrap().backward().unwrap();
         let grads: Vec<Tensor> = [x.as_tensor(), bn.weight.as_tensor(), bn.bias.as_tensor()]
