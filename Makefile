@@ -83,9 +83,10 @@ $(VENV)/.installed: Makefile
 	$(VENV)/bin/pip install -q $(PY_DEPS)
 	touch $@
 
-# The native module, installed into the venv.
-native: $(VENV)/.installed
-	PATH=$(abspath $(VENV))/bin:$$PATH $(VENV)/bin/maturin develop --release -q
+# The native module, installed into the venv: the abi3 wheel Blender loads, so the tests build
+# the Rust extension once.
+native: wheel
+	$(VENV)/bin/pip install -q --force-reinstall --no-deps dist/$(EXT_WHEEL)
 
 cli:
 	cargo build --release -p metahandles
