@@ -43,13 +43,6 @@ pub(crate) fn column_sums(x: &[f32], c: usize, f: impl Fn(usize, &[f32], &mut [f
         )
 }
 
-impl BnTrainOp {
-    fn stats(&self) -> Result<(Vec<f32>, Vec<f32>)> {
-        let g = self.moments.lock().map_err(|_| Error::Network("batch norm state poisoned".into()))?;
-        g.clone().ok_or_else(|| Error::Network("batch norm: backward before forward".into()))
-    }
-}
-
 fn inv_std(var: &[f32]) -> Vec<f32> {
     var.iter().map(|&v| (1.0 / (v as f64 + BN_EPS).sqrt()) as f32).collect()
 }
@@ -141,6 +134,12 @@ pub(crate) fn normalize_backward(
     (dx, dgamma, dbeta)
 }
 
+/// The batch statistics a forward pass kept, for its backward pass.
+pub(crate) fn kept(moments: &Moments) -> Result<(Vec<f32>, Vec<f32>)> {
+    let g = moments.lock().map_err(|_| Error::Network("batch norm state poisoned".into()))?;
+    g.clone().ok_or_else(|| Error::Network("batch norm: backward before forward".into()))
+}
+
 /// Stores the batch statistics of a forward pass for the running update.
 pub(crate) fn keep(moments: &Moments, mean: Vec<f32>, var: Vec<f32>) -> Result<()> {
     *moments.lock().map_err(|_| Error::Network("batch norm state poisoned".into()))? = Some((mean, var));
@@ -166,7 +165,7 @@ impl F32Op3 for BnTrainOp {
     }
 
     fn backward(&self, [x, gamma, beta]: [&[f32]; 3], [shape, _, _]: [&Shape; 3], g: &[f32]) -> Result<[Vec<f32>; 3]> {
-        let (mean, var) = self.stats()?;
+        let (mean, var) = kept(&self.moments)?;
         let (dx, dgamma, dbeta) = normalize_backward(x, g, shape.dims2()?.1, gamma, beta, &mean, &var, self.relu);
         Ok([dx, dgamma, dbeta])
     }

@@ -5,7 +5,7 @@
 
 use super::storage;
 use crate::Result;
-use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};
+use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Storage, StorageRef, Tensor};
 use std::sync::Arc;
 
 pub(crate) trait F32Op3: Send + Sync {
@@ -32,8 +32,15 @@ fn candle_error(e: crate::Error) -> candle_core::Error {
     candle_core::Error::Msg(e.to_string())
 }
 
-fn values(t: &Tensor) -> candle_core::Result<Vec<f32>> {
-    t.contiguous()?.flatten_all()?.to_vec1::<f32>()
+/// A CPU tensor's f32 values, borrowed from its storage.
+fn in_place<'a, T: F32Op3>(
+    (storage, layout): &'a (StorageRef<'_>, &Layout),
+    what: &str,
+) -> candle_core::Result<&'a [f32]> {
+    match &**storage {
+        Storage::Cpu(cpu) => storage::f32s(cpu, layout, T::NAME, what),
+        _ => candle_core::bail!("{}: {what} must be on the CPU", T::NAME),
+    }
 }
 
 impl<T: F32Op3> CustomOp3 for Adapter<T> {
@@ -68,9 +75,18 @@ impl<T: F32Op3> CustomOp3 for Adapter<T> {
         _out: &Tensor,
         grad: &Tensor,
     ) -> candle_core::Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
-        let (va, vb, vc, g) = (values(a)?, values(b)?, values(c)?, values(grad)?);
-        let [da, db, dc] =
-            self.0.backward([&va, &vb, &vc], [a.shape(), b.shape(), c.shape()], &g).map_err(candle_error)?;
+        // the inputs and the gradient are read in place (a contiguous tensor's contiguous() is a
+        // handle to the same storage), not copied out as candle's to_vec would
+        let tensors = [a.contiguous()?, b.contiguous()?, c.contiguous()?, grad.contiguous()?];
+        let [sa, sb, sc, sg] = tensors.each_ref().map(|t| t.storage_and_layout());
+        let [n1, n2, n3] = T::INPUTS;
+        let (va, vb, vc, g) = (
+            in_place::<T>(&sa, n1)?,
+            in_place::<T>(&sb, n2)?,
+            in_place::<T>(&sc, n3)?,
+            in_place::<T>(&sg, "gradient")?,
+        );
+        let [da, db, dc] = self.0.backward([va, vb, vc], [a.shape(), b.shape(), c.shape()], g).map_err(candle_error)?;
         let dev = a.device();
         Ok((
             Some(Tensor::from_vec(da, a.shape(), dev)?),

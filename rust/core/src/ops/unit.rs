@@ -62,8 +62,7 @@ impl F32Op3 for UnitTrainOp {
         let cout = ws.dims2()?.0;
         let saved = self.conv_out.lock().map_err(|_| poisoned())?;
         let v = saved.as_ref().ok_or_else(|| Error::Network("unit: backward before forward".into()))?;
-        let stats = self.moments.lock().map_err(|_| poisoned())?.clone();
-        let (mean, var) = stats.ok_or_else(|| Error::Network("unit: no batch statistics".into()))?;
+        let (mean, var) = batch_norm::kept(&self.moments)?;
         let (gamma, beta) = (&p[cout..2 * cout], &p[2 * cout..]);
         let (dv, dgamma, dbeta) = batch_norm::normalize_backward(v, g, cout, gamma, beta, &mean, &var, self.relu);
         drop(saved);
