@@ -111,10 +111,10 @@ bench: cli $(VENV)/.installed .venv-torch/.installed
 	$(VENV)/bin/pip install -q $(BENCH_DEPS)
 	$(CLI) bench
 	$(MAKE) sweethome3d-furniture
-	test -d data/sym-sh3d-chair || $(CLI) dataset sweethome3d --category chair --mirror-pairs -o data/sym-sh3d-chair
+	for k in chair table; do test -d data/sym-sh3d-$$k || $(CLI) dataset sweethome3d --category $$k --mirror-pairs -o data/sym-sh3d-$$k || exit 1; done
 	$(PY) tests/bench/bench_nets_vs_torch.py --cli $(CLI) --torch-python .venv-torch/bin/python --train-data data/sym-sh3d-chair --paper
 	$(PY) tests/bench/bench_tet_vs_libigl.py target/bench-data
-	for k in chair table; do test -d data/sym-sh3d-$$k || $(CLI) dataset sweethome3d --category $$k --mirror-pairs -o data/sym-sh3d-$$k; \
+	for k in chair table; do \
 		$(CLI) bench-fit --model $$k --data data/sym-sh3d-$$k --timing-mesh tests/data/meshes/clean/fandisk.obj --vertices 20000 || exit 1; done
 	$(MAKE) extension $(BPY_VERSIONS:%=.venv-bpy%/.installed)
 	for v in $(BPY_VERSIONS); do .venv-bpy$$v/bin/python tests/bench/bench_blender.py --zip $(EXT_ZIP) || exit 1; done
