@@ -526,13 +526,21 @@ def _presets(rec) -> dict:
     return rec.get("presets", {})
 
 
-def _presets_with(obj, rec, name: str) -> dict:
-    """The object's presets, refusing a name that is not among them."""
-    presets = _presets(rec)
-    if name not in presets:
-        have = ", ".join(sorted(presets)) or "none yet"
-        raise UserError(f"no preset named {name!r} on '{obj.name}'; presets: {have}")
-    return presets
+class _NamedPreset:
+    """The preset operators that act on an existing preset: its name, and the object's presets
+    that must hold it. A mixin, as `GenerateOptions` is, so Blender registers `name` on each."""
+
+    name: StringProperty(name="Name", description="Preset name")
+
+    def presets_of(self, context, values=True) -> tuple:
+        """The active object, its record and its presets; refuses a name not among them."""
+        obj = context.active_object
+        rec = api.record(obj, check="quick", values=values)
+        presets = _presets(rec)
+        if self.name not in presets:
+            have = ", ".join(sorted(presets)) or "none yet"
+            raise UserError(f"no preset named {self.name!r} on '{obj.name}'; presets: {have}")
+        return obj, rec, presets
 
 
 def _preset_vector(obj, rec, values: dict) -> tuple[np.ndarray, int]:
@@ -566,17 +574,15 @@ class METAHANDLES_OT_preset_save(_Operator):
         return f"saved preset '{name}' ({len(rec['handles'])} sliders)"
 
 
-class METAHANDLES_OT_preset_load(_Operator):
+class METAHANDLES_OT_preset_load(_NamedPreset, _Operator):
     """Set the sliders to a stored preset"""
 
     bl_idname = "metahandles.preset_load"
     bl_label = "Load Preset"
-    name: StringProperty(name="Name", description="Preset name")
 
     def run(self, context):
-        obj = context.active_object
-        rec = api.record(obj, check="quick")
-        values = _presets_with(obj, rec, self.name)[self.name]
+        obj, rec, presets = self.presets_of(context)
+        values = presets[self.name]
         if not isinstance(values, dict):
             raise UserError(f"preset {self.name!r} is damaged (not a table of values): remove it")
         vector, hit = _preset_vector(obj, rec, values)
@@ -584,17 +590,15 @@ class METAHANDLES_OT_preset_load(_Operator):
         return f"loaded preset '{self.name}' ({hit} sliders){keyed_note(keyed, context.scene.frame_current)}"
 
 
-class METAHANDLES_OT_preset_remove(_Operator):
+class METAHANDLES_OT_preset_remove(_NamedPreset, _Operator):
     """Delete a stored preset"""
 
     bl_idname = "metahandles.preset_remove"
     bl_label = "Remove Preset"
-    name: StringProperty(name="Name", description="Preset name")
 
     def run(self, context):
-        obj = context.active_object
-        rec = api.record(obj, check="quick", values=False)
-        presets = dict(_presets_with(obj, rec, self.name))
+        obj, _, presets = self.presets_of(context, values=False)
+        presets = dict(presets)
         del presets[self.name]
         store.update(obj, presets=presets)
         return f"removed preset '{self.name}'"
