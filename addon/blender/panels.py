@@ -19,16 +19,10 @@ class METAHANDLES_PT_main(bpy.types.Panel):
         col.prop(s, "model")
         if s.model == properties.FILE:
             col.prop(s, "model_file", text="")
-        row = col.row()
-        row.prop(s, "up_axis")
-        row.prop(s, "front_axis")
-        row = col.row()
-        row.prop(s, "control_points")
-        row.prop(s, "use_selected", text="Selected")
+        _props(col.row(), s, "up_axis", "front_axis")
+        _props(col.row(), s, "control_points", ("use_selected", "Selected"))
         col.prop(s, "resolution")
-        row = col.row()
-        row.prop(s, "rigid_parts", text="Rigid parts")
-        row.prop(s, "global_handles", text="Size sliders")
+        _props(col.row(), s, ("rigid_parts", "Rigid parts"), ("global_handles", "Size sliders"))
         ready = True
         if s.use_selected and obj is not None and obj.type == "MESH":
             needed = properties.control_points(s)
@@ -110,9 +104,7 @@ class METAHANDLES_PT_main(bpy.types.Panel):
         op.target, op.keyframe = (s.fit_target.name if s.fit_target else ""), s.fit_keyframe
         op.target_up_axis = s.fit_up_axis
         box = layout.box()
-        row = box.row()
-        row.prop(s, "variants_count")
-        row.prop(s, "variants_seed")
+        _props(box.row(), s, "variants_count", "variants_seed")
         box.prop(s, "variants_mode", expand=True)
         if s.variants_mode == "FILES":
             box.prop(s, "variants_format")
@@ -124,6 +116,14 @@ class METAHANDLES_PT_main(bpy.types.Panel):
         row.operator("metahandles.apply").copy = s.apply_copy
         row.prop(s, "apply_copy", text="Copy")
         row.operator("metahandles.remove", icon="X")
+
+
+def _props(row, owner, *props):
+    """Draw properties side by side in `row`; a prop is a name or (name, label)."""
+    for prop in props:
+        name, label = (prop, {}) if isinstance(prop, str) else (prop[0], {"text": prop[1]})
+        row.prop(owner, name, **label)
+    return row
 
 
 def _generate_button(layout, s, text="Generate", enabled=True):
