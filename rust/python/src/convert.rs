@@ -2,6 +2,7 @@
 //! once; outputs are float64 and int64 arrays that own their data.
 
 use metahandles::geometry::Vec3;
+use metahandles::mesh::Mesh;
 use ndarray::{Array1, Array2};
 use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLike1, PyArrayLike2};
 use pyo3::exceptions::PyValueError;
@@ -37,6 +38,16 @@ pub fn index_rows<const N: usize>(name: &str, a: &IndexRows<'_>) -> PyResult<Vec
         .collect()
 }
 
+/// A triangle mesh's `vertices` (n, 3) and `faces` (m, 3), every face index below n.
+pub fn triangle_mesh(vertices: &Points<'_>, faces: &IndexRows<'_>) -> PyResult<Mesh> {
+    let mesh = Mesh { vertices: points("vertices", vertices)?, faces: index_rows::<3>("faces", faces)? };
+    let n = mesh.vertices.len();
+    match mesh.faces.iter().flatten().find(|&&v| v >= n) {
+        Some(v) => Err(PyValueError::new_err(format!("faces use vertex {v} but there are only {n} vertices"))),
+        None => Ok(mesh),
+    }
+}
+
 pub fn indices(name: &str, a: &Indices<'_>) -> PyResult<Vec<usize>> {
     a.as_array().iter().map(|&x| index(name, x)).collect()
 }
@@ -57,11 +68,16 @@ pub fn indices_array<'py>(py: Python<'py>, r: &[usize]) -> Bound<'py, PyArray1<i
     Array1::from_iter(r.iter().map(|&i| i as i64)).into_pyarray(py)
 }
 
-/// A dict of named counts (a report's fields), as Python ints.
-pub fn counts_dict<'py>(py: Python<'py>, counts: &[(&str, usize)]) -> PyResult<Bound<'py, PyDict>> {
+/// A report of counts (a struct of usize fields) as a dict of Python ints, one key per field, so
+/// the dict cannot fall out of step with the struct.
+pub fn counts_dict<'py>(py: Python<'py>, report: &impl serde::Serialize) -> PyResult<Bound<'py, PyDict>> {
+    let fields = match serde_json::to_value(report) {
+        Ok(serde_json::Value::Object(fields)) => fields,
+        _ => return Err(PyValueError::new_err("a report did not serialize to named fields")),
+    };
     let d = PyDict::new(py);
-    for &(name, count) in counts {
-        d.set_item(name, count)?;
+    for (name, count) in fields {
+        d.set_item(name, count.as_u64())?;
     }
     Ok(d)
 }

@@ -1,8 +1,9 @@
 //! "Keep parts rigid" for Python: handle fields projected part by part onto affine maps
 //! (metahandles::rigid_parts).
 
-use crate::convert::{index_rows, points, IndexRows, Points};
+use crate::convert::{triangle_mesh, IndexRows, Points};
 use crate::errors::to_py;
+use metahandles::mesh::Mesh;
 use metahandles::rigid_parts::RigidParts;
 use numpy::{AllowTypeChange, IntoPyArray, PyArray3, PyArrayLike3};
 use pyo3::exceptions::PyValueError;
@@ -23,7 +24,7 @@ fn rigid_part_offsets<'py>(
     faces: IndexRows<'py>,
     offsets: PyArrayLike3<'py, f64, AllowTypeChange>,
 ) -> PyResult<Bound<'py, PyArray3<f64>>> {
-    let (v, f) = (points("vertices", &vertices)?, index_rows::<3>("faces", &faces)?);
+    let Mesh { vertices: v, faces: f } = triangle_mesh(&vertices, &faces)?;
     let a = offsets.as_array();
     let (k, n, three) = a.dim();
     if three != 3 || n != v.len() {

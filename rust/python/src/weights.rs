@@ -1,7 +1,7 @@
 //! Control points, biharmonic coordinates and the whole weights pipeline, from Python.
 
 use crate::convert::{
-    counts_dict, index_rows, indices, indices_array, points, points_array, IndexRows, Indices, Points,
+    counts_dict, index_rows, indices, indices_array, points, points_array, triangle_mesh, IndexRows, Indices, Points,
 };
 use crate::errors::to_py;
 use metahandles::bihar::{biharmonic_coordinates as bihar, Elements};
@@ -31,8 +31,7 @@ fn control_points<'py>(
     faces: IndexRows<'py>,
     count: usize,
 ) -> PyResult<Bound<'py, numpy::PyArray1<i64>>> {
-    let (v, f) = (points("vertices", &vertices)?, index_rows::<3>("faces", &faces)?);
-    check_faces(&f, v.len())?;
+    let Mesh { vertices: v, faces: f } = triangle_mesh(&vertices, &faces)?;
     let c = py.detach(|| sampling::farthest_point_sampling(&v, &f, count)).map_err(to_py)?;
     Ok(indices_array(py, &c))
 }
@@ -75,8 +74,7 @@ fn sample_surface<'py>(
     count: usize,
     seed: u64,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let (v, f) = (points("vertices", &vertices)?, index_rows::<3>("faces", &faces)?);
-    check_faces(&f, v.len())?;
+    let Mesh { vertices: v, faces: f } = triangle_mesh(&vertices, &faces)?;
     let s = py.detach(|| sampling::sample_surface(&v, &f, count, seed)).map_err(to_py)?;
     let d = PyDict::new(py);
     d.set_item("points", points_array(py, &s.points))?;
@@ -103,9 +101,7 @@ fn compute_weights<'py>(
     tets: Option<IndexRows<'py>>,
     mirror_pairs: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let mesh =
-        Mesh { vertices: crate::convert::points("vertices", &vertices)?, faces: index_rows::<3>("faces", &faces)? };
-    check_faces(&mesh.faces, mesh.vertices.len())?;
+    let mesh = triangle_mesh(&vertices, &faces)?;
     let control = match control_points {
         Some(c) => ControlPoints::Vertices(indices("control_points", &c)?),
         None => ControlPoints::sampled(count, mirror_pairs),
@@ -132,25 +128,9 @@ fn compute_weights<'py>(
     d.set_item("weights", w.weights.into_pyarray(py))?;
     d.set_item("points", points_array(py, &w.points))?;
     d.set_item("point_weights", w.point_weights.into_pyarray(py))?;
-    match w.lattice {
-        Some(r) => {
-            let lattice = [
-                ("resolution", r.resolution),
-                ("cells", r.cells),
-                ("nodes", r.nodes),
-                ("tets", r.tets),
-                ("bridges", r.bridges),
-            ];
-            d.set_item("lattice", counts_dict(py, &lattice)?)?;
-        }
+    match &w.lattice {
+        Some(r) => d.set_item("lattice", counts_dict(py, r)?)?,
         None => d.set_item("lattice", py.None())?,
     }
     Ok(d)
-}
-
-fn check_faces(faces: &[[usize; 3]], n: usize) -> PyResult<()> {
-    match faces.iter().flatten().find(|&&v| v >= n) {
-        Some(v) => Err(PyValueError::new_err(format!("faces use vertex {v} but there are only {n} vertices"))),
-        None => Ok(()),
-    }
 }
