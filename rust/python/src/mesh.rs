@@ -53,16 +53,7 @@ fn prepared_dict<'py>(py: Python<'py>, p: &PreparedMesh) -> PyResult<Bound<'py, 
     d.set_item("vertex_map", indices_array(py, &p.vertex_map))?;
     d.set_item("center", p.normalization.center.to_vec())?;
     d.set_item("scale", p.normalization.scale)?;
-    let r = &p.report;
-    let report = [
-        ("file_vertices", r.file_vertices),
-        ("welded", r.welded),
-        ("polygons", r.polygons),
-        ("triangles", r.triangles),
-        ("degenerate_dropped", r.degenerate_dropped),
-        ("loose_vertices", r.loose_vertices),
-    ];
-    d.set_item("report", counts_dict(py, &report)?)?;
+    d.set_item("report", counts_dict(py, &p.report)?)?;
     Ok(d)
 }
 

@@ -17,8 +17,9 @@ use rayon::prelude::*;
 pub const DEFAULT_RESOLUTION: usize = 32;
 pub const MAX_RESOLUTION: usize = 256;
 
-/// What the lattice looked like, for reports and benchmarks.
-#[derive(Debug, Clone, Default)]
+/// What the lattice looked like, for reports and benchmarks (serialized field by field for
+/// Python's dict).
+#[derive(Debug, Clone, Default, serde::Serialize)]
 pub struct LatticeReport {
     pub resolution: usize,
     pub grid_cells: usize,

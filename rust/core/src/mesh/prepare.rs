@@ -28,8 +28,9 @@ pub struct PreparedMesh {
     pub report: PrepareReport,
 }
 
-/// What preparation did, for logs and for users puzzled by a result.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+/// What preparation did, for logs and for users puzzled by a result (serialized field by field
+/// for Python's dict).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
 pub struct PrepareReport {
     pub file_vertices: usize,
     /// File vertices merged into an earlier coincident one.

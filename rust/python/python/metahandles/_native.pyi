@@ -42,7 +42,8 @@ class SurfaceSample(TypedDict):
 
 class LatticeReport(TypedDict):
     resolution: int
-    cells: int
+    grid_cells: int  # cells of the whole grid over the bounding box
+    cells: int  # cells kept: touching the surface or inside it
     nodes: int
     tets: int
     bridges: int
