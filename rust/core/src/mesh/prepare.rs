@@ -190,20 +190,10 @@ mod tests {
 
     #[test]
     fn welds_shared_corners_in_order_of_first_appearance() {
-        // Two triangles of a square given STL-style, each corner repeated; the second copy of
-        // (1, 0, 0) is off by far less than the tolerance.
-        let input = raw(
-            &[
-                [0.0, 0.0, 0.0],
-                [1.0, 0.0, 0.0],
-                [1.0, 1.0, 0.0],
-                [0.0, 0.0, 0.0],
-                [1.0, 1.0, 0.0],
-                [0.0, 1.0, 0.0],
-                [1.0 + 1e-12, 0.0, 0.0],
-            ],
-            &[&[0, 1, 2], &[3, 4, 5]],
-        );
+        // Two triangles of a square abcd given STL-style, each corner repeated, then a copy of
+        // b off by far less than the tolerance.
+        let [a, b, c, d] = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]];
+        let input = raw(&[a, b, c, a, c, d, [1.0 + 1e-12, 0.0, 0.0]], &[&[0, 1, 2], &[3, 4, 5]]);
         let prepared = prepare(&input).unwrap();
         assert_eq!(prepared.vertex_map, vec![0, 1, 2, 0, 2, 3, 1]);
         assert_eq!(prepared.mesh.faces, vec![[0, 1, 2], [0, 2, 3]]);
