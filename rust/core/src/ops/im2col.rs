@@ -22,95 +22,102 @@ impl Window {
     }
 }
 
-/// (B, H, W, C) -> (B * Ho * Wo, k * k * C): row (b, oy, ox), column (ky, kx, c).
-struct Im2Col {
+/// Where a convolution's patches lie: the window over images of dims (B, H, W, C).
+#[derive(Debug, Clone, Copy)]
+struct Patches {
     window: Window,
     dims: (usize, usize, usize, usize),
 }
 
-/// The adjoint: (B * Ho * Wo, k * k * C) -> (B, H, W, C), overlapping patches summed.
-struct Col2Im {
-    window: Window,
-    dims: (usize, usize, usize, usize),
+impl Patches {
+    /// Output rows and columns, and the length k * k * C of a patch.
+    fn output(&self) -> (usize, usize, usize) {
+        let (_, h, wd, c) = self.dims;
+        (self.window.output(h), self.window.output(wd), self.window.kernel * self.window.kernel * c)
+    }
+
+    /// Calls `tap(t, pixel)` for each kernel position t = ky * k + kx of output pixel (oy, ox)
+    /// that reads an input pixel (y * W + x within its image); positions in the padding are
+    /// left out.
+    fn taps(&self, oy: usize, ox: usize, mut tap: impl FnMut(usize, usize)) {
+        let (w, (_, h, wd, _)) = (self.window, self.dims);
+        for ky in 0..w.kernel {
+            let Some(y) = (oy * w.stride + ky).checked_sub(w.padding).filter(|&y| y < h) else { continue };
+            for kx in 0..w.kernel {
+                if let Some(x) = (ox * w.stride + kx).checked_sub(w.padding).filter(|&x| x < wd) {
+                    tap(ky * w.kernel + kx, y * wd + x);
+                }
+            }
+        }
+    }
 }
 
-/// For each patch row and kernel position, the input pixel it reads (None in the padding).
-fn source_pixel(
-    w: Window,
-    (_, h, wd, _): (usize, usize, usize, usize),
-    oy: usize,
-    ox: usize,
-    ky: usize,
-    kx: usize,
-) -> Option<(usize, usize)> {
-    let y = (oy * w.stride + ky).checked_sub(w.padding)?;
-    let x = (ox * w.stride + kx).checked_sub(w.padding)?;
-    (y < h && x < wd).then_some((y, x))
+/// The patches as a custom op. Gather (im2col): (B, H, W, C) -> (B * Ho * Wo, k * k * C), row
+/// (b, oy, ox), column (ky, kx, c). Scatter (col2im), its adjoint: back to (B, H, W, C),
+/// overlapping patches summed. Each one's backward is the other.
+#[derive(Debug, Clone, Copy)]
+enum PatchOp {
+    Gather(Patches),
+    Scatter(Patches),
 }
 
-impl CustomOp1 for Im2Col {
+impl PatchOp {
+    fn gather(p: &Patches, x: &[f32]) -> (Vec<f32>, Shape) {
+        let (b, h, wd, c) = p.dims;
+        let (ho, wo, cols) = p.output();
+        let mut out = vec![0.0f32; b * ho * wo * cols];
+        out.par_chunks_mut(cols).enumerate().for_each(|(row, dst)| {
+            let (image, oy, ox) = (row / (ho * wo), (row / wo) % ho, row % wo);
+            let x = &x[image * h * wd * c..];
+            p.taps(oy, ox, |t, pixel| dst[t * c..][..c].copy_from_slice(&x[pixel * c..][..c]));
+        });
+        (out, Shape::from((b * ho * wo, cols)))
+    }
+
+    fn scatter(p: &Patches, g: &[f32]) -> (Vec<f32>, Shape) {
+        let (b, h, wd, c) = p.dims;
+        let (ho, wo, cols) = p.output();
+        let mut out = vec![0.0f32; b * h * wd * c];
+        // one image per task: patches of different images never overlap
+        out.par_chunks_mut(h * wd * c).enumerate().for_each(|(image, img)| {
+            for oy in 0..ho {
+                for ox in 0..wo {
+                    let row = &g[((image * ho + oy) * wo + ox) * cols..][..cols];
+                    p.taps(oy, ox, |t, pixel| {
+                        for (d, s) in img[pixel * c..][..c].iter_mut().zip(&row[t * c..][..c]) {
+                            *d += s;
+                        }
+                    });
+                }
+            }
+        });
+        (out, Shape::from((b, h, wd, c)))
+    }
+}
+
+impl CustomOp1 for PatchOp {
     fn name(&self) -> &'static str {
-        "im2col"
+        match self {
+            PatchOp::Gather(_) => "im2col",
+            PatchOp::Scatter(_) => "col2im",
+        }
     }
 
     fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> candle_core::Result<(CpuStorage, Shape)> {
         let x = storage::f32s(storage, layout, self.name(), "the input")?;
-        let (b, h, wd, c) = self.dims;
-        let w = self.window;
-        let (ho, wo, k) = (w.output(h), w.output(wd), w.kernel);
-        let cols = k * k * c;
-        let mut out = vec![0.0f32; b * ho * wo * cols];
-        out.par_chunks_mut(cols).enumerate().for_each(|(row, dst)| {
-            let (bb, oy, ox) = (row / (ho * wo), (row / wo) % ho, row % wo);
-            for ky in 0..k {
-                for kx in 0..k {
-                    if let Some((y, xx)) = source_pixel(w, self.dims, oy, ox, ky, kx) {
-                        let src = ((bb * h + y) * wd + xx) * c;
-                        dst[(ky * k + kx) * c..(ky * k + kx + 1) * c].copy_from_slice(&x[src..src + c]);
-                    }
-                }
-            }
-        });
-        Ok((CpuStorage::F32(out), Shape::from((b * ho * wo, cols))))
+        let (out, shape) = match self {
+            PatchOp::Gather(p) => Self::gather(p, x),
+            PatchOp::Scatter(p) => Self::scatter(p, x),
+        };
+        Ok((CpuStorage::F32(out), shape))
     }
 
     fn bwd(&self, _arg: &Tensor, _res: &Tensor, grad: &Tensor) -> candle_core::Result<Option<Tensor>> {
-        let op = Col2Im { window: self.window, dims: self.dims };
-        Ok(Some(grad.contiguous()?.apply_op1_no_bwd(&op)?))
-    }
-}
-
-impl CustomOp1 for Col2Im {
-    fn name(&self) -> &'static str {
-        "col2im"
-    }
-
-    fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> candle_core::Result<(CpuStorage, Shape)> {
-        let g = storage::f32s(storage, layout, self.name(), "the gradient")?;
-        let (b, h, wd, c) = self.dims;
-        let w = self.window;
-        let (ho, wo, k) = (w.output(h), w.output(wd), w.kernel);
-        let cols = k * k * c;
-        let mut out = vec![0.0f32; b * h * wd * c];
-        // one image per task: patches of different images never overlap
-        out.par_chunks_mut(h * wd * c).enumerate().for_each(|(bb, img)| {
-            for oy in 0..ho {
-                for ox in 0..wo {
-                    let row = &g[((bb * ho + oy) * wo + ox) * cols..][..cols];
-                    for ky in 0..k {
-                        for kx in 0..k {
-                            if let Some((y, xx)) = source_pixel(w, self.dims, oy, ox, ky, kx) {
-                                let dst = &mut img[(y * wd + xx) * c..(y * wd + xx + 1) * c];
-                                for (d, s) in dst.iter_mut().zip(&row[(ky * k + kx) * c..(ky * k + kx + 1) * c]) {
-                                    *d += s;
-                                }
-                            }
-                        }
-                    }
-                }
-            }
-        });
-        Ok((CpuStorage::F32(out), Shape::from((b, h, wd, c))))
+        let adjoint = match *self {
+            PatchOp::Gather(p) => PatchOp::Scatter(p),
+            PatchOp::Scatter(p) => PatchOp::Gather(p),
+        };
+        Ok(Some(grad.contiguous()?.apply_op1_no_bwd(&adjoint)?))
     }
 }
 
@@ -131,7 +138,7 @@ pub fn conv2d_rows(x: &Tensor, kernel: &Tensor, window: Window) -> Result<(Tenso
             kernel.dims()
         )));
     }
-    let cols = x.contiguous()?.apply_op1(Im2Col { window, dims: (b, h, wd, c) })?;
+    let cols = x.contiguous()?.apply_op1(PatchOp::Gather(Patches { window, dims: (b, h, wd, c) }))?;
     // column (ky, kx, c) of the patches meets kernel[o, c, ky, kx]
     let w = kernel.permute((2, 3, 1, 0))?.reshape((kh * kw * cin, cout))?;
     Ok((cols.matmul(&w)?, (window.output(h), window.output(wd))))
@@ -189,9 +196,9 @@ mod tests {
         let dims = (2, 9, 7, 3);
         let window = Window { kernel: 4, stride: 2, padding: 1 };
         let x = Tensor::from_vec(pseudo_random(2 * 9 * 7 * 3, 5), dims, &dev).unwrap();
-        let cols = x.apply_op1_no_bwd(&Im2Col { window, dims }).unwrap();
+        let cols = x.apply_op1_no_bwd(&PatchOp::Gather(Patches { window, dims })).unwrap();
         let y = Tensor::from_vec(pseudo_random(cols.elem_count(), 6), cols.dims(), &dev).unwrap();
-        let back = y.apply_op1_no_bwd(&Col2Im { window, dims }).unwrap();
+        let back = y.apply_op1_no_bwd(&PatchOp::Scatter(Patches { window, dims })).unwrap();
         let lhs = (&cols * &y).unwrap().sum_all().unwrap().to_scalar::<f32>().unwrap();
         let rhs = (&x * &back).unwrap().sum_all().unwrap().to_scalar::<f32>().unwrap();
         assert!((lhs - rhs).abs() < 1e-3 * lhs.abs().max(1.0), "{lhs} vs {rhs}");
