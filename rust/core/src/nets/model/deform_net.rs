@@ -1,7 +1,7 @@
 //! DeformNet: from the source's per control point features, both shapes' global features and
 //! the meta-handles, a ratio r_j in [0, 1] per handle and the coefficient a_j = r_j L_j + (1 - r_j) R_j.
 
-use super::layers::{Mlp, Mode};
+use super::layers::{LastUnit, Mlp, Mode};
 use super::metahandle_net::{over_handles, MetaHandles};
 use super::param_store::ParamStore;
 use super::pointnet::GLOBAL_FEATURES;
@@ -20,30 +20,9 @@ impl DeformNet {
     pub fn new(store: &mut ParamStore) -> Result<DeformNet> {
         let f = PAIR_FEATURES;
         Ok(DeformNet {
-            key_mlp: Mlp::new(
-                store,
-                &[
-                    ("conv41", "bn41", f + 2 * GLOBAL_FEATURES + 3, 256, true, true),
-                    ("conv42", "bn42", 256, 128, true, true),
-                    ("conv43", "bn43", 128, 128, true, true),
-                ],
-            )?,
-            handle_mlp: Mlp::new(
-                store,
-                &[
-                    ("conv51", "bn51", 128 + 6, 256, true, true),
-                    ("conv52", "bn52", 256, 128, true, true),
-                    ("conv53", "bn53", 128, 128, true, false),
-                ],
-            )?,
-            coef_mlp: Mlp::new(
-                store,
-                &[
-                    ("conv61", "bn61", 128 + 2, 64, true, true),
-                    ("conv62", "bn62", 64, 32, true, true),
-                    ("conv63", "", 32, 1, false, false),
-                ],
-            )?,
+            key_mlp: Mlp::new(store, 4, &[f + 2 * GLOBAL_FEATURES + 3, 256, 128, 128], LastUnit::BatchNormRelu)?,
+            handle_mlp: Mlp::new(store, 5, &[128 + 6, 256, 128, 128], LastUnit::BatchNorm)?,
+            coef_mlp: Mlp::new(store, 6, &[128 + 2, 64, 32, 1], LastUnit::Linear)?,
         })
     }
 

@@ -191,16 +191,31 @@ impl Unit {
     }
 }
 
+/// How the last unit of an MLP ends (the others are all conv, BatchNorm, ReLU).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LastUnit {
+    BatchNormRelu,
+    BatchNorm,
+    /// The conv alone: an output layer.
+    Linear,
+}
+
 /// A chain of units.
 pub struct Mlp(pub Vec<Unit>);
 
 impl Mlp {
-    /// `spec`: (layer number, in, out, bn, relu) with names `{prefix}{number}` for the conv and
-    /// `bn{number}` for the BatchNorm: the authors' conv11/bn11... scheme.
-    pub fn new(store: &mut ParamStore, spec: &[(&str, &str, usize, usize, bool, bool)]) -> Result<Mlp> {
-        let units = spec
-            .iter()
-            .map(|&(conv, bn, cin, cout, has_bn, relu)| Unit::new(store, conv, has_bn.then_some(bn), cin, cout, relu))
+    /// Units from `widths[i]` to `widths[i + 1]`, named as the authors name them: block 4 has
+    /// conv41, conv42, ... with BatchNorms bn41, bn42, ...
+    pub fn new(store: &mut ParamStore, block: usize, widths: &[usize], last: LastUnit) -> Result<Mlp> {
+        let count = widths.len().saturating_sub(1);
+        let units = (0..count)
+            .map(|i| {
+                let end = if i + 1 == count { last } else { LastUnit::BatchNormRelu };
+                let bn = format!("bn{block}{}", i + 1);
+                let bn = (end != LastUnit::Linear).then_some(bn.as_str());
+                let relu = end == LastUnit::BatchNormRelu;
+                Unit::new(store, &format!("conv{block}{}", i + 1), bn, widths[i], widths[i + 1], relu)
+            })
             .collect::<Result<_>>()?;
         Ok(Mlp(units))
     }

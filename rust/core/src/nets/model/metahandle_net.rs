@@ -2,7 +2,7 @@
 //! meta-handle basis (m x c x 3, each handle of unit norm) and each handle's coefficient range.
 
 use super::handle_layout::{self, HandleLayout};
-use super::layers::{l2_normalize_last, Mlp, Mode};
+use super::layers::{l2_normalize_last, LastUnit, Mlp, Mode};
 use super::param_store::ParamStore;
 use super::pointnet::{PointFeatures, GLOBAL_FEATURES, POINT_FEATURES};
 use crate::ops::max_pool::max_middle;
@@ -44,31 +44,10 @@ impl MetaHandleNet {
             range_scale: std::sync::atomic::AtomicU64::new(RANGE_SCALE.to_bits()),
             mirror: std::sync::atomic::AtomicBool::new(false),
             balanced_ranges: std::sync::atomic::AtomicBool::new(false),
-            point_mlp: Mlp::new(
-                store,
-                &[
-                    ("conv11", "bn11", POINT_FEATURES, 128, true, true),
-                    ("conv12", "bn12", 128, 64, true, true),
-                    ("conv13", "bn13", 64, f, true, true),
-                ],
-            )?,
+            point_mlp: Mlp::new(store, 1, &[POINT_FEATURES, 128, 64, f], LastUnit::BatchNormRelu)?,
             pair: PairBlock::new(store)?,
-            basis_mlp: Mlp::new(
-                store,
-                &[
-                    ("conv31", "bn31", f + 3, 256, true, true),
-                    ("conv32", "bn32", 256, 512, true, true),
-                    ("conv33", "", 512, 3 * handles, false, false),
-                ],
-            )?,
-            range_mlp: Mlp::new(
-                store,
-                &[
-                    ("conv71", "bn71", f + 6, 32, true, true),
-                    ("conv72", "bn72", 32, 16, true, true),
-                    ("conv73", "", 16, 2, false, false),
-                ],
-            )?,
+            basis_mlp: Mlp::new(store, 3, &[f + 3, 256, 512, 3 * handles], LastUnit::Linear)?,
+            range_mlp: Mlp::new(store, 7, &[f + 6, 32, 16, 2], LastUnit::Linear)?,
         })
     }
 
