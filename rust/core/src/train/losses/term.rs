@@ -135,28 +135,13 @@ impl Default for LossWeights {
 impl LossWeights {
     /// The weight of `term`.
     pub fn of(&self, term: Term) -> f64 {
-        *self.field(term)
+        // through a copy, so that one match maps the terms to their fields
+        let mut copy = *self;
+        *copy.field_mut(term)
     }
 
     pub fn set(&mut self, term: Term, weight: f64) {
         *self.field_mut(term) = weight;
-    }
-
-    fn field(&self, term: Term) -> &f64 {
-        match term {
-            Term::Fit => &self.fit,
-            Term::Symmetry => &self.symmetry,
-            Term::Laplacian => &self.laplacian,
-            Term::Normal => &self.normal,
-            Term::Adversarial => &self.adversarial,
-            Term::Svd => &self.svd,
-            Term::Sparsity => &self.sparsity,
-            Term::Orthogonality => &self.orthogonality,
-            Term::Covariance => &self.covariance,
-            Term::Decorrelation => &self.decorrelation,
-            Term::Distinctness => &self.distinctness,
-            Term::Travel => &self.travel,
-        }
     }
 
     fn field_mut(&mut self, term: Term) -> &mut f64 {
