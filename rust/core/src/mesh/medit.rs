@@ -76,32 +76,19 @@ pub(crate) fn parse(bytes: &[u8]) -> Result<TetMesh, String> {
                 }
             }
             b"vertices" => {
-                let n = tokens.count("vertex count")?;
-                mesh.vertices.reserve(n.min(most));
-                for _ in 0..n {
-                    let mut xyz = [0.0; 3];
-                    for value in &mut xyz {
-                        let token = tokens.next("the vertices end")?;
-                        *value = text::real(token).map_err(|e| tokens.at(&e))?;
-                    }
-                    tokens.next("a vertex's reference")?;
-                    mesh.vertices.push(xyz);
-                }
+                let vertices = tokens.section(["vertex count", "a vertex's reference"], most, |t| {
+                    let token = t.next("the vertices end")?;
+                    text::real(token).map_err(|e| t.at(&e))
+                })?;
+                mesh.vertices.extend(vertices);
             }
             b"tetrahedra" => {
-                let n = tokens.count("tetrahedron count")?;
-                mesh.tets.reserve(n.min(most));
-                for _ in 0..n {
-                    let mut tet = [0; 4];
-                    for corner in &mut tet {
-                        *corner = tokens
-                            .count("vertex index")?
-                            .checked_sub(1)
-                            .ok_or_else(|| tokens.at("vertex index 0 is invalid (MEDIT indices start at 1)"))?;
-                    }
-                    tokens.next("a tetrahedron's reference")?;
-                    mesh.tets.push(tet);
-                }
+                let tets = tokens.section(["tetrahedron count", "a tetrahedron's reference"], most, |t| {
+                    t.count("vertex index")?
+                        .checked_sub(1)
+                        .ok_or_else(|| t.at("vertex index 0 is invalid (MEDIT indices start at 1)"))
+                })?;
+                mesh.tets.extend(tets);
             }
             // Triangles, Edges, Corners, Ridges, ...: their entries are numbers, so skipping to
             // the next token that starts with a letter skips the section whatever its layout.
@@ -155,6 +142,28 @@ impl<'a> Tokens<'a> {
         text::count(token, what).map_err(|e| self.at(&e))
     }
 
+    /// A section's entries: their count, then each entry's N values (read by `value`) and a
+    /// reference number, which is skipped. The two strings name the count and the reference for
+    /// messages; `most` bounds what the count may reserve.
+    fn section<T: Copy + Default, const N: usize>(
+        &mut self,
+        [count, reference]: [&str; 2],
+        most: usize,
+        mut value: impl FnMut(&mut Self) -> Result<T, String>,
+    ) -> Result<Vec<[T; N]>, String> {
+        let n = self.count(count)?;
+        let mut entries = Vec::with_capacity(n.min(most));
+        for _ in 0..n {
+            let mut entry = [T::default(); N];
+            for v in &mut entry {
+                *v = value(self)?;
+            }
+            self.next(reference)?;
+            entries.push(entry);
+        }
+        Ok(entries)
+    }
+
     fn at(&self, message: &str) -> String {
         format!("line {}: {message}", self.line)
     }
@@ -204,32 +213,30 @@ mod tests {
     #[test]
     fn errors() {
         let error = |text: &str| parse(text.as_bytes()).unwrap_err();
-        assert_eq!(error(""), "line 1: the file ends before its first keyword (truncated file?)");
-        assert_eq!(error("Vertices 0\n"), "line 1: not a MEDIT .mesh file (it must start with MeshVersionFormatted)");
-        assert_eq!(error("MeshVersionFormatted 1\nDimension 2\n"), "line 2: dimension 2 is not supported (only 3)");
-        assert_eq!(
-            error("MeshVersionFormatted 1\nVertices\n2\n0 0 0 1\n"),
-            "line 4: the file ends before the vertices end (truncated file?)"
-        );
-        assert_eq!(error("MeshVersionFormatted 1\nVertices\n1\n0 x 0 1\n"), "line 4: 'x' is not a number");
-        assert_eq!(
-            error("MeshVersionFormatted 1\nVertices\n-1\n"),
-            "line 3: vertex count '-1' is not a non-negative integer"
-        );
-        assert_eq!(
-            error(&TET.replace("1 2 3 4 0", "1 2 3 5 0")),
-            "tetrahedron 1 refers to vertex 5 but the file has 4 vertices"
-        );
-        assert_eq!(
-            error(&TET.replace("1 2 3 4 0", "0 2 3 4 0")),
-            "line 11: vertex index 0 is invalid (MEDIT indices start at 1)"
-        );
-        assert_eq!(
-            error("MeshVersionFormatted 1\nTetrahedra 1\n1 2 3 4"),
-            "line 3: the file ends before a tetrahedron's reference (truncated file?)"
-        );
-        assert_eq!(error("MeshVersionFormatted 1\n12\n5\n"), "line 2: expected a section keyword, found '12'");
+        let (vertex_5, vertex_0) = (TET.replace("1 2 3 4 0", "1 2 3 5 0"), TET.replace("1 2 3 4 0", "0 2 3 4 0"));
+        let head = "MeshVersionFormatted 1\n";
+        let cases = [
+            ("", "line 1: the file ends before its first keyword (truncated file?)"),
+            ("Vertices 0\n", "line 1: not a MEDIT .mesh file (it must start with MeshVersionFormatted)"),
+            (&format!("{head}Dimension 2\n"), "line 2: dimension 2 is not supported (only 3)"),
+            (
+                &format!("{head}Vertices\n2\n0 0 0 1\n"),
+                "line 4: the file ends before the vertices end (truncated file?)",
+            ),
+            (&format!("{head}Vertices\n1\n0 x 0 1\n"), "line 4: 'x' is not a number"),
+            (&format!("{head}Vertices\n-1\n"), "line 3: vertex count '-1' is not a non-negative integer"),
+            (&vertex_5, "tetrahedron 1 refers to vertex 5 but the file has 4 vertices"),
+            (&vertex_0, "line 11: vertex index 0 is invalid (MEDIT indices start at 1)"),
+            (
+                &format!("{head}Tetrahedra 1\n1 2 3 4"),
+                "line 3: the file ends before a tetrahedron's reference (truncated file?)",
+            ),
+            (&format!("{head}12\n5\n"), "line 2: expected a section keyword, found '12'"),
+        ];
+        for (text, message) in cases {
+            assert_eq!(error(text), message, "{text:?}");
+        }
         // A huge count is not allocated up front.
-        assert!(error("MeshVersionFormatted 1\nTetrahedra 99999999999999\n").contains("truncated"));
+        assert!(error(&format!("{head}Tetrahedra 99999999999999\n")).contains("truncated"));
     }
 }
