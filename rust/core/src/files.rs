@@ -148,11 +148,34 @@ fn write_error(path: &Path, e: &std::io::Error) -> Error {
 mod tests {
     use super::*;
 
-    fn folder(name: &str) -> PathBuf {
+    /// An empty folder of this test's own, removed when dropped.
+    struct Folder(PathBuf);
+
+    impl Drop for Folder {
+        fn drop(&mut self) {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+
+    fn folder(name: &str) -> Folder {
         let dir = std::env::temp_dir().join(format!("metahandles-files-{name}-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
-        dir
+        Folder(dir)
+    }
+
+    /// A folder holding one file, out.bin, that says "old".
+    fn old_file(name: &str) -> (Folder, PathBuf) {
+        let dir = folder(name);
+        let path = dir.0.join("out.bin");
+        write(&path, b"old").unwrap();
+        (dir, path)
+    }
+
+    /// out.bin holds `contents` and is alone in its folder: no temporary file was left.
+    fn assert_alone(dir: &Folder, contents: &[u8]) {
+        assert_eq!(std::fs::read(dir.0.join("out.bin")).unwrap(), contents);
+        assert_eq!(entries(&dir.0), vec!["out.bin"]);
     }
 
     fn entries(dir: &Path) -> Vec<String> {
@@ -164,20 +187,14 @@ mod tests {
 
     #[test]
     fn writes_replace_the_old_file_and_leave_nothing_behind() {
-        let dir = folder("replace");
-        let path = dir.join("out.bin");
-        write(&path, b"old").unwrap();
+        let (dir, path) = old_file("replace");
         write(&path, b"new contents").unwrap();
-        assert_eq!(std::fs::read(&path).unwrap(), b"new contents");
-        assert_eq!(entries(&dir), vec!["out.bin"]);
-        let _ = std::fs::remove_dir_all(&dir);
+        assert_alone(&dir, b"new contents");
     }
 
     #[test]
     fn a_failed_write_keeps_the_old_file() {
-        let dir = folder("failed");
-        let path = dir.join("out.bin");
-        write(&path, b"old").unwrap();
+        let (dir, path) = old_file("failed");
         let error = write_with(&path, |file| {
             file.write_all(b"half")?;
             Err(std::io::Error::from(std::io::ErrorKind::StorageFull))
@@ -187,23 +204,22 @@ mod tests {
             error.to_string(),
             format!("cannot write {}: the disk is full; the file was left as it was", path.display())
         );
-        assert_eq!(std::fs::read(&path).unwrap(), b"old");
-        assert_eq!(entries(&dir), vec!["out.bin"]);
-        let _ = std::fs::remove_dir_all(&dir);
+        assert_alone(&dir, b"old");
     }
 
     #[test]
     fn unwritable_targets() {
-        let dir = folder("targets");
+        let scratch = folder("targets");
+        let dir = &scratch.0;
         let missing = write(&dir.join("no/such/folder/out.bin"), b"x").unwrap_err();
         assert!(missing.to_string().ends_with("its folder does not exist; the file was left as it was"), "{missing}");
-        assert!(write(&dir, b"x").unwrap_err().to_string().contains("is a folder"));
-        let _ = std::fs::remove_dir_all(&dir);
+        assert!(write(dir, b"x").unwrap_err().to_string().contains("is a folder"));
     }
 
     #[test]
     fn only_regular_files_are_read() {
-        let dir = folder("regular");
+        let scratch = folder("regular");
+        let dir = &scratch.0;
         let file = dir.join("a.obj");
         std::fs::write(&file, b"v 0 0 0\n").unwrap();
         assert_eq!(read(&file).unwrap(), b"v 0 0 0\n");
@@ -211,11 +227,10 @@ mod tests {
         std::os::unix::fs::symlink("/dev/zero", &link).unwrap();
         let error = read(&link).unwrap_err().to_string();
         assert!(error.contains("not a regular file"), "{error}");
-        assert!(read(&dir).unwrap_err().to_string().contains("is a folder"));
+        assert!(read(dir).unwrap_err().to_string().contains("is a folder"));
         // A FIFO is refused before it is opened (opening it would wait for a writer).
         let fifo = dir.join("pipe.obj");
         assert!(std::process::Command::new("mkfifo").arg(&fifo).status().unwrap().success());
         assert!(read(&fifo).unwrap_err().to_string().contains("not a regular file"));
-        let _ = std::fs::remove_dir_all(&dir);
     }
 }
