@@ -6,6 +6,7 @@ pub mod camera;
 pub mod contact_sheet;
 pub mod font;
 pub mod image;
+mod pixel_box;
 pub mod plot;
 pub mod preview;
 pub(crate) mod soft_raster;

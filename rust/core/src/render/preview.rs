@@ -5,6 +5,7 @@
 
 use super::camera::{Camera, Projected};
 use super::image::{Channels, Image};
+use super::pixel_box::{extent, PixelBox};
 use crate::geometry::{cross, dot, norm, sub, Vec3};
 use crate::{Error, Result};
 use rayon::prelude::*;
@@ -46,8 +47,7 @@ struct ScreenTriangle {
     /// Pixel coordinates (column, row) in the supersampled image and 1 / depth.
     p: [[f64; 2]; 3],
     inv_z: [f64; 3],
-    rows: (usize, usize),
-    cols: (usize, usize),
+    pixels: PixelBox,
     shade: f64,
 }
 
@@ -79,8 +79,7 @@ impl Preview {
                 let normal = cross(sub(vertices[f[1]], vertices[f[0]]), sub(vertices[f[2]], vertices[f[0]]));
                 let len = norm(normal);
                 let lambert = if len > 0.0 { (dot(normal, lamp) / len).abs() } else { 0.0 };
-                let lo = |k: usize| p.iter().map(|v| v[k]).fold(f64::INFINITY, f64::min);
-                let hi = |k: usize| p.iter().map(|v| v[k]).fold(f64::NEG_INFINITY, f64::max);
+                let (lo, hi) = extent(&p);
                 let range = |a: f64, b: f64| {
                     let (a, b) = ((a - 0.5).ceil().max(0.0), (b - 0.5).floor().min(n as f64 - 1.0));
                     (a <= b).then_some((a as usize, b as usize))
@@ -88,8 +87,7 @@ impl Preview {
                 Some(ScreenTriangle {
                     p,
                     inv_z: t.map(|v| 1.0 / v.z),
-                    rows: range(lo(1), hi(1))?,
-                    cols: range(lo(0), hi(0))?,
+                    pixels: PixelBox { rows: range(lo[1], hi[1])?, cols: range(lo[0], hi[0])? },
                     shade: self.ambient + (1.0 - self.ambient) * lambert,
                 })
             })
@@ -111,12 +109,10 @@ impl Preview {
             let mut depth = vec![f64::NEG_INFINITY; out.len()]; // 1 / z: larger is nearer
             for (fi, t) in tris.iter().enumerate() {
                 let Some(t) = t else { continue };
-                if t.rows.1 < r0 || t.rows.0 >= r1 {
-                    continue;
-                }
+                let Some(band) = t.pixels.within(r0..r1, 0..n) else { continue };
                 let area = edge(t.p[0], t.p[1], t.p[2]);
-                for row in t.rows.0.max(r0)..=t.rows.1.min(r1 - 1) {
-                    for col in t.cols.0..=t.cols.1 {
+                for row in band.rows.0..=band.rows.1 {
+                    for col in band.cols.0..=band.cols.1 {
                         let s = [col as f64 + 0.5, row as f64 + 0.5];
                         let b = [
                             edge(t.p[1], t.p[2], s) / area,

@@ -9,6 +9,7 @@
 //! from clipped barycentric weights) are kept; alpha = 1 - prod_k sigmoid(d_k / sigma).
 
 use super::camera::{Camera, Projected};
+use super::pixel_box::{extent, PixelBox};
 use crate::geometry::sigmoid;
 use rayon::prelude::*;
 
@@ -51,8 +52,7 @@ pub(crate) fn pixel_ndc(i: usize, size: usize) -> f64 {
 struct ScreenFace {
     v: [[f64; 2]; 3],
     z: [f64; 3],
-    cols: (usize, usize),
-    rows: (usize, usize),
+    pixels: PixelBox,
     area: f64,
     zmin: f64,
     /// Squared lengths of the edges v1v2, v2v0, v0v1 (opposite v0, v1, v2).
@@ -75,8 +75,9 @@ pub(crate) fn rasterize(
     let mut bins: Vec<Vec<u32>> = vec![Vec::new(); tiles_per_side * tiles_per_side];
     for (fi, sf) in screen.iter().enumerate() {
         if let Some(sf) = sf {
-            for ty in sf.rows.0 / TILE..=sf.rows.1 / TILE {
-                for tx in sf.cols.0 / TILE..=sf.cols.1 / TILE {
+            let PixelBox { rows, cols } = sf.pixels;
+            for ty in rows.0 / TILE..=rows.1 / TILE {
+                for tx in cols.0 / TILE..=cols.1 / TILE {
                     bins[ty * tiles_per_side + tx].push(fi as u32);
                 }
             }
@@ -98,8 +99,9 @@ pub(crate) fn rasterize(
             let mut kept: Vec<Vec<Kept>> = (0..TILE * TILE).map(|_| Vec::with_capacity(k)).collect();
             for &fi in &bins[t] {
                 let sf = screen[fi as usize].as_ref().expect("binned faces are visible");
-                for row in sf.rows.0.max(rows.0)..=sf.rows.1.min(rows.1 - 1) {
-                    for col in sf.cols.0.max(cols.0)..=sf.cols.1.min(cols.1 - 1) {
+                let Some(part) = sf.pixels.within(rows.0..rows.1, cols.0..cols.1) else { continue };
+                for row in part.rows.0..=part.rows.1 {
+                    for col in part.cols.0..=part.cols.1 {
                         let p = [pixel_ndc(col, s), pixel_ndc(row, s)];
                         let here = &mut kept[(row - rows.0) * TILE + col - cols.0];
                         // the face's depth at p is at least its nearest vertex's
@@ -156,21 +158,14 @@ fn screen_face(q: [Projected; 3], size: usize, reach: f64) -> Option<ScreenFace>
     if area.abs() <= ZERO_AREA {
         return None;
     }
-    let (xmin, xmax) = (
-        v.iter().map(|p| p[0]).fold(f64::INFINITY, f64::min),
-        v.iter().map(|p| p[0]).fold(f64::NEG_INFINITY, f64::max),
-    );
-    let (ymin, ymax) = (
-        v.iter().map(|p| p[1]).fold(f64::INFINITY, f64::min),
-        v.iter().map(|p| p[1]).fold(f64::NEG_INFINITY, f64::max),
-    );
+    let ([xmin, ymin], [xmax, ymax]) = extent(&v);
     // ndc = 1 - (2 i + 1) / S, so i = ((1 - ndc) S - 1) / 2 runs opposite to ndc
     let cols = pixel_range(xmin - reach, xmax + reach, size)?;
     let rows = pixel_range(ymin - reach, ymax + reach, size)?;
     let l2 = |a: [f64; 2], b: [f64; 2]| (b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2);
     let opposite_l2 = [l2(v[1], v[2]), l2(v[2], v[0]), l2(v[0], v[1])];
     let z = q.map(|v| v.z);
-    Some(ScreenFace { v, z, cols, rows, area, zmin: z[0].min(z[1]).min(z[2]), opposite_l2 })
+    Some(ScreenFace { v, z, pixels: PixelBox { rows, cols }, area, zmin: z[0].min(z[1]).min(z[2]), opposite_l2 })
 }
 
 /// Pixel indices whose centres lie in the NDC interval [lo, hi], or None when none do.
