@@ -31,3 +31,17 @@ def test_stub_matches_module():
 def test_package_reexports_everything():
     public = {n for n in dir(_native) if not n.startswith("_")}
     assert public <= set(metahandles.__all__)
+
+
+def typed_dict_keys(name):
+    tree = ast.parse(STUB.read_text())
+    cls = next(n for n in tree.body if isinstance(n, ast.ClassDef) and n.name == name)
+    return {n.target.id for n in cls.body if isinstance(n, ast.AnnAssign)}
+
+
+def test_report_dicts_hold_the_stubs_keys_as_ints(data):
+    spot = metahandles.load_mesh(data / "meshes" / "clean" / "spot.obj")
+    w = metahandles.compute_weights(spot["vertices"], spot["faces"], count=12, points=200, resolution=12)
+    for report, name in [(spot["report"], "PrepareReport"), (w["lattice"], "LatticeReport")]:
+        assert set(report) == typed_dict_keys(name), name
+        assert all(type(v) is int and v >= 0 for v in report.values()), report
