@@ -73,6 +73,16 @@ pub struct Generation {
     /// The same with the undeformed sources as the generated set.
     pub cov_undeformed: f64,
     pub mmd_undeformed_x100: f64,
+    /// The same variants with the handles named "unused" held at 0, as Randomize makes them in
+    /// Blender (only sliders move); None when every handle has a slider.
+    pub sliders: Option<SliderGeneration>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct SliderGeneration {
+    pub sliders: usize,
+    pub cov: f64,
+    pub mmd_x100: f64,
 }
 
 /// Table S1's terms on the held-out pairs (the covariance over all pairs' coefficients).
@@ -207,7 +217,8 @@ pub fn evaluate(
             Ok(Source { shape, handles: h.handles, ranges: h.ranges })
         })
         .collect::<Result<_>>()?;
-    let generation = generation(&sources, test, opts, &mut rng, progress)?;
+    let sliders = handle_quality::slider_handles(model);
+    let generation = generation(&sources, &sliders, test, opts, &mut rng, progress)?;
     let count = opts.motion_shapes.clamp(1, test.len());
     let spread: Vec<&Shape> = (0..count).map(|i| &test[i * test.len() / count]).collect();
     progress("handle motions", 0, 1);
@@ -281,7 +292,7 @@ fn group_report(
                 Ok(Source { shape, handles: h.handles, ranges: h.ranges })
             })
             .collect::<Result<_>>()?;
-        Some(generation(&sources, test, opts, &mut rng, progress)?)
+        Some(generation(&sources, &handle_quality::slider_handles(model), test, opts, &mut rng, progress)?)
     };
     let mut measured = Vec::with_capacity(test.len());
     for (i, shape) in test.iter().enumerate() {
@@ -331,23 +342,21 @@ fn mean_cross_correlation(coefficients: &[Array1<f64>]) -> f64 {
     }
 }
 
-/// A random variant within the ranges: a = rho L + (1 - rho) R, points P + W_pc sum_j a_j M_j.
-pub fn variant_points(
-    shape: &Shape,
-    handles: &Array3<f64>,
-    ranges: &ndarray::Array2<f64>,
-    rng: &mut ChaCha8Rng,
-) -> Result<Vec<Vec3>> {
-    let a: Array1<f64> = ranges
+/// Coefficients of a random variant within the ranges: a = rho L + (1 - rho) R.
+fn variant_coefficients(ranges: &ndarray::Array2<f64>, rng: &mut ChaCha8Rng) -> Array1<f64> {
+    ranges
         .rows()
         .into_iter()
         .map(|r| {
             let rho: f64 = rng.random();
             rho * r[0] + (1.0 - rho) * r[1]
         })
-        .collect();
-    let offsets = control_offsets(handles, &a)?;
-    deform(&shape.points, shape.point_weights.view(), &offsets)
+        .collect()
+}
+
+/// Points P + W_pc sum_j a_j M_j.
+fn variant_points(shape: &Shape, handles: &Array3<f64>, a: &Array1<f64>) -> Result<Vec<Vec3>> {
+    deform(&shape.points, shape.point_weights.view(), &control_offsets(handles, a)?)
 }
 
 fn subsample(points: &[Vec3], count: usize) -> Vec<Vec3> {
@@ -355,8 +364,11 @@ fn subsample(points: &[Vec3], count: usize) -> Vec<Vec3> {
     points.iter().step_by(step).take(count.max(1)).copied().collect()
 }
 
+/// COV and MMD of random variants of `sources` against `test`; `sliders` marks the handles
+/// that get a slider.
 fn generation(
     sources: &[Source<'_>],
+    sliders: &[bool],
     test: &[Shape],
     opts: &EvalOptions,
     rng: &mut ChaCha8Rng,
@@ -364,18 +376,30 @@ fn generation(
 ) -> Result<Generation> {
     let p = opts.generation_points;
     let reference = test.iter().map(|s| Cloud::new(&subsample(&s.points, p))).collect::<Result<Vec<_>>>()?;
-    let mut generated = Vec::with_capacity(sources.len() * opts.variants);
+    let slider_count = sliders.iter().filter(|&&s| s).count();
+    let some_unused = slider_count < sliders.len();
+    let (mut generated, mut slider_variants) = (Vec::new(), Vec::new());
     for (i, s) in sources.iter().enumerate() {
         progress("variants", i, sources.len());
         for _ in 0..opts.variants.max(1) {
-            let pts = variant_points(s.shape, &s.handles, &s.ranges, rng)?;
-            generated.push(Cloud::new(&subsample(&pts, p))?);
+            let mut a = variant_coefficients(&s.ranges, rng);
+            generated.push(Cloud::new(&subsample(&variant_points(s.shape, &s.handles, &a)?, p))?);
+            if some_unused {
+                a.iter_mut().zip(sliders).filter(|(_, &slider)| !slider).for_each(|(x, _)| *x = 0.0);
+                slider_variants.push(Cloud::new(&subsample(&variant_points(s.shape, &s.handles, &a)?, p))?);
+            }
         }
     }
     let undeformed = sources.iter().map(|s| Cloud::new(&subsample(&s.shape.points, p))).collect::<Result<Vec<_>>>()?;
     progress("coverage", 0, 1);
     let with = coverage(&generated, &reference)?;
     let without = coverage(&undeformed, &reference)?;
+    let sliders = if some_unused {
+        let c = coverage(&slider_variants, &reference)?;
+        Some(SliderGeneration { sliders: slider_count, cov: 100.0 * c.coverage, mmd_x100: 100.0 * c.mmd })
+    } else {
+        None
+    };
     Ok(Generation {
         sources: sources.len(),
         variants: opts.variants.max(1),
@@ -384,12 +408,53 @@ fn generation(
         mmd_x100: 100.0 * with.mmd,
         cov_undeformed: 100.0 * without.coverage,
         mmd_undeformed_x100: 100.0 * without.mmd,
+        sliders,
     })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A cube of 8 points moved by one control point (weights 1), with handle 0 along x and
+    /// handle 1 along z; the held-out shapes are the cube raised and lowered by 0.5.
+    fn cube(dz: f64) -> Shape {
+        let points: Vec<Vec3> =
+            (0..8).map(|i| [0.1 * (i & 1) as f64, 0.1 * ((i >> 1) & 1) as f64, 0.1 * (i >> 2) as f64 + dz]).collect();
+        Shape {
+            name: format!("cube {dz}"),
+            vertices: points.clone(),
+            faces: vec![[0, 1, 2]],
+            control_points: vec![0],
+            control_positions: vec![points[0]],
+            weights: ndarray::Array2::ones((8, 1)),
+            points,
+            point_weights: ndarray::Array2::ones((8, 1)),
+            params: Default::default(),
+        }
+    }
+
+    #[test]
+    fn slider_variants_leave_the_unused_handles_at_rest() {
+        let shape = cube(0.0);
+        let handles = ndarray::arr3(&[[[1.0, 0.0, 0.0]], [[0.0, 0.0, 1.0]]]);
+        let ranges = ndarray::arr2(&[[-1.0, 1.0], [-1.0, 1.0]]);
+        let sources = [Source { shape: &shape, handles, ranges }];
+        let test = [cube(0.5), cube(-0.5)];
+        let opts = EvalOptions { variants: 40, generation_points: 8, ..Default::default() };
+        let run = |sliders: &[bool]| {
+            generation(&sources, sliders, &test, &opts, &mut ChaCha8Rng::seed_from_u64(1), &mut |_, _, _| {}).unwrap()
+        };
+        let all = run(&[true, true]);
+        assert!(all.sliders.is_none());
+        let named = run(&[true, false]);
+        // the paper's measure is the same draw; only z moves reach the raised and lowered cubes
+        assert_eq!((named.cov, named.mmd_x100), (all.cov, all.mmd_x100));
+        let sliders = named.sliders.unwrap();
+        assert_eq!(sliders.sliders, 1);
+        assert!(sliders.mmd_x100 > 2.0 * all.mmd_x100, "{} vs {}", sliders.mmd_x100, all.mmd_x100);
+        assert!(sliders.mmd_x100 >= named.mmd_undeformed_x100 - 1e-12, "x moves only take the cube away");
+    }
 
     #[test]
     fn coefficients_that_move_together_correlate_fully() {

@@ -51,6 +51,14 @@ pub fn markdown(r: &EvalReport) -> String {
         paper("cov")
     );
     let _ = writeln!(s, "| MMD x100 | {:.3} | {:.3} | {} |", g.mmd_x100, g.mmd_undeformed_x100, paper("mmd_x100"));
+    if let Some(x) = &g.sliders {
+        let _ = writeln!(s, "| COV % (the {} sliders alone) | {:.1} | {:.1} | |", x.sliders, x.cov, g.cov_undeformed);
+        let _ = writeln!(
+            s,
+            "| MMD x100 (the {} sliders alone) | {:.3} | {:.3} | |",
+            x.sliders, x.mmd_x100, g.mmd_undeformed_x100
+        );
+    }
     let _ = writeln!(s, "| sparsity (S1) | {:.3} | | {} |", d.sparsity, paper("sparsity"));
     let _ = writeln!(s, "| covariance (S1) | {:.3} | | {} |", d.covariance, paper("covariance"));
     let _ = writeln!(s, "| orthogonality (S1) | {:.3} | | {} |", d.orthogonality, paper("orthogonality"));
@@ -120,6 +128,10 @@ fn groups(s: &mut String, r: &EvalReport) {
     });
     row(s, "MMD x100 (undeformed)", &|g| {
         g.generation.as_ref().map_or("".into(), |x| format!("{:.3} ({:.3})", x.mmd_x100, x.mmd_undeformed_x100))
+    });
+    row(s, "COV %, MMD x100 (sliders alone)", &|g| {
+        let x = g.generation.as_ref().and_then(|x| x.sliders.as_ref());
+        x.map_or("".into(), |x| format!("{:.1}, {:.3}", x.cov, x.mmd_x100))
     });
     row(s, "sliders", &|g| g.handles.handles.to_string());
     row(s, "travel, median % of the diagonal", &|g| format!("{:.2}", g.handles.travel_median));
