@@ -35,6 +35,12 @@ pub struct TrainConfig {
     /// before it read as the authors' layout.
     #[serde(default)]
     pub layout: HandleLayout,
+    /// Share of the sampled shapes (those the symmetry, smoothness and adversarial terms see)
+    /// that put every handle at the same end of its range, all L or all R: the corners an
+    /// artist reaches by pushing all sliders together, which uniform samples almost never are.
+    /// Configs saved before it read as 0.
+    #[serde(default)]
+    pub joint_extremes: f64,
     /// Iterations between checkpoints (and the last one always).
     pub checkpoint_every: usize,
     pub seed: u64,
@@ -65,6 +71,7 @@ impl TrainConfig {
             range_scale: authors_range_scale(),
             weights: LossWeights::default(),
             layout: HandleLayout::default(),
+            joint_extremes: 0.0,
             checkpoint_every: 500,
             seed: 0,
         }
@@ -193,11 +200,13 @@ mod tests {
     fn a_config_saved_before_the_layout_and_field_terms_reads_as_without_them() {
         let mut json: serde_json::Value = serde_json::to_value(TrainConfig::cpu()).unwrap();
         json.as_object_mut().unwrap().remove("layout");
+        json.as_object_mut().unwrap().remove("joint_extremes");
         for key in ["distinctness", "travel", "travel_target"] {
             json["weights"].as_object_mut().unwrap().remove(key);
         }
         let back: TrainConfig = serde_json::from_value(json).unwrap();
         assert_eq!(back.layout, HandleLayout::default());
+        assert_eq!(back.joint_extremes, 0.0);
         assert_eq!((back.weights.distinctness, back.weights.travel, back.weights.travel_target), (0.0, 0.0, 0.1));
     }
 

@@ -246,7 +246,7 @@ impl Trainer {
 
         // a random shape within the predicted ranges: a = rho L + (1 - rho) R
         let (b, m) = (self.config.batch, self.config.handles);
-        let rho: Vec<f32> = (0..b * m).map(|_| rng.random::<f32>()).collect();
+        let rho = sample_ratios(b, m, self.config.joint_extremes, rng);
         let rho = Tensor::from_vec(rho, (b, m), &self.device)?;
         let lo = out.meta.ranges.narrow(2, 0, 1)?.squeeze(2)?;
         let hi = out.meta.ranges.narrow(2, 1, 1)?.squeeze(2)?;
@@ -353,6 +353,23 @@ fn weighted_total(
     total.ok_or_else(|| Error::InvalidArgument("every loss weight is 0".into()))
 }
 
+/// Where each handle of each sampled shape sits in its range, rho (b x m, rows by shape): uniform
+/// in [0, 1], except that a share `joint_extremes` of the shapes has every handle at one end,
+/// all 1 (all L) or all 0 (all R). With a share of 0 the draws are exactly the uniform ones,
+/// so runs from before the option continue bit for bit.
+fn sample_ratios(b: usize, m: usize, joint_extremes: f64, rng: &mut ChaCha8Rng) -> Vec<f32> {
+    if joint_extremes <= 0.0 {
+        return (0..b * m).map(|_| rng.random::<f32>()).collect();
+    }
+    let mut rho = Vec::with_capacity(b * m);
+    for _ in 0..b {
+        let corner = rng.random::<f64>() < joint_extremes;
+        let end = if rng.random::<bool>() { 1.0 } else { 0.0 };
+        rho.extend((0..m).map(|_| if corner { end } else { rng.random::<f32>() }));
+    }
+    rho
+}
+
 /// Seconds per stage of an iteration, each stage timed from the end of the one before.
 struct Stages {
     seconds: BTreeMap<String, f64>,
@@ -398,4 +415,28 @@ fn accuracy(real_logits: &Tensor, fake_logits: &Tensor) -> Result<f64> {
     let f = fake_logits.flatten_all()?.to_vec1::<f32>()?;
     let correct = r.iter().filter(|&&x| x > 0.0).count() + f.iter().filter(|&&x| x < 0.0).count();
     Ok(correct as f64 / (r.len() + f.len()).max(1) as f64)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn joint_extremes_put_whole_shapes_at_one_end() {
+        let uniform = |share: f64| sample_ratios(64, 5, share, &mut ChaCha8Rng::seed_from_u64(7));
+        let plain: Vec<f32> = {
+            let mut rng = ChaCha8Rng::seed_from_u64(7);
+            (0..64 * 5).map(|_| rng.random::<f32>()).collect()
+        };
+        assert_eq!(uniform(0.0), plain);
+        let rows = |rho: Vec<f32>| -> Vec<Vec<f32>> { rho.chunks(5).map(<[f32]>::to_vec).collect() };
+        let corner = |r: &Vec<f32>| r.iter().all(|&x| x == 1.0) || r.iter().all(|&x| x == 0.0);
+        let all = rows(uniform(1.0));
+        assert!(all.iter().all(corner));
+        assert!(all.iter().any(|r| r[0] == 1.0) && all.iter().any(|r| r[0] == 0.0), "both ends occur");
+        let half = rows(uniform(0.5));
+        let corners = half.iter().filter(|r| corner(r)).count();
+        assert!((16..=48).contains(&corners), "{corners} of 64 shapes at a corner");
+        assert!(half.iter().flatten().all(|x| (0.0..=1.0).contains(x)));
+    }
 }

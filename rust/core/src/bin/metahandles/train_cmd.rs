@@ -8,7 +8,7 @@ use metahandles::nets::ModelMetadata;
 use metahandles::train::losses::Term;
 use metahandles::train::trainer::{CHECKPOINT_FILE, LOG_FILE, MODEL_FILE, PLOT_FILE};
 use metahandles::train::{TrainConfig, Trainer};
-use metahandles::Result;
+use metahandles::{Error, Result};
 use std::path::PathBuf;
 
 #[derive(clap::Args)]
@@ -48,6 +48,10 @@ pub struct Args {
     /// point by (0.1).
     #[arg(long)]
     travel_target: Option<f64>,
+    /// Share of the shapes sampled for the plausibility terms that put every handle at one end
+    /// of its range, all L or all R (0).
+    #[arg(long)]
+    joint_extremes: Option<f64>,
     /// Mirror-symmetric handles (cpu true, paper false): needs data preprocessed with --mirror-pairs.
     #[arg(long)]
     mirror_handles: Option<bool>,
@@ -90,6 +94,12 @@ pub fn run(args: Args) -> Result<()> {
     }
     if let Some(v) = args.travel_target {
         config.weights.travel_target = v;
+    }
+    if let Some(v) = args.joint_extremes {
+        if !(0.0..=1.0).contains(&v) {
+            return Err(Error::InvalidArgument(format!("--joint-extremes {v} is not a share between 0 and 1")));
+        }
+        config.joint_extremes = v;
     }
     if let Some(v) = args.mirror_handles {
         config.layout.mirror = v;
