@@ -394,7 +394,7 @@ fn generation(
     progress("coverage", 0, 1);
     let with = coverage(&generated, &reference)?;
     let without = coverage(&undeformed, &reference)?;
-    let sliders = if some_unused {
+    let sliders_alone = if some_unused {
         let c = coverage(&slider_variants, &reference)?;
         Some(SliderGeneration { sliders: slider_count, cov: 100.0 * c.coverage, mmd_x100: 100.0 * c.mmd })
     } else {
@@ -408,7 +408,7 @@ fn generation(
         mmd_x100: 100.0 * with.mmd,
         cov_undeformed: 100.0 * without.coverage,
         mmd_undeformed_x100: 100.0 * without.mmd,
-        sliders,
+        sliders: sliders_alone,
     })
 }
 
