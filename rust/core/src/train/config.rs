@@ -147,6 +147,9 @@ impl TrainConfig {
         if !(self.lr > 0.0 && self.lr.is_finite()) {
             return bad("the learning rate must be positive");
         }
+        if !(0.0..=1.0).contains(&self.joint_extremes) {
+            return bad("the joint-extremes share must be between 0 and 1");
+        }
         if self.checkpoint_every == 0 {
             return bad("checkpoint_every must be positive");
         }
@@ -216,6 +219,18 @@ mod tests {
         json["weights"].as_object_mut().unwrap().remove("decorrelation");
         let back: TrainConfig = serde_json::from_value(json).unwrap();
         assert_eq!(back.weights.decorrelation, 0.0);
+    }
+
+    #[test]
+    fn the_joint_extremes_share_is_a_share() {
+        let with = |share: f64| TrainConfig { joint_extremes: share, ..TrainConfig::cpu() }.validate();
+        for share in [0.0, 0.25, 1.0] {
+            assert!(with(share).is_ok(), "{share}");
+        }
+        for share in [-0.1, 1.5, f64::NAN] {
+            let e = with(share).unwrap_err().to_string();
+            assert_eq!(e, "invalid argument: training config: the joint-extremes share must be between 0 and 1");
+        }
     }
 
     #[test]

@@ -8,7 +8,7 @@ use metahandles::nets::ModelMetadata;
 use metahandles::train::losses::Term;
 use metahandles::train::trainer::{CHECKPOINT_FILE, LOG_FILE, MODEL_FILE, PLOT_FILE};
 use metahandles::train::{TrainConfig, Trainer};
-use metahandles::{Error, Result};
+use metahandles::Result;
 use std::path::PathBuf;
 
 #[derive(clap::Args)]
@@ -96,9 +96,6 @@ pub fn run(args: Args) -> Result<()> {
         config.weights.travel_target = v;
     }
     if let Some(v) = args.joint_extremes {
-        if !(0.0..=1.0).contains(&v) {
-            return Err(Error::InvalidArgument(format!("--joint-extremes {v} is not a share between 0 and 1")));
-        }
         config.joint_extremes = v;
     }
     if let Some(v) = args.mirror_handles {
