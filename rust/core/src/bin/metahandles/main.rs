@@ -12,6 +12,7 @@ mod eval_cmd;
 mod fit_cmd;
 mod frame_args;
 mod handles_cmd;
+mod heap;
 mod load_split;
 mod memory;
 mod model_cmd;
@@ -73,6 +74,7 @@ fn main() -> ExitCode {
         // output stays), instead of the signal killing the process mid-write.
         libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
     }
+    heap::keep_freed_memory();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Weights(args) => weights_cmd::run(args),
