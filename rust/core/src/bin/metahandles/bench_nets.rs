@@ -4,7 +4,7 @@
 //! fitting and symmetry chamfer losses, backward, Adam) at a batch size.
 
 use crate::bench_sizes::Sizes;
-use crate::memory::{peak_memory_mb, reset_peak_memory};
+use crate::memory::{page_faults, peak_memory_mb, reset_peak_memory};
 use candle_core::{Device, Tensor};
 use candle_nn::{AdamW, Optimizer, ParamsAdamW};
 use clap::Args as ClapArgs;
@@ -123,6 +123,7 @@ fn report(name: &str, warmup: usize, runs: usize, mut step: impl FnMut() -> Resu
         step()?;
     }
     let mut times = Vec::with_capacity(runs);
+    let faults = page_faults();
     for _ in 0..runs {
         let t = Instant::now();
         step()?;
@@ -130,8 +131,9 @@ fn report(name: &str, warmup: usize, runs: usize, mut step: impl FnMut() -> Resu
     }
     times.sort_by(f64::total_cmp);
     let median = times[times.len() / 2];
+    let faults = (page_faults() - faults) / runs.max(1) as u64;
     println!(
-        "{name}_ms={median:.1} {name}_min_ms={:.1} {name}_runs={runs} {name}_peak_rss_mb={:.0}",
+        "{name}_ms={median:.1} {name}_min_ms={:.1} {name}_runs={runs} {name}_peak_rss_mb={:.0} {name}_page_faults={faults}",
         times[0],
         peak_memory_mb()
     );
