@@ -65,10 +65,11 @@ pub(crate) fn normalize(
 ) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
     let rows = x.len() / c;
     let sums = column_sums(x, c, |_, row, acc| {
-        for j in 0..c {
-            let v = row[j] as f64;
-            acc[j] += v;
-            acc[c + j] += v * v;
+        let (s, s2) = acc.split_at_mut(c);
+        for ((s, s2), &v) in s.iter_mut().zip(s2).zip(row) {
+            let v = v as f64;
+            *s += v;
+            *s2 += v * v;
         }
     });
     let n = rows as f64;
@@ -78,9 +79,9 @@ pub(crate) fn normalize(
     let mut y = vec![0.0f32; rows * c];
     y.par_chunks_mut(ROWS * c).zip(x.par_chunks(ROWS * c)).for_each(|(yc, xc)| {
         for (yr, xr) in yc.chunks_exact_mut(c).zip(xc.chunks_exact(c)) {
-            for j in 0..c {
-                let v = xr[j] * scale[j] + shift[j];
-                yr[j] = if relu { v.max(0.0) } else { v };
+            for (((y, &x), &scale), &shift) in yr.iter_mut().zip(xr).zip(&scale).zip(&shift) {
+                let v = x * scale + shift;
+                *y = if relu { v.max(0.0) } else { v };
             }
         }
     });
@@ -104,15 +105,20 @@ pub(crate) fn normalize_backward(
     let rows = x.len() / c;
     let inv = inv_std(var);
     let (scale, shift) = fold(gamma, beta, mean, var);
-    let passes = |xr: &[f32], j: usize| !relu || xr[j] * scale[j] + shift[j] >= 0.0;
+    // Every per-channel slice is exactly c long, so the loops below index without bounds
+    // checks and vectorize.
+    let (mean, inv, gamma, scale, shift) = (&mean[..c], &inv[..c], &gamma[..c], &scale[..c], &shift[..c]);
+    let passes = |x: f32, j: usize| !relu || x * scale[j] + shift[j] >= 0.0;
     // sum g and sum g * xhat per channel
     let sums = column_sums(g, c, |r, g, acc| {
-        let xr = &x[r * c..(r + 1) * c];
+        let (xr, g) = (&x[r * c..(r + 1) * c], &g[..c]);
+        let (sg, sgx) = acc.split_at_mut(c);
+        let (sg, sgx) = (&mut sg[..c], &mut sgx[..c]);
         for j in 0..c {
-            if passes(xr, j) {
+            if passes(xr[j], j) {
                 let xh = (xr[j] - mean[j]) * inv[j];
-                acc[j] += g[j] as f64;
-                acc[c + j] += (g[j] * xh) as f64;
+                sg[j] += g[j] as f64;
+                sgx[j] += (g[j] * xh) as f64;
             }
         }
     });
@@ -122,9 +128,10 @@ pub(crate) fn normalize_backward(
     let mut dx = vec![0.0f32; rows * c];
     dx.par_chunks_mut(ROWS * c).zip(g.par_chunks(ROWS * c)).zip(x.par_chunks(ROWS * c)).for_each(|((dc, gc), xc)| {
         for ((dr, gr), xr) in dc.chunks_exact_mut(c).zip(gc.chunks_exact(c)).zip(xc.chunks_exact(c)) {
+            let (mg, mgx) = (&mg[..c], &mgx[..c]);
             for j in 0..c {
                 let xh = (xr[j] - mean[j]) * inv[j];
-                let gj = if passes(xr, j) { gr[j] } else { 0.0 };
+                let gj = if passes(xr[j], j) { gr[j] } else { 0.0 };
                 dr[j] = gamma[j] * inv[j] * (gj - mg[j] - xh * mgx[j]);
             }
         }

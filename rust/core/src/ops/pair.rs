@@ -317,9 +317,10 @@ fn block(u: &[f32], v_row: &[f32], w_col: &[f32], p: &Packed<'_>, f: &Folded, d:
     let c = d.c;
     let base: Vec<f32> = (0..c).map(|j| f.s1[j] * v_row[j] + f.t1[j]).collect();
     let sv: Vec<f32> = (0..c).map(|j| f.s1[j] * p.v[j]).collect();
+    let (s1, sv, base) = (&f.s1[..c], &sv[..c], &base[..c]);
     for (ar, (ur, &w)) in s.a.chunks_exact_mut(c).zip(u.chunks_exact(c).zip(w_col)) {
         for j in 0..c {
-            ar[j] = (f.s1[j] * ur[j] + w * sv[j] + base[j]).max(0.0);
+            ar[j] = (s1[j] * ur[j] + w * sv[j] + base[j]).max(0.0);
         }
     }
     for hr in s.h.chunks_exact_mut(c) {
@@ -345,9 +346,9 @@ fn block_stats(h: &[f32], d: Dims, rows: bool, train: bool) -> BlockStats {
     let mut min = vec![f32::INFINITY; c];
     // branch-free, so it vectorizes
     for row in h.chunks_exact(c) {
-        for j in 0..c {
-            max[j] = max[j].max(row[j]);
-            min[j] = min[j].min(row[j]);
+        for ((hi, lo), &x) in max.iter_mut().zip(min.iter_mut()).zip(row) {
+            *hi = hi.max(x);
+            *lo = lo.min(x);
         }
     }
     let mut st =
@@ -371,16 +372,14 @@ fn block_stats(h: &[f32], d: Dims, rows: bool, train: bool) -> BlockStats {
         return st;
     }
     for row in h.chunks_exact(c) {
-        for j in 0..c {
-            st.mean[j] += row[j] as f64;
-        }
+        st.mean.iter_mut().zip(row).for_each(|(m, &x)| *m += x as f64);
     }
     let n = d.n as f64;
     st.mean.iter_mut().for_each(|m| *m /= n);
     for row in h.chunks_exact(c) {
-        for j in 0..c {
-            let e = row[j] as f64 - st.mean[j];
-            st.m2[j] += e * e;
+        for ((m2, &m), &x) in st.m2.iter_mut().zip(&st.mean).zip(row) {
+            let e = x as f64 - m;
+            *m2 += e * e;
         }
     }
     st
@@ -525,9 +524,10 @@ impl PairOp {
                 for kk in 0..k {
                     let (v_row, w_col) = (&vb[kk * c..(kk + 1) * c], &wb[kk * n..(kk + 1) * n]);
                     block(ub, v_row, w_col, p, &folded, d, &mut sc)?;
+                    let (scale2, a2, c2, mean2, inv2) = (&scale2[..c], &a2[..c], &c2[..c], &s.mean2[..c], &inv2[..c]);
                     for (dr, hr) in dh.chunks_exact_mut(c).zip(sc.h.chunks_exact(c)) {
                         for j in 0..c {
-                            dr[j] = -scale2[j] * (a2[j] + (hr[j] - s.mean2[j]) * inv2[j] * c2[j]);
+                            dr[j] = -scale2[j] * (a2[j] + (hr[j] - mean2[j]) * inv2[j] * c2[j]);
                         }
                     }
                     let o = (bb * k + kk) * c;
@@ -535,26 +535,27 @@ impl PairOp {
                         dh[s.rows[o + j] as usize * c + j] += scale2[j] * grad[o + j];
                     }
                     for dr in dh.chunks_exact(c) {
-                        for j in 0..c {
-                            part.db2[j] += dr[j] as f64;
-                        }
+                        part.db2.iter_mut().zip(dr).for_each(|(s, &x)| *s += x as f64);
                     }
                     // dW2 (out x in) += dh^T a ; da = dh W2
                     matmul(&mut part.dw2, c, c, n, Mat::transposed(&dh, c), Mat::rows(&sc.a, c), true, 1)?;
                     matmul(&mut da, n, c, c, Mat::rows(&dh, c), Mat::rows(p.w2, c), false, 1)?;
+                    // every per-channel slice exactly c long: the loop indexes without bounds checks
                     let gv = &mut part.gv[kk * c..(kk + 1) * c];
+                    let (gw, db1, dg1) = (&mut part.gw[..c], &mut part.db1[..c], &mut part.dg1[..c]);
+                    let (pv, mean1, inv1, v_row) = (&p.v[..c], &s.mean1[..c], &inv1[..c], &v_row[..c]);
                     for nn in 0..n {
                         let (w, ur) = (w_col[nn], &ub[nn * c..(nn + 1) * c]);
                         let (ar, dar) = (&sc.a[nn * c..(nn + 1) * c], &da[nn * c..(nn + 1) * c]);
                         let gur = &mut part.gu[nn * c..(nn + 1) * c];
                         for j in 0..c {
                             let g1 = if ar[j] > 0.0 { dar[j] } else { 0.0 };
-                            let xh = (ur[j] + w * p.v[j] + v_row[j] - s.mean1[j]) * inv1[j];
+                            let xh = (ur[j] + w * pv[j] + v_row[j] - mean1[j]) * inv1[j];
                             gur[j] += g1;
                             gv[j] += g1;
-                            part.gw[j] += (w * g1) as f64;
-                            part.db1[j] += g1 as f64;
-                            part.dg1[j] += (g1 * xh) as f64;
+                            gw[j] += (w * g1) as f64;
+                            db1[j] += g1 as f64;
+                            dg1[j] += (g1 * xh) as f64;
                         }
                     }
                 }

@@ -67,9 +67,7 @@ impl F32Op3 for UnitTrainOp {
         let (dv, dgamma, dbeta) = batch_norm::normalize_backward(v, g, cout, gamma, beta, &mean, &var, self.relu);
         drop(saved);
         let sums = batch_norm::column_sums(&dv, cout, |_, row, acc| {
-            for j in 0..cout {
-                acc[j] += row[j] as f64;
-            }
+            acc.iter_mut().zip(row).for_each(|(s, &v)| *s += v as f64);
         });
         // dW = dv^T x (out x in), dx = dv W (rows x in)
         let mut dw = vec![0.0f32; cout * cin];

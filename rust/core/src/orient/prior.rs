@@ -169,7 +169,7 @@ impl ShapePrior {
         if !self.others.is_empty() {
             tensors.push((OTHERS.into(), view(&self.others, &others)?));
         }
-        safetensors::serialize(tensors, Some(metadata)).map_err(|e| bad(format!("cannot write ({e})")))
+        crate::nets::io::canonical::encode(tensors, metadata).map_err(|e| bad(format!("cannot write ({e})")))
     }
 }
 

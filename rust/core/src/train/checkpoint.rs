@@ -47,7 +47,7 @@ pub fn save(path: &Path, state: &TrainState<'_>, iteration: usize, config: &Trai
     .into_iter()
     .map(|(k, v)| (k.to_string(), v))
     .collect();
-    let bytes = safetensors::serialize(tensors, Some(meta))
+    let bytes = crate::nets::io::canonical::encode(tensors, meta)
         .map_err(|e| Error::Network(format!("cannot encode the checkpoint {}: {e}", path.display())))?;
     crate::files::write(path, &bytes)
 }

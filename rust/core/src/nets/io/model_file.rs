@@ -171,7 +171,7 @@ pub fn save(path: &Path, generator: &Generator, meta: &ModelMetadata) -> Result<
     // so it names none (orient::prior::ShapePrior::write_into_model_file adds one).
     let mut map = meta.to_map();
     map.remove(crate::orient::prior::METADATA_KEY);
-    let bytes = safetensors::serialize(tensors, Some(map))
+    let bytes = super::canonical::encode(tensors, map)
         .map_err(|e| Error::Network(format!("cannot encode the model {}: {e}", path.display())))?;
     crate::files::write(path, &bytes)
 }
