@@ -520,6 +520,56 @@ fn fused_unit_equals_the_formula() {
     }
 }
 
+/// PointNet's last unit with its max over each shape's rows as one op (the target's global
+/// feature) equals the unit then candle's max: values, every gradient, the running update. Some
+/// BatchNorm scales are negative, so the op's min path is exercised too.
+#[test]
+fn fused_unit_max_equals_the_formula() {
+    let (shapes, rows, cin, cout) = (3, 240, 7, 9);
+    let mut rng = ChaCha8Rng::seed_from_u64(23);
+    // ReLU'd inputs with a large mean, as the unit before it gives
+    let x0 = rand_tensor(&mut rng, &[shapes * rows, cin], 0.0, 3.0);
+    let r = rand_tensor(&mut rng, &[shapes, cout], -1.0, 1.0);
+    let run = |fused: bool| {
+        let mut store = metahandles::nets::model::param_store::ParamStore::new(1, &CPU);
+        let unit =
+            metahandles::nets::model::layers::Unit::new(&mut store, "conv", Some("bn"), cin, cout, false).unwrap();
+        let bn = unit.bn.as_ref().unwrap();
+        randomize_batch_norm(bn);
+        assert!(bn.weight.as_tensor().to_vec1::<f32>().unwrap().iter().any(|&g| g < 0.0));
+        let x = Var::from_tensor(&x0).unwrap();
+        let y = if fused {
+            unit.forward_max(x.as_tensor(), shapes, Mode::Train).unwrap()
+        } else {
+            let y = batch_norm_formula(bn, &unit.conv.forward(x.as_tensor()).unwrap());
+            y.reshape((shapes, rows, cout)).unwrap().max(1).unwrap()
+        };
+        let g = (&y * &r).unwrap().sum_all().unwrap().backward().unwrap();
+        let conv_bias = unit.conv.bias.as_ref().unwrap();
+        let grads: Vec<Tensor> = [
+            x.as_tensor(),
+            unit.conv.weight.as_tensor(),
+            conv_bias.as_tensor(),
+            bn.weight.as_tensor(),
+            bn.bias.as_tensor(),
+        ]
+        .iter()
+        .map(|t| g.get(t).unwrap().clone())
+        .collect();
+        (y, grads, bn.running_mean.as_tensor().clone(), bn.running_var.as_tensor().clone())
+    };
+    let (a, e) = (run(true), run(false));
+    assert_eq!(a.0.dims(), &[shapes, cout]);
+    assert!(max_abs_diff(&a.0, &e.0) < 1e-5, "{}", max_abs_diff(&a.0, &e.0));
+    for (i, (x, y)) in a.1.iter().zip(&e.1).enumerate() {
+        assert!(max_abs_diff(x, y) < 1e-4 * (1.0 + max_abs(y)), "gradient {i}: {}", max_abs_diff(x, y));
+    }
+    // the input's gradient is dense (every row, through the batch statistics), not only the picked rows
+    let dx = a.1[0].abs().unwrap().sum(1).unwrap().to_vec1::<f32>().unwrap();
+    assert!(dx.iter().all(|&v| v > 0.0));
+    assert!(max_abs_diff(&a.2, &e.2) < 1e-6 && max_abs_diff(&a.3, &e.3) < 1e-5);
+}
+
 /// The fused training BatchNorm equals the formula in candle ops (values, gradients, running update).
 #[test]
 fn fused_batch_norm_equals_the_formula() {

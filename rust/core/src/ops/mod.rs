@@ -2,7 +2,7 @@
 //! candle's own ops would be slow, hold too much memory or give NaN. The networks' layers, the
 //! renderer and the losses call them through the safe functions each module exports; `storage`
 //! is how every op reads and writes candle's CPU storage, `f32_op3` the one adapter of the
-//! three-input f32 ops (BatchNorm, the fused unit, the pair block) to candle, and `gemm` the raw
+//! three-input f32 ops (BatchNorm, the fused units, the pair block) to candle, and `gemm` the raw
 //! matmul kernel of the fused paths.
 
 pub(crate) mod batch_norm;
@@ -18,3 +18,4 @@ pub(crate) mod row_norm;
 pub mod silhouette;
 pub(crate) mod storage;
 pub(crate) mod unit;
+pub(crate) mod unit_max;

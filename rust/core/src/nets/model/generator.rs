@@ -90,7 +90,7 @@ impl Generator {
                 target.dims()
             )));
         }
-        let global_tar = self.encoder.forward(target, mode)?.global;
+        let global_tar = self.encoder.global(target, mode)?;
         let (ratios, coefficients) = self.deform.forward(&meta, &global_src, &global_tar, key, mode)?;
         let deformed_controls = (key + combine(&coefficients, &meta.handles)?)?;
         let deformed_points = w.matmul(&deformed_controls)?;

@@ -4,7 +4,9 @@
 use super::param_store::{Kind, ParamStore};
 use crate::ops::batch_norm::{BnTrainOp, Moments};
 use crate::ops::f32_op3;
+use crate::ops::max_pool::max_middle;
 use crate::ops::unit::UnitTrainOp;
+use crate::ops::unit_max::UnitMaxOp;
 use crate::Result;
 use candle_core::{Tensor, Var, D};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -172,6 +174,27 @@ impl Unit {
                 Ok(y)
             }
             _ => self.after_conv(&self.conv.forward(x)?, mode),
+        }
+    }
+
+    /// The unit's output on `shapes` shapes' rows (x: shapes * n rows), then the max over each
+    /// shape's rows: (shapes, out). In training, a unit without ReLU runs it as one op that
+    /// never keeps the per-row output (ops/unit_max.rs).
+    pub fn forward_max(&self, x: &Tensor, shapes: usize, mode: Mode) -> Result<Tensor> {
+        match (&self.bn, &self.conv.bias, mode, self.relu) {
+            (Some(bn), Some(bias), Mode::Train, false) => {
+                let moments: Moments = Default::default();
+                let op = UnitMaxOp::new(moments.clone(), shapes);
+                let packed = Tensor::cat(&[bias.as_tensor(), bn.weight.as_tensor(), bn.bias.as_tensor()], 0)?;
+                let y = f32_op3::apply(op, x, self.conv.weight.as_tensor(), &packed)?;
+                bn.update_from(&moments, x.dim(0)?, x.device())?;
+                Ok(y)
+            }
+            _ => {
+                let y = self.forward(x, mode)?;
+                let (rows, out) = y.dims2()?;
+                max_middle(&y.reshape((shapes, rows / shapes.max(1), out))?)
+            }
         }
     }
 

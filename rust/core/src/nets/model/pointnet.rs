@@ -49,6 +49,18 @@ impl PointNet {
         Ok(PointFeatures { layers, global })
     }
 
+    /// The global feature alone (B, 1024), for the target: the last unit and the max run as one
+    /// op that keeps no per-point output.
+    pub fn global(&self, points: &Tensor, mode: Mode) -> Result<Tensor> {
+        let (b, n, _) = points.dims3()?;
+        let (last, first) = self.units.split_last().ok_or_else(|| crate::Error::Network("empty PointNet".into()))?;
+        let mut h = points.reshape((b * n, 3))?;
+        for u in first {
+            h = u.forward(&h, mode)?;
+        }
+        last.forward_max(&h, b, mode)
+    }
+
     pub fn set_momentum(&self, m: f64) {
         self.units.iter().for_each(|u| u.set_momentum(m));
     }
