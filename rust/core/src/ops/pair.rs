@@ -512,6 +512,7 @@ impl PairOp {
                 let mut sc = Scratch::new(d);
                 let mut dh = vec![0.0f32; n * c];
                 let mut da = vec![0.0f32; n * c];
+                let mut block_gw = vec![0.0f32; c];
                 let mut part = Part {
                     gu: vec![0.0; n * c],
                     gv: vec![0.0; k * c],
@@ -540,24 +541,38 @@ impl PairOp {
                     // dW2 (out x in) += dh^T a ; da = dh W2
                     matmul(&mut part.dw2, c, c, n, Mat::transposed(&dh, c), Mat::rows(&sc.a, c), true, 1)?;
                     matmul(&mut da, n, c, c, Mat::rows(&dh, c), Mat::rows(p.w2, c), false, 1)?;
-                    // every per-channel slice exactly c long: the loop indexes without bounds checks
+                    // The ReLU's gradient g1 summed per point (gu), per control point (gv) and
+                    // weighted by w (gw); BN21's sums of g1 and g1 xhat1 follow from those after
+                    // the loop. Every slice is exactly c long: no bounds checks, the loop vectorizes.
                     let gv = &mut part.gv[kk * c..(kk + 1) * c];
-                    let (gw, db1, dg1) = (&mut part.gw[..c], &mut part.db1[..c], &mut part.dg1[..c]);
-                    let (pv, mean1, inv1, v_row) = (&p.v[..c], &s.mean1[..c], &inv1[..c], &v_row[..c]);
+                    let gw = &mut block_gw[..c];
+                    gw.fill(0.0);
                     for nn in 0..n {
-                        let (w, ur) = (w_col[nn], &ub[nn * c..(nn + 1) * c]);
+                        let w = w_col[nn];
                         let (ar, dar) = (&sc.a[nn * c..(nn + 1) * c], &da[nn * c..(nn + 1) * c]);
                         let gur = &mut part.gu[nn * c..(nn + 1) * c];
                         for j in 0..c {
                             let g1 = if ar[j] > 0.0 { dar[j] } else { 0.0 };
-                            let xh = (ur[j] + w * pv[j] + v_row[j] - mean1[j]) * inv1[j];
                             gur[j] += g1;
                             gv[j] += g1;
-                            gw[j] += (w * g1) as f64;
-                            db1[j] += g1 as f64;
-                            dg1[j] += (g1 * xh) as f64;
+                            gw[j] += w * g1;
                         }
                     }
+                    part.gw.iter_mut().zip(gw.iter()).for_each(|(t, &x)| *t += x as f64);
+                }
+                // sum over (k, n) of g1 xhat1 = inv1 (sum_n U_n gu_n + v sum w g1 + sum_k (V_k - mean1) gv_k)
+                let mut sum_ug = vec![0.0f64; c];
+                for (ur, gur) in ub.chunks_exact(c).zip(part.gu.chunks_exact(c)) {
+                    sum_ug.iter_mut().zip(ur.iter().zip(gur)).for_each(|(t, (&u, &g))| *t += u as f64 * g as f64);
+                }
+                for j in 0..c {
+                    let mut centered = 0.0f64;
+                    for kk in 0..k {
+                        let gvk = part.gv[kk * c + j] as f64;
+                        part.db1[j] += gvk;
+                        centered += (vb[kk * c + j] as f64 - s.mean1[j] as f64) * gvk;
+                    }
+                    part.dg1[j] = inv1[j] as f64 * (sum_ug[j] + p.v[j] as f64 * part.gw[j] + centered);
                 }
                 Ok(part)
             })
