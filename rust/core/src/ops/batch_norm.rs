@@ -23,9 +23,12 @@ pub struct BnTrainOp {
     pub relu: bool,
 }
 
-/// Per channel sums of f(row values) over all rows, in f64, in parallel.
+/// Per channel sums of f(row values) over all rows, in f64: in parallel over fixed chunks of
+/// rows, whose partial sums are then added in order, so the result does not depend on how
+/// rayon split the work.
 pub(crate) fn column_sums(x: &[f32], c: usize, f: impl Fn(usize, &[f32], &mut [f64]) + Sync) -> Vec<f64> {
-    x.par_chunks(ROWS * c)
+    let partials: Vec<Vec<f64>> = x
+        .par_chunks(ROWS * c)
         .enumerate()
         .map(|(i, chunk)| {
             let mut acc = vec![0.0f64; 2 * c];
@@ -34,13 +37,16 @@ pub(crate) fn column_sums(x: &[f32], c: usize, f: impl Fn(usize, &[f32], &mut [f
             }
             acc
         })
-        .reduce(
-            || vec![0.0f64; 2 * c],
-            |mut a, b| {
-                a.iter_mut().zip(&b).for_each(|(x, y)| *x += y);
-                a
-            },
-        )
+        .collect();
+    in_order(partials, 2 * c)
+}
+
+/// The sum of equally long partial sums, added in their order.
+fn in_order(partials: Vec<Vec<f64>>, len: usize) -> Vec<f64> {
+    partials.into_iter().fold(vec![0.0f64; len], |mut a, b| {
+        a.iter_mut().zip(&b).for_each(|(x, y)| *x += y);
+        a
+    })
 }
 
 fn inv_std(var: &[f32]) -> Vec<f32> {
@@ -89,7 +95,7 @@ pub(crate) fn normalize(
 }
 
 /// Gradients of `normalize` through the batch statistics, given its input x, the gradient g of
-/// its output and the statistics it used: (dx, dgamma, dbeta). The ReLU passes the gradient
+/// its output and the statistics it used. The ReLU passes the gradient
 /// where its input is at least 0 (candle's rule), recomputed with the forward pass's arithmetic.
 #[allow(clippy::too_many_arguments)] // the forward pass's inputs and statistics
 pub(crate) fn normalize_backward(
@@ -101,7 +107,7 @@ pub(crate) fn normalize_backward(
     mean: &[f32],
     var: &[f32],
     relu: bool,
-) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
+) -> BatchNormGrads {
     let rows = x.len() / c;
     let inv = inv_std(var);
     let (scale, shift) = fold(gamma, beta, mean, var);
@@ -126,19 +132,38 @@ pub(crate) fn normalize_backward(
     let (mg, mgx): (Vec<f32>, Vec<f32>) =
         ((0..c).map(|j| (sums[j] / n) as f32).collect(), (0..c).map(|j| (sums[c + j] / n) as f32).collect());
     let mut dx = vec![0.0f32; rows * c];
-    dx.par_chunks_mut(ROWS * c).zip(g.par_chunks(ROWS * c)).zip(x.par_chunks(ROWS * c)).for_each(|((dc, gc), xc)| {
-        for ((dr, gr), xr) in dc.chunks_exact_mut(c).zip(gc.chunks_exact(c)).zip(xc.chunks_exact(c)) {
-            let (mg, mgx) = (&mg[..c], &mgx[..c]);
-            for j in 0..c {
-                let xh = (xr[j] - mean[j]) * inv[j];
-                let gj = if passes(xr[j], j) { gr[j] } else { 0.0 };
-                dr[j] = gamma[j] * inv[j] * (gj - mg[j] - xh * mgx[j]);
+    // the column sums of dx (a conv bias's gradient) in the same pass
+    let partials: Vec<Vec<f64>> = dx
+        .par_chunks_mut(ROWS * c)
+        .zip(g.par_chunks(ROWS * c))
+        .zip(x.par_chunks(ROWS * c))
+        .map(|((dc, gc), xc)| {
+            let mut acc = vec![0.0f64; c];
+            let (mg, mgx, sum) = (&mg[..c], &mgx[..c], &mut acc[..c]);
+            for ((dr, gr), xr) in dc.chunks_exact_mut(c).zip(gc.chunks_exact(c)).zip(xc.chunks_exact(c)) {
+                for j in 0..c {
+                    let xh = (xr[j] - mean[j]) * inv[j];
+                    let gj = if passes(xr[j], j) { gr[j] } else { 0.0 };
+                    dr[j] = gamma[j] * inv[j] * (gj - mg[j] - xh * mgx[j]);
+                    sum[j] += dr[j] as f64;
+                }
             }
-        }
-    });
+            acc
+        })
+        .collect();
+    let dx_sums = in_order(partials, c).iter().map(|&s| s as f32).collect();
     let dgamma = (0..c).map(|j| sums[c + j] as f32).collect();
     let dbeta = (0..c).map(|j| sums[j] as f32).collect();
-    (dx, dgamma, dbeta)
+    BatchNormGrads { dx, dx_sums, dgamma, dbeta }
+}
+
+/// What `normalize_backward` gives: the input's gradient, its column sums, and the scale's
+/// and shift's gradients.
+pub(crate) struct BatchNormGrads {
+    pub dx: Vec<f32>,
+    pub dx_sums: Vec<f32>,
+    pub dgamma: Vec<f32>,
+    pub dbeta: Vec<f32>,
 }
 
 /// The batch statistics a forward pass kept, for its backward pass.
@@ -173,7 +198,7 @@ impl F32Op3 for BnTrainOp {
 
     fn backward(&self, [x, gamma, beta]: [&[f32]; 3], [shape, _, _]: [&Shape; 3], g: &[f32]) -> Result<[Vec<f32>; 3]> {
         let (mean, var) = kept(&self.moments)?;
-        let (dx, dgamma, dbeta) = normalize_backward(x, g, shape.dims2()?.1, gamma, beta, &mean, &var, self.relu);
-        Ok([dx, dgamma, dbeta])
+        let grads = normalize_backward(x, g, shape.dims2()?.1, gamma, beta, &mean, &var, self.relu);
+        Ok([grads.dx, grads.dgamma, grads.dbeta])
     }
 }

@@ -64,20 +64,18 @@ impl F32Op3 for UnitTrainOp {
         let v = saved.as_ref().ok_or_else(|| Error::Network("unit: backward before forward".into()))?;
         let (mean, var) = batch_norm::kept(&self.moments)?;
         let (gamma, beta) = (&p[cout..2 * cout], &p[2 * cout..]);
-        let (dv, dgamma, dbeta) = batch_norm::normalize_backward(v, g, cout, gamma, beta, &mean, &var, self.relu);
+        let bn = batch_norm::normalize_backward(v, g, cout, gamma, beta, &mean, &var, self.relu);
         drop(saved);
-        let sums = batch_norm::column_sums(&dv, cout, |_, row, acc| {
-            acc.iter_mut().zip(row).for_each(|(s, &v)| *s += v as f64);
-        });
+        let dv = bn.dx;
         // dW = dv^T x (out x in), dx = dv W (rows x in)
         let mut dw = vec![0.0f32; cout * cin];
         gemm::matmul(&mut dw, cout, cin, rows, Mat::transposed(&dv, cout), Mat::rows(x, cin), false, threads())?;
         let mut dx = vec![0.0f32; rows * cin];
         gemm::matmul(&mut dx, rows, cin, cout, Mat::rows(&dv, cout), Mat::rows(w, cin), false, threads())?;
         let mut dp = Vec::with_capacity(3 * cout);
-        dp.extend(sums[..cout].iter().map(|&s| s as f32));
-        dp.extend(dgamma);
-        dp.extend(dbeta);
+        dp.extend(bn.dx_sums);
+        dp.extend(bn.dgamma);
+        dp.extend(bn.dbeta);
         Ok([dx, dw, dp])
     }
 }
