@@ -180,13 +180,16 @@ fn conv11_factored_over_the_point_feature_equals_the_concatenation() {
     let g = Generator::new(small(), 3, &CPU).unwrap();
     let (p, _, _) = inputs(2, 17, 5, 8);
     for mode in [Mode::Eval, Mode::Train] {
-        let feats = g.encoder.forward(&p, mode).unwrap();
+        let feats = g.encoder.forward(&p, &g.meta.last_layer_columns().unwrap(), mode).unwrap();
         let d = g.meta.point_features(&feats, mode).unwrap();
         let (b, n) = (2, 17);
         let tiled =
             feats.global.unsqueeze(1).unwrap().broadcast_as((b, n, 1024)).unwrap().reshape((b * n, 1024)).unwrap();
+        // out5 itself, which the encoder only hands on projected
+        let out5 = g.encoder.units[4].forward(&feats.layers[4], mode).unwrap();
         let mut parts = vec![feats.layers[0].clone(), tiled];
         parts.extend(feats.layers[1..].iter().cloned());
+        parts.push(out5);
         let x = Tensor::cat(&parts, 1).unwrap();
         assert_eq!(x.dims(), &[b * n, 2883]);
         let e = g.meta.point_mlp.forward(&x, mode).unwrap().reshape((b, n, 64)).unwrap();
@@ -214,10 +217,12 @@ fn every_layer_has_the_authors_shape() {
     let (p, w, key) = inputs(b, n, k, 2);
     let (t, _, _) = inputs(b, 21, k, 9);
     for mode in [Mode::Train, Mode::Eval] {
-        let feats = g.encoder.forward(&p, mode).unwrap();
+        let feats = g.encoder.forward(&p, &g.meta.last_layer_columns().unwrap(), mode).unwrap();
         let widths: Vec<usize> = feats.layers.iter().map(|l| l.dim(1).unwrap()).collect();
-        assert_eq!(widths, [3, 64, 128, 128, 512, 1024]);
+        assert_eq!(widths, [3, 64, 128, 128, 512]);
+        assert_eq!(feats.last_projected.dims(), &[b * n, 128]);
         assert_eq!(feats.global.dims(), &[b, 1024]);
+        assert_eq!(g.encoder.global(&p, mode).unwrap().dims(), &[b, 1024]);
         let out = g.forward(&p, &t, &key, &w, mode).unwrap();
         assert_eq!(out.meta.features.dims(), &[b, k, 64]);
         assert_eq!(out.meta.handles.dims(), &[b, m, k, 3]);
@@ -290,7 +295,7 @@ fn momentum_setter_changes_the_running_update() {
     let run = |m: f64| {
         let g = Generator::new(small(), 4, &CPU).unwrap();
         g.set_momentum(m);
-        g.encoder.forward(&p, Mode::Train).unwrap();
+        g.encoder.global(&p, Mode::Train).unwrap();
         g.encoder.units[0].bn.as_ref().unwrap().running_mean.as_tensor().to_vec1::<f32>().unwrap()
     };
     let (a, b) = (run(0.1), run(0.05));
@@ -520,54 +525,80 @@ fn fused_unit_equals_the_formula() {
     }
 }
 
-/// PointNet's last unit with its max over each shape's rows as one op (the target's global
-/// feature) equals the unit then candle's max: values, every gradient, the running update. Some
-/// BatchNorm scales are negative, so the op's min path is exercised too.
+/// PointNet's last unit with its max over each shape's rows, and optionally its output
+/// projected, as one op (the encoders' last unit) equals the unit, candle's max and a matmul:
+/// values, every gradient (the projection's too), the running update. Some BatchNorm scales are
+/// negative, so the op's min path is exercised too.
 #[test]
 fn fused_unit_max_equals_the_formula() {
-    let (shapes, rows, cin, cout) = (3, 240, 7, 9);
-    let mut rng = ChaCha8Rng::seed_from_u64(23);
-    // ReLU'd inputs with a large mean, as the unit before it gives
-    let x0 = rand_tensor(&mut rng, &[shapes * rows, cin], 0.0, 3.0);
-    let r = rand_tensor(&mut rng, &[shapes, cout], -1.0, 1.0);
-    let run = |fused: bool| {
-        let mut store = metahandles::nets::model::param_store::ParamStore::new(1, &CPU);
-        let unit =
-            metahandles::nets::model::layers::Unit::new(&mut store, "conv", Some("bn"), cin, cout, false).unwrap();
-        let bn = unit.bn.as_ref().unwrap();
-        randomize_batch_norm(bn);
-        assert!(bn.weight.as_tensor().to_vec1::<f32>().unwrap().iter().any(|&g| g < 0.0));
-        let x = Var::from_tensor(&x0).unwrap();
-        let y = if fused {
-            unit.forward_max(x.as_tensor(), shapes, Mode::Train).unwrap()
-        } else {
-            let y = batch_norm_formula(bn, &unit.conv.forward(x.as_tensor()).unwrap());
-            y.reshape((shapes, rows, cout)).unwrap().max(1).unwrap()
+    let (shapes, rows, cin, cout, q) = (3, 240, 7, 9, 4);
+    for projected in [false, true] {
+        let mut rng = ChaCha8Rng::seed_from_u64(23);
+        // ReLU'd inputs with a large mean, as the unit before it gives
+        let x0 = rand_tensor(&mut rng, &[shapes * rows, cin], 0.0, 3.0);
+        let r = rand_tensor(&mut rng, &[shapes, cout], -1.0, 1.0);
+        let rp = rand_tensor(&mut rng, &[shapes * rows, q], -1.0, 1.0);
+        let p0 = rand_tensor(&mut rng, &[q, cout], -1.0, 1.0);
+        let run = |fused: bool| {
+            let mut store = metahandles::nets::model::param_store::ParamStore::new(1, &CPU);
+            let unit =
+                metahandles::nets::model::layers::Unit::new(&mut store, "conv", Some("bn"), cin, cout, false).unwrap();
+            let bn = unit.bn.as_ref().unwrap();
+            randomize_batch_norm(bn);
+            assert!(bn.weight.as_tensor().to_vec1::<f32>().unwrap().iter().any(|&g| g < 0.0));
+            let x = Var::from_tensor(&x0).unwrap();
+            let p = Var::from_tensor(&p0).unwrap();
+            let proj = projected.then_some(p.as_tensor());
+            let (y, yp) = if fused {
+                unit.forward_max(x.as_tensor(), shapes, proj, Mode::Train).unwrap()
+            } else {
+                let y = batch_norm_formula(bn, &unit.conv.forward(x.as_tensor()).unwrap());
+                let yp = proj.map(|p| y.matmul(&p.t().unwrap()).unwrap());
+                (y.reshape((shapes, rows, cout)).unwrap().max(1).unwrap(), yp)
+            };
+            let mut loss = (&y * &r).unwrap().sum_all().unwrap();
+            if let Some(yp) = &yp {
+                loss = (loss + (yp * &rp).unwrap().sum_all().unwrap()).unwrap();
+            }
+            let g = loss.backward().unwrap();
+            let conv_bias = unit.conv.bias.as_ref().unwrap();
+            let mut wrt = vec![
+                x.as_tensor(),
+                unit.conv.weight.as_tensor(),
+                conv_bias.as_tensor(),
+                bn.weight.as_tensor(),
+                bn.bias.as_tensor(),
+            ];
+            if projected {
+                wrt.push(p.as_tensor());
+            }
+            let grads: Vec<Tensor> = wrt.iter().map(|t| g.get(t).unwrap().clone()).collect();
+            (y, yp, grads, bn.running_mean.as_tensor().clone(), bn.running_var.as_tensor().clone())
         };
-        let g = (&y * &r).unwrap().sum_all().unwrap().backward().unwrap();
-        let conv_bias = unit.conv.bias.as_ref().unwrap();
-        let grads: Vec<Tensor> = [
-            x.as_tensor(),
-            unit.conv.weight.as_tensor(),
-            conv_bias.as_tensor(),
-            bn.weight.as_tensor(),
-            bn.bias.as_tensor(),
-        ]
-        .iter()
-        .map(|t| g.get(t).unwrap().clone())
-        .collect();
-        (y, grads, bn.running_mean.as_tensor().clone(), bn.running_var.as_tensor().clone())
-    };
-    let (a, e) = (run(true), run(false));
-    assert_eq!(a.0.dims(), &[shapes, cout]);
-    assert!(max_abs_diff(&a.0, &e.0) < 1e-5, "{}", max_abs_diff(&a.0, &e.0));
-    for (i, (x, y)) in a.1.iter().zip(&e.1).enumerate() {
-        assert!(max_abs_diff(x, y) < 1e-4 * (1.0 + max_abs(y)), "gradient {i}: {}", max_abs_diff(x, y));
+        let (a, e) = (run(true), run(false));
+        assert_eq!(a.0.dims(), &[shapes, cout]);
+        assert!(max_abs_diff(&a.0, &e.0) < 1e-5, "{}", max_abs_diff(&a.0, &e.0));
+        if let (Some(x), Some(y)) = (&a.1, &e.1) {
+            assert_eq!(x.dims(), &[shapes * rows, q]);
+            assert!(max_abs_diff(x, y) < 1e-5 * (1.0 + max_abs(y)), "projected: {}", max_abs_diff(x, y));
+        }
+        assert_eq!(a.2.len(), if projected { 6 } else { 5 });
+        for (i, (x, y)) in a.2.iter().zip(&e.2).enumerate() {
+            let err = max_abs_diff(x, y);
+            // The conv bias's gradient is 0 but for rounding (BatchNorm removes the bias): the
+            // formula's is a cancelling sum over the rows, so it is judged on the scale of the
+            // weight's gradient, and ours must be nearer 0 than the formula's noise allows.
+            let scale = if i == 2 { max_abs(&e.2[1]) } else { max_abs(y) };
+            assert!(err < 1e-4 * (1.0 + scale), "projected {projected}, gradient {i}: {err}");
+            if i == 2 {
+                assert!(max_abs(x) < 1e-5 * (1.0 + scale), "the bias gradient is {x}");
+            }
+        }
+        // the input's gradient is dense (every row, through the batch statistics), not only the picked rows
+        let dx = a.2[0].abs().unwrap().sum(1).unwrap().to_vec1::<f32>().unwrap();
+        assert!(dx.iter().all(|&v| v > 0.0));
+        assert!(max_abs_diff(&a.3, &e.3) < 1e-6 && max_abs_diff(&a.4, &e.4) < 1e-5);
     }
-    // the input's gradient is dense (every row, through the batch statistics), not only the picked rows
-    let dx = a.1[0].abs().unwrap().sum(1).unwrap().to_vec1::<f32>().unwrap();
-    assert!(dx.iter().all(|&v| v > 0.0));
-    assert!(max_abs_diff(&a.2, &e.2) < 1e-6 && max_abs_diff(&a.3, &e.3) < 1e-5);
 }
 
 /// The fused training BatchNorm equals the formula in candle ops (values, gradients, running update).

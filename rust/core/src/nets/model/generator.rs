@@ -68,7 +68,7 @@ impl Generator {
     /// Meta-handles and ranges of shapes: points (B, N, 3), w (B, N, K), control points (B, K, 3).
     pub fn meta_handles(&self, points: &Tensor, w: &Tensor, key: &Tensor, mode: Mode) -> Result<(MetaHandles, Tensor)> {
         check_inputs(points, w, key)?;
-        let feats = self.encoder.forward(points, mode)?;
+        let feats = self.encoder.forward(points, &self.meta.last_layer_columns()?, mode)?;
         let mh = self.meta.forward(&feats, w, key, mode)?;
         Ok((mh, feats.global))
     }

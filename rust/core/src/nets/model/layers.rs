@@ -177,23 +177,42 @@ impl Unit {
         }
     }
 
-    /// The unit's output on `shapes` shapes' rows (x: shapes * n rows), then the max over each
-    /// shape's rows: (shapes, out). In training, a unit without ReLU runs it as one op that
-    /// never keeps the per-row output (ops/unit_max.rs).
-    pub fn forward_max(&self, x: &Tensor, shapes: usize, mode: Mode) -> Result<Tensor> {
+    /// The unit's output y on `shapes` shapes' rows (x: shapes * n rows), reduced to what the
+    /// encoder uses: the max over each shape's rows (shapes, out), and with a projection P
+    /// (q, out) also y P^T (rows, q). In training, a unit without ReLU runs as one op that never
+    /// keeps y (ops/unit_max.rs).
+    pub fn forward_max(
+        &self,
+        x: &Tensor,
+        shapes: usize,
+        projection: Option<&Tensor>,
+        mode: Mode,
+    ) -> Result<(Tensor, Option<Tensor>)> {
         match (&self.bn, &self.conv.bias, mode, self.relu) {
             (Some(bn), Some(bias), Mode::Train, false) => {
                 let moments: Moments = Default::default();
                 let op = UnitMaxOp::new(moments.clone(), shapes);
-                let packed = Tensor::cat(&[bias.as_tensor(), bn.weight.as_tensor(), bn.bias.as_tensor()], 0)?;
-                let y = f32_op3::apply(op, x, self.conv.weight.as_tensor(), &packed)?;
+                let mut parts =
+                    vec![bias.as_tensor().clone(), bn.weight.as_tensor().clone(), bn.bias.as_tensor().clone()];
+                parts.extend(projection.map(|p| p.flatten_all()).transpose()?);
+                let out = f32_op3::apply(op, x, self.conv.weight.as_tensor(), &Tensor::cat(&parts, 0)?)?;
                 bn.update_from(&moments, x.dim(0)?, x.device())?;
-                Ok(y)
+                let cout = self.conv.weight.dim(0)?;
+                match projection {
+                    None => Ok((out, None)),
+                    Some(p) => {
+                        let global = out.narrow(0, 0, shapes * cout)?.reshape((shapes, cout))?;
+                        let rows = x.dim(0)?;
+                        let q = p.dim(0)?;
+                        Ok((global, Some(out.narrow(0, shapes * cout, rows * q)?.reshape((rows, q))?)))
+                    }
+                }
             }
             _ => {
                 let y = self.forward(x, mode)?;
                 let (rows, out) = y.dims2()?;
-                max_middle(&y.reshape((shapes, rows / shapes.max(1), out))?)
+                let global = max_middle(&y.reshape((shapes, rows / shapes.max(1), out))?)?;
+                Ok((global, projection.map(|p| y.matmul(&p.t()?)).transpose()?))
             }
         }
     }

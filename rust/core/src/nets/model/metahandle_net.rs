@@ -58,8 +58,14 @@ impl MetaHandleNet {
         self.range_mlp.set_momentum(m);
     }
 
+    /// The columns of conv11 that see out5 (128, 1024): the encoder applies them to out5 itself.
+    pub fn last_layer_columns(&self) -> Result<Tensor> {
+        self.point_mlp.0[0].conv.columns(POINT_FEATURES - GLOBAL_FEATURES, GLOBAL_FEATURES)
+    }
+
     /// Per-point features D (B, N, 64). conv11 sees [xyz, global tiled, out1..out5]: computed as
-    /// a sum of one matmul per piece, the global piece once per shape and broadcast.
+    /// a sum of one matmul per piece, the global piece once per shape and broadcast, the out5
+    /// piece by the encoder (`last_layer_columns`).
     pub fn point_features(&self, feats: &PointFeatures, mode: Mode) -> Result<Tensor> {
         let conv11 = &self.point_mlp.0[0].conv;
         let (b, _) = feats.global.dims2()?;
@@ -72,6 +78,7 @@ impl MetaHandleNet {
             y = (y + layer.matmul(&conv11.columns(start, width)?.t()?)?)?;
             start += width;
         }
+        let y = (y + &feats.last_projected)?;
         let mut g = feats.global.matmul(&conv11.columns(3, GLOBAL_FEATURES)?.t()?)?;
         if let Some(bias) = &conv11.bias {
             g = g.broadcast_add(bias)?;

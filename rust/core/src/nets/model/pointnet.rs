@@ -6,7 +6,6 @@
 
 use super::layers::{Mode, Unit};
 use super::param_store::ParamStore;
-use crate::ops::max_pool::max_middle;
 use crate::Result;
 use candle_core::Tensor;
 
@@ -20,8 +19,11 @@ pub struct PointNet {
 }
 
 pub struct PointFeatures {
-    /// Per point, rows b * N + n: xyz (3), then out1..out5.
+    /// Per point, rows b * N + n: xyz (3), then out1..out4.
     pub layers: Vec<Tensor>,
+    /// out5 (rows, 1024) times the projection `forward` was given: the one per-point use of
+    /// out5 (MetaHandleNet's conv11 columns that see it), so out5 itself is never kept.
+    pub last_projected: Tensor,
     /// (B, 1024).
     pub global: Tensor,
 }
@@ -37,28 +39,27 @@ impl PointNet {
         Ok(PointNet { units })
     }
 
-    /// points (B, N, 3).
-    pub fn forward(&self, points: &Tensor, mode: Mode) -> Result<PointFeatures> {
+    /// points (B, N, 3); `projection` (q, 1024) is applied to out5.
+    pub fn forward(&self, points: &Tensor, projection: &Tensor, mode: Mode) -> Result<PointFeatures> {
         let (b, n, _) = points.dims3()?;
         let mut layers = vec![points.reshape((b * n, 3))?];
-        for u in &self.units {
+        for u in &self.units[..4] {
             let h = u.forward(&layers[layers.len() - 1], mode)?;
             layers.push(h);
         }
-        let global = max_middle(&layers[5].reshape((b, n, GLOBAL_FEATURES))?)?;
-        Ok(PointFeatures { layers, global })
+        let (global, projected) = self.units[4].forward_max(&layers[4], b, Some(projection), mode)?;
+        let last_projected = projected.ok_or_else(|| crate::Error::Network("out5 was not projected".into()))?;
+        Ok(PointFeatures { layers, last_projected, global })
     }
 
-    /// The global feature alone (B, 1024), for the target: the last unit and the max run as one
-    /// op that keeps no per-point output.
+    /// The global feature alone (B, 1024), for the target.
     pub fn global(&self, points: &Tensor, mode: Mode) -> Result<Tensor> {
         let (b, n, _) = points.dims3()?;
-        let (last, first) = self.units.split_last().ok_or_else(|| crate::Error::Network("empty PointNet".into()))?;
         let mut h = points.reshape((b * n, 3))?;
-        for u in first {
+        for u in &self.units[..4] {
             h = u.forward(&h, mode)?;
         }
-        last.forward_max(&h, b, mode)
+        Ok(self.units[4].forward_max(&h, b, None, mode)?.0)
     }
 
     pub fn set_momentum(&self, m: f64) {
