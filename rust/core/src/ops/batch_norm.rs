@@ -49,16 +49,32 @@ fn in_order(partials: Vec<Vec<f64>>, len: usize) -> Vec<f64> {
     })
 }
 
-fn inv_std(var: &[f32]) -> Vec<f32> {
+pub(crate) fn inv_std(var: &[f32]) -> Vec<f32> {
     var.iter().map(|&v| (1.0 / (v as f64 + BN_EPS).sqrt()) as f32).collect()
 }
 
 /// The normalization as a per channel affine map, y = x * scale + shift.
-fn fold(gamma: &[f32], beta: &[f32], mean: &[f32], var: &[f32]) -> (Vec<f32>, Vec<f32>) {
+pub(crate) fn fold(gamma: &[f32], beta: &[f32], mean: &[f32], var: &[f32]) -> (Vec<f32>, Vec<f32>) {
     let inv = inv_std(var);
     let scale: Vec<f32> = (0..gamma.len()).map(|j| gamma[j] * inv[j]).collect();
     let shift = (0..gamma.len()).map(|j| beta[j] - mean[j] * scale[j]).collect();
     (scale, shift)
+}
+
+/// Batch mean and biased variance per column of x (rows x c), from f64 sums.
+pub(crate) fn moments(x: &[f32], c: usize) -> (Vec<f32>, Vec<f32>) {
+    let sums = column_sums(x, c, |_, row, acc| {
+        let (s, s2) = acc.split_at_mut(c);
+        for ((s, s2), &v) in s.iter_mut().zip(s2).zip(row) {
+            let v = v as f64;
+            *s += v;
+            *s2 += v * v;
+        }
+    });
+    let n = (x.len() / c) as f64;
+    let mean = (0..c).map(|j| (sums[j] / n) as f32).collect();
+    let var = (0..c).map(|j| (sums[c + j] / n - (sums[j] / n).powi(2)).max(0.0) as f32).collect();
+    (mean, var)
 }
 
 /// Training BatchNorm of x (rows x c), then the optional ReLU: (y, batch mean, biased variance).
@@ -70,17 +86,7 @@ pub(crate) fn normalize(
     relu: bool,
 ) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
     let rows = x.len() / c;
-    let sums = column_sums(x, c, |_, row, acc| {
-        let (s, s2) = acc.split_at_mut(c);
-        for ((s, s2), &v) in s.iter_mut().zip(s2).zip(row) {
-            let v = v as f64;
-            *s += v;
-            *s2 += v * v;
-        }
-    });
-    let n = rows as f64;
-    let mean: Vec<f32> = (0..c).map(|j| (sums[j] / n) as f32).collect();
-    let var: Vec<f32> = (0..c).map(|j| (sums[c + j] / n - (sums[j] / n).powi(2)).max(0.0) as f32).collect();
+    let (mean, var) = moments(x, c);
     let (scale, shift) = fold(gamma, beta, &mean, &var);
     let mut y = vec![0.0f32; rows * c];
     y.par_chunks_mut(ROWS * c).zip(x.par_chunks(ROWS * c)).for_each(|(yc, xc)| {

@@ -46,11 +46,7 @@ impl F32Op3 for UnitTrainOp {
             )));
         }
         let (bias, gamma, beta) = (&p[..cout], &p[cout..2 * cout], &p[2 * cout..]);
-        let mut v = vec![0.0f32; rows * cout];
-        gemm::matmul(&mut v, rows, cout, cin, Mat::rows(x, cin), Mat::transposed(w, cin), false, threads())?;
-        for row in v.chunks_exact_mut(cout) {
-            row.iter_mut().zip(bias).for_each(|(y, b)| *y += b);
-        }
+        let v = conv(x, w, bias, rows, cin)?;
         let (y, mean, var) = batch_norm::normalize(&v, cout, gamma, beta, self.relu);
         batch_norm::keep(&self.moments, mean, var)?;
         *self.conv_out.lock().map_err(|_| poisoned())? = Some(v);
@@ -78,6 +74,17 @@ impl F32Op3 for UnitTrainOp {
         dp.extend(bn.dbeta);
         Ok([dx, dw, dp])
     }
+}
+
+/// The kernel-1 conv: x (rows x cin) W^T + bias, W (bias.len() x cin).
+pub(crate) fn conv(x: &[f32], w: &[f32], bias: &[f32], rows: usize, cin: usize) -> Result<Vec<f32>> {
+    let cout = bias.len();
+    let mut v = vec![0.0f32; rows * cout];
+    gemm::matmul(&mut v, rows, cout, cin, Mat::rows(x, cin), Mat::transposed(w, cin), false, threads())?;
+    for row in v.chunks_exact_mut(cout) {
+        row.iter_mut().zip(bias).for_each(|(y, b)| *y += b);
+    }
+    Ok(v)
 }
 
 fn poisoned() -> Error {

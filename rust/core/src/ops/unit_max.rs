@@ -18,10 +18,10 @@
 //! Centering keeps the large mean of the ReLU'd input out of the cancellations. Ties for a max
 //! go to the first row (PyTorch's rule).
 
-use super::batch_norm::{self, Moments};
+use super::batch_norm::{self, inv_std, Moments};
 use super::f32_op3::F32Op3;
 use super::gemm::{self, Mat};
-use crate::nets::model::layers::BN_EPS;
+use super::unit;
 use crate::{Error, Result};
 use candle_core::Shape;
 use rayon::prelude::*;
@@ -53,10 +53,6 @@ impl UnitMaxOp {
 
 fn threads() -> usize {
     rayon::current_num_threads()
-}
-
-fn inv_std(var: &[f32]) -> Vec<f32> {
-    var.iter().map(|&v| (1.0 / (v as f64 + BN_EPS).sqrt()) as f32).collect()
 }
 
 fn dot(a: &[f32], b: &[f32]) -> f32 {
@@ -103,24 +99,10 @@ impl F32Op3 for UnitMaxOp {
             )));
         }
         let pr = params(p, cout)?;
-        let mut v = product(rows, cout, cin, Mat::rows(x, cin), Mat::transposed(w, cin))?;
-        for row in v.chunks_exact_mut(cout) {
-            row.iter_mut().zip(pr.bias).for_each(|(y, b)| *y += b);
-        }
-        let sums = batch_norm::column_sums(&v, cout, |_, row, acc| {
-            let (s, s2) = acc.split_at_mut(cout);
-            for ((s, s2), &v) in s.iter_mut().zip(s2).zip(row) {
-                let v = v as f64;
-                *s += v;
-                *s2 += v * v;
-            }
-        });
-        let n = rows as f64;
-        let mean: Vec<f32> = (0..cout).map(|j| (sums[j] / n) as f32).collect();
-        let var: Vec<f32> = (0..cout).map(|j| (sums[cout + j] / n - (sums[j] / n).powi(2)).max(0.0) as f32).collect();
+        let v = unit::conv(x, w, pr.bias, rows, cin)?;
+        let (mean, var) = batch_norm::moments(&v, cout);
         let inv = inv_std(&var);
-        let scale: Vec<f32> = (0..cout).map(|j| pr.gamma[j] * inv[j]).collect();
-        let shift: Vec<f32> = (0..cout).map(|j| pr.beta[j] - mean[j] * scale[j]).collect();
+        let (scale, shift) = batch_norm::fold(pr.gamma, pr.beta, &mean, &var);
         // per shape: the first row of each channel's max (scale >= 0) or min (scale < 0)
         let per_shape = rows / b;
         let picked: Vec<Vec<usize>> = v
