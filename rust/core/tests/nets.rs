@@ -601,33 +601,50 @@ fn fused_unit_max_equals_the_formula() {
     }
 }
 
-/// The fused training BatchNorm equals the formula in candle ops (values, gradients, running update).
+/// The fused training BatchNorm, with each activation it can end in, equals the formula and
+/// the activation in candle ops (values, gradients, running update).
 #[test]
 fn fused_batch_norm_equals_the_formula() {
-    let mut rng = ChaCha8Rng::seed_from_u64(21);
-    let x0 = rand_tensor(&mut rng, &[700, 9], -1.0, 3.0);
-    let r = rand_tensor(&mut rng, &[700, 9], -1.0, 1.0);
-    let run = |fused: bool| {
-        let mut store = metahandles::nets::model::param_store::ParamStore::new(1, &CPU);
-        let bn = metahandles::nets::model::layers::BatchNorm::new(&mut store, "bn", 9).unwrap();
-        randomize_batch_norm(&bn);
-        let x = Var::from_tensor(&x0).unwrap();
-        let y = if fused {
-            bn.forward(x.as_tensor(), Mode::Train).unwrap()
-        } else {
-            batch_norm_formula(&bn, x.as_tensor())
+    use metahandles::nets::model::layers::Activation;
+    for activation in [Activation::Identity, Activation::Relu, Activation::Leaky(0.2)] {
+        let mut rng = ChaCha8Rng::seed_from_u64(21);
+        let x0 = rand_tensor(&mut rng, &[700, 9], -1.0, 3.0);
+        let r = rand_tensor(&mut rng, &[700, 9], -1.0, 1.0);
+        let run = |fused: bool| {
+            let mut store = metahandles::nets::model::param_store::ParamStore::new(1, &CPU);
+            let bn = metahandles::nets::model::layers::BatchNorm::new(&mut store, "bn", 9).unwrap();
+            randomize_batch_norm(&bn);
+            let x = Var::from_tensor(&x0).unwrap();
+            let y = if fused {
+                bn.forward_then(x.as_tensor(), Mode::Train, activation).unwrap()
+            } else {
+                let y = batch_norm_formula(&bn, x.as_tensor());
+                match activation {
+                    Activation::Identity => y,
+                    Activation::Relu => y.relu().unwrap(),
+                    Activation::Leaky(slope) => candle_nn::ops::leaky_relu(&y, slope as f64).unwrap(),
+                }
+            };
+            let g = (&y * &r).unwrap().sum_all().unwrap().backward().unwrap();
+            let grads: Vec<Tensor> = [x.as_tensor(), bn.weight.as_tensor(), bn.bias.as_tensor()]
+                .iter()
+                .map(|t| g.get(t).unwrap().clone())
+                .collect();
+            (y, grads, bn.running_mean.as_tensor().clone(), bn.running_var.as_tensor().clone())
         };
-        let g = (&y * &r).unwrap().sum_all().unwrap().backward().unwrap();
-        let grads: Vec<Tensor> = [x.as_tensor(), bn.weight.as_tensor(), bn.bias.as_tensor()]
-            .iter()
-            .map(|t| g.get(t).unwrap().clone())
-            .collect();
-        (y, grads, bn.running_mean.as_tensor().clone(), bn.running_var.as_tensor().clone())
-    };
-    let (a, e) = (run(true), run(false));
-    assert!(max_abs_diff(&a.0, &e.0) < 1e-5);
-    for (x, y) in a.1.iter().zip(&e.1) {
-        assert!(max_abs_diff(x, y) < 1e-4 * (1.0 + max_abs(y)), "{}", max_abs_diff(x, y));
+        let (a, e) = (run(true), run(false));
+        let what = format!("{activation:?}");
+        assert!(max_abs_diff(&a.0, &e.0) < 1e-5, "{what}: {}", max_abs_diff(&a.0, &e.0));
+        let negative = a.0.flatten_all().unwrap().to_vec1::<f32>().unwrap().iter().filter(|&&v| v < 0.0).count();
+        let clipped = a.0.flatten_all().unwrap().to_vec1::<f32>().unwrap().iter().filter(|&&v| v == 0.0).count();
+        match activation {
+            // the activation bites on a good share of the outputs
+            Activation::Relu => assert!(clipped > 700 && negative == 0, "{what}: {clipped} clipped, {negative} < 0"),
+            _ => assert!(negative > 700, "{what}: {negative} outputs < 0"),
+        }
+        for (x, y) in a.1.iter().zip(&e.1) {
+            assert!(max_abs_diff(x, y) < 1e-4 * (1.0 + max_abs(y)), "{what}: {}", max_abs_diff(x, y));
+        }
+        assert!(max_abs_diff(&a.2, &e.2) < 1e-6 && max_abs_diff(&a.3, &e.3) < 1e-5);
     }
-    assert!(max_abs_diff(&a.2, &e.2) < 1e-6 && max_abs_diff(&a.3, &e.3) < 1e-5);
 }

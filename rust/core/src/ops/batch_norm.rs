@@ -16,11 +16,32 @@ const ROWS: usize = 256;
 /// Batch mean and biased variance of the last forward pass (for the running update).
 pub type Moments = Arc<Mutex<Option<(Vec<f32>, Vec<f32>)>>>;
 
-/// BatchNorm on batch statistics, followed by a ReLU when `relu` is set (the authors' units:
-/// fusing it saves candle's comparison, mask and product passes in both directions).
+/// BatchNorm on batch statistics, followed by `activation`.
 pub struct BnTrainOp {
     pub moments: Moments,
-    pub relu: bool,
+    pub activation: Activation,
+}
+
+/// What follows the normalization in the same op. Fusing it saves candle's passes in both
+/// directions: its ReLU is a comparison, a mask and a product, and its LeakyReLU (a maximum plus
+/// a scaled minimum) takes a dozen, two comparisons, casts and divisions among them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Activation {
+    Identity,
+    /// max(v, 0) (the authors' units).
+    Relu,
+    /// v where v >= 0, else slope v (the discriminator's).
+    Leaky(f32),
+}
+
+impl Activation {
+    pub fn relu_if(relu: bool) -> Activation {
+        if relu {
+            Activation::Relu
+        } else {
+            Activation::Identity
+        }
+    }
 }
 
 /// Per channel sums of f(row values) over all rows, in f64: in parallel over fixed chunks of
@@ -77,13 +98,28 @@ pub(crate) fn moments(x: &[f32], c: usize) -> (Vec<f32>, Vec<f32>) {
     (mean, var)
 }
 
-/// Training BatchNorm of x (rows x c), then the optional ReLU: (y, batch mean, biased variance).
+/// Training BatchNorm of x (rows x c), then the activation: (y, batch mean, biased variance).
 pub(crate) fn normalize(
     x: &[f32],
     c: usize,
     gamma: &[f32],
     beta: &[f32],
-    relu: bool,
+    activation: Activation,
+) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
+    // one monomorphic loop per activation, so that each vectorizes
+    match activation {
+        Activation::Identity => normalize_then(x, c, gamma, beta, |v| v),
+        Activation::Relu => normalize_then(x, c, gamma, beta, |v| v.max(0.0)),
+        Activation::Leaky(slope) => normalize_then(x, c, gamma, beta, |v| if v >= 0.0 { v } else { slope * v }),
+    }
+}
+
+fn normalize_then(
+    x: &[f32],
+    c: usize,
+    gamma: &[f32],
+    beta: &[f32],
+    act: impl Fn(f32) -> f32 + Sync,
 ) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
     let rows = x.len() / c;
     let (mean, var) = moments(x, c);
@@ -92,8 +128,7 @@ pub(crate) fn normalize(
     y.par_chunks_mut(ROWS * c).zip(x.par_chunks(ROWS * c)).for_each(|(yc, xc)| {
         for (yr, xr) in yc.chunks_exact_mut(c).zip(xc.chunks_exact(c)) {
             for (((y, &x), &scale), &shift) in yr.iter_mut().zip(xr).zip(&scale).zip(&shift) {
-                let v = x * scale + shift;
-                *y = if relu { v.max(0.0) } else { v };
+                *y = act(x * scale + shift);
             }
         }
     });
@@ -101,8 +136,9 @@ pub(crate) fn normalize(
 }
 
 /// Gradients of `normalize` through the batch statistics, given its input x, the gradient g of
-/// its output and the statistics it used. The ReLU passes the gradient
-/// where its input is at least 0 (candle's rule), recomputed with the forward pass's arithmetic.
+/// its output and the statistics it used. The activation's gradient is taken at the
+/// normalized value, recomputed with the forward pass's arithmetic; ReLU and LeakyReLU pass
+/// the gradient where it is at least 0 (candle's rule for ReLU).
 #[allow(clippy::too_many_arguments)] // the forward pass's inputs and statistics
 pub(crate) fn normalize_backward(
     x: &[f32],
@@ -112,7 +148,23 @@ pub(crate) fn normalize_backward(
     beta: &[f32],
     mean: &[f32],
     var: &[f32],
-    relu: bool,
+    activation: Activation,
+) -> BatchNormGrads {
+    let bn = (x, g, c, gamma, beta, mean, var);
+    match activation {
+        Activation::Identity => backward_through(bn, |_, g| g),
+        Activation::Relu => backward_through(bn, |v, g| if v >= 0.0 { g } else { 0.0 }),
+        Activation::Leaky(slope) => backward_through(bn, |v, g| if v >= 0.0 { g } else { slope * g }),
+    }
+}
+
+type BackwardInputs<'a> = (&'a [f32], &'a [f32], usize, &'a [f32], &'a [f32], &'a [f32], &'a [f32]);
+
+/// `normalize_backward` for the activation whose gradient, at pre-activation v for the
+/// output's gradient g, is `grad(v, g)`.
+fn backward_through(
+    (x, g, c, gamma, beta, mean, var): BackwardInputs,
+    grad: impl Fn(f32, f32) -> f32 + Sync,
 ) -> BatchNormGrads {
     let rows = x.len() / c;
     let inv = inv_std(var);
@@ -120,18 +172,16 @@ pub(crate) fn normalize_backward(
     // Every per-channel slice is exactly c long, so the loops below index without bounds
     // checks and vectorize.
     let (mean, inv, gamma, scale, shift) = (&mean[..c], &inv[..c], &gamma[..c], &scale[..c], &shift[..c]);
-    let passes = |x: f32, j: usize| !relu || x * scale[j] + shift[j] >= 0.0;
-    // sum g and sum g * xhat per channel
+    // sum g and sum g * xhat per channel, g taken through the activation
     let sums = column_sums(g, c, |r, g, acc| {
         let (xr, g) = (&x[r * c..(r + 1) * c], &g[..c]);
         let (sg, sgx) = acc.split_at_mut(c);
         let (sg, sgx) = (&mut sg[..c], &mut sgx[..c]);
         for j in 0..c {
-            if passes(xr[j], j) {
-                let xh = (xr[j] - mean[j]) * inv[j];
-                sg[j] += g[j] as f64;
-                sgx[j] += (g[j] * xh) as f64;
-            }
+            let gj = grad(xr[j] * scale[j] + shift[j], g[j]);
+            let xh = (xr[j] - mean[j]) * inv[j];
+            sg[j] += gj as f64;
+            sgx[j] += (gj * xh) as f64;
         }
     });
     let n = rows as f64;
@@ -149,7 +199,7 @@ pub(crate) fn normalize_backward(
             for ((dr, gr), xr) in dc.chunks_exact_mut(c).zip(gc.chunks_exact(c)).zip(xc.chunks_exact(c)) {
                 for j in 0..c {
                     let xh = (xr[j] - mean[j]) * inv[j];
-                    let gj = if passes(xr[j], j) { gr[j] } else { 0.0 };
+                    let gj = grad(xr[j] * scale[j] + shift[j], gr[j]);
                     dr[j] = gamma[j] * inv[j] * (gj - mg[j] - xh * mgx[j]);
                     sum[j] += dr[j] as f64;
                 }
@@ -197,14 +247,14 @@ impl F32Op3 for BnTrainOp {
                 beta.len()
             )));
         }
-        let (y, mean, var) = normalize(x, c, gamma, beta, self.relu);
+        let (y, mean, var) = normalize(x, c, gamma, beta, self.activation);
         keep(&self.moments, mean, var)?;
         Ok((y, shape.clone()))
     }
 
     fn backward(&self, [x, gamma, beta]: [&[f32]; 3], [shape, _, _]: [&Shape; 3], g: &[f32]) -> Result<[Vec<f32>; 3]> {
         let (mean, var) = kept(&self.moments)?;
-        let grads = normalize_backward(x, g, shape.dims2()?.1, gamma, beta, &mean, &var, self.relu);
+        let grads = normalize_backward(x, g, shape.dims2()?.1, gamma, beta, &mean, &var, self.activation);
         Ok([grads.dx, grads.dgamma, grads.dbeta])
     }
 }

@@ -6,7 +6,7 @@
 //! activations. Here the backward pass is one masked BatchNorm pass, a column sum and two gemms,
 //! with the same mathematics.
 
-use super::batch_norm::{self, Moments};
+use super::batch_norm::{self, Activation, Moments};
 use super::f32_op3::F32Op3;
 use super::gemm::{self, Mat};
 use crate::{Error, Result};
@@ -47,7 +47,7 @@ impl F32Op3 for UnitTrainOp {
         }
         let (bias, gamma, beta) = (&p[..cout], &p[cout..2 * cout], &p[2 * cout..]);
         let v = conv(x, w, bias, rows, cin)?;
-        let (y, mean, var) = batch_norm::normalize(&v, cout, gamma, beta, self.relu);
+        let (y, mean, var) = batch_norm::normalize(&v, cout, gamma, beta, Activation::relu_if(self.relu));
         batch_norm::keep(&self.moments, mean, var)?;
         *self.conv_out.lock().map_err(|_| poisoned())? = Some(v);
         Ok((y, Shape::from((rows, cout))))
@@ -60,7 +60,7 @@ impl F32Op3 for UnitTrainOp {
         let v = saved.as_ref().ok_or_else(|| Error::Network("unit: backward before forward".into()))?;
         let (mean, var) = batch_norm::kept(&self.moments)?;
         let (gamma, beta) = (&p[cout..2 * cout], &p[2 * cout..]);
-        let bn = batch_norm::normalize_backward(v, g, cout, gamma, beta, &mean, &var, self.relu);
+        let bn = batch_norm::normalize_backward(v, g, cout, gamma, beta, &mean, &var, Activation::relu_if(self.relu));
         drop(saved);
         let dv = bn.dx;
         // dW = dv^T x (out x in), dx = dv W (rows x in)

@@ -6,6 +6,7 @@
 
 use super::layers::{BatchNorm, Linear, Mode};
 use super::param_store::ParamStore;
+use crate::ops::batch_norm::Activation;
 use crate::ops::im2col::{conv2d_rows, Window};
 use crate::{Error, Result};
 use candle_core::{Device, Tensor, Var};
@@ -13,6 +14,7 @@ use candle_core::{Device, Tensor, Var};
 pub const IMAGE_SIZE: usize = 128;
 pub const IMAGE_CHANNELS: usize = 4;
 const WIDTH: usize = 32;
+const LEAKY_SLOPE: f32 = 0.2;
 
 pub struct Discriminator {
     pub store: ParamStore,
@@ -54,8 +56,7 @@ impl Discriminator {
         for (conv, bn) in self.convs.iter().zip(&self.bns) {
             let (rows, (hh, ww)) = conv2d_rows(&x, conv.as_tensor(), window)?;
             let c = rows.dim(1)?;
-            let z = bn.forward(&rows, mode)?;
-            x = candle_nn::ops::leaky_relu(&z, 0.2)?.reshape((b, hh, ww, c))?;
+            x = bn.forward_then(&rows, mode, Activation::Leaky(LEAKY_SLOPE))?.reshape((b, hh, ww, c))?;
         }
         // PyTorch flattens NCHW: feature c * 256 + h * 16 + w.
         self.fc.forward(&x.permute((0, 3, 1, 2))?.contiguous()?.flatten_from(1)?)

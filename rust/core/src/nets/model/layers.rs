@@ -2,6 +2,7 @@
 //! and a settable momentum, and the authors' conv -> BN -> ReLU unit.
 
 use super::param_store::{Kind, ParamStore};
+pub use crate::ops::batch_norm::Activation;
 use crate::ops::batch_norm::{BnTrainOp, Moments};
 use crate::ops::f32_op3;
 use crate::ops::max_pool::max_middle;
@@ -83,19 +84,23 @@ impl BatchNorm {
     }
 
     pub fn forward(&self, x: &Tensor, mode: Mode) -> Result<Tensor> {
-        self.forward_then(x, mode, false)
+        self.forward_then(x, mode, Activation::Identity)
     }
 
-    /// BatchNorm, then a ReLU when `relu` is set (in training mode both in one op).
-    pub fn forward_then(&self, x: &Tensor, mode: Mode, relu: bool) -> Result<Tensor> {
+    /// BatchNorm, then `activation` (in training mode both in one op).
+    pub fn forward_then(&self, x: &Tensor, mode: Mode, activation: Activation) -> Result<Tensor> {
         match mode {
             Mode::Eval => {
                 let y = self.forward_with(x, self.running_mean.as_tensor(), self.running_var.as_tensor())?;
-                Ok(if relu { y.relu()? } else { y })
+                Ok(match activation {
+                    Activation::Identity => y,
+                    Activation::Relu => y.relu()?,
+                    Activation::Leaky(slope) => candle_nn::ops::leaky_relu(&y, slope as f64)?,
+                })
             }
             Mode::Train => {
                 let moments: Moments = Default::default();
-                let op = BnTrainOp { moments: moments.clone(), relu };
+                let op = BnTrainOp { moments: moments.clone(), activation };
                 let y = f32_op3::apply(op, x, self.weight.as_tensor(), self.bias.as_tensor())?;
                 self.update_from(&moments, x.dim(0)?, x.device())?;
                 Ok(y)
@@ -220,7 +225,7 @@ impl Unit {
     /// BN and ReLU on an already computed conv output (for factored first layers).
     pub fn after_conv(&self, y: &Tensor, mode: Mode) -> Result<Tensor> {
         match &self.bn {
-            Some(bn) => bn.forward_then(y, mode, self.relu),
+            Some(bn) => bn.forward_then(y, mode, Activation::relu_if(self.relu)),
             None if self.relu => Ok(y.relu()?),
             None => Ok(y.clone()),
         }
