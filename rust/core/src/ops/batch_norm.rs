@@ -7,7 +7,7 @@
 use super::f32_op3::F32Op3;
 use crate::nets::model::layers::BN_EPS;
 use crate::{Error, Result};
-use candle_core::Shape;
+use candle_core::{Shape, Tensor};
 use rayon::prelude::*;
 use std::sync::{Arc, Mutex};
 
@@ -41,6 +41,15 @@ impl Activation {
         } else {
             Activation::Identity
         }
+    }
+
+    /// The activation in candle's ops (eval mode, and outside the fused op).
+    pub fn on(self, y: &Tensor) -> Result<Tensor> {
+        Ok(match self {
+            Activation::Identity => y.clone(),
+            Activation::Relu => y.relu()?,
+            Activation::Leaky(slope) => candle_nn::ops::leaky_relu(y, slope as f64)?,
+        })
     }
 }
 

@@ -91,12 +91,7 @@ impl BatchNorm {
     pub fn forward_then(&self, x: &Tensor, mode: Mode, activation: Activation) -> Result<Tensor> {
         match mode {
             Mode::Eval => {
-                let y = self.forward_with(x, self.running_mean.as_tensor(), self.running_var.as_tensor())?;
-                Ok(match activation {
-                    Activation::Identity => y,
-                    Activation::Relu => y.relu()?,
-                    Activation::Leaky(slope) => candle_nn::ops::leaky_relu(&y, slope as f64)?,
-                })
+                activation.on(&self.forward_with(x, self.running_mean.as_tensor(), self.running_var.as_tensor())?)
             }
             Mode::Train => {
                 let moments: Moments = Default::default();
@@ -172,7 +167,7 @@ impl Unit {
             // the whole unit as one op (ops/unit.rs)
             (Some(bn), Some(bias), Mode::Train) => {
                 let moments: Moments = Default::default();
-                let op = UnitTrainOp::new(moments.clone(), self.relu);
+                let op = UnitTrainOp::new(moments.clone(), Activation::relu_if(self.relu));
                 let packed = Tensor::cat(&[bias.as_tensor(), bn.weight.as_tensor(), bn.bias.as_tensor()], 0)?;
                 let y = f32_op3::apply(op, x, self.conv.weight.as_tensor(), &packed)?;
                 bn.update_from(&moments, x.dim(0)?, x.device())?;
@@ -226,8 +221,7 @@ impl Unit {
     pub fn after_conv(&self, y: &Tensor, mode: Mode) -> Result<Tensor> {
         match &self.bn {
             Some(bn) => bn.forward_then(y, mode, Activation::relu_if(self.relu)),
-            None if self.relu => Ok(y.relu()?),
-            None => Ok(y.clone()),
+            None => Activation::relu_if(self.relu).on(y),
         }
     }
 
