@@ -6,7 +6,7 @@ use metahandles::eval::distance::{chamfer, Cloud};
 use metahandles::nets::{GeneratorConfig, Model, ModelMetadata, ShapeInput};
 use metahandles::synth::{self, Kind};
 use metahandles::train::losses::LossWeights;
-use metahandles::train::trainer::{LOG_FILE, MODEL_FILE};
+use metahandles::train::trainer::{CHECKPOINT_FILE, LOG_FILE, MODEL_FILE};
 use metahandles::train::{log, TrainConfig, Trainer};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -201,7 +201,13 @@ fn train_then_eval_through_the_cli_is_deterministic_and_records_metrics() {
         "2",
         "--points",
         "128",
+        "--epoch-iterations",
+        "7",
+        "--handles",
+        "6",
     ]);
+    let saved = metahandles::train::checkpoint::read_config(&run.join(CHECKPOINT_FILE)).unwrap();
+    assert_eq!((saved.iterations, saved.epoch_iterations, saved.handles), (2, 7, 6), "the overrides asked for");
     let model = run.join(MODEL_FILE);
     let model_s = model.to_str().unwrap();
 

@@ -1,12 +1,18 @@
 //! 2-D convolution as im2col + matmul, channel-last, for the discriminator: candle's CPU
 //! conv2d backward computes the kernel gradient as a dilated convolution with the whole output
-//! gradient as kernel, which takes seconds per step at 128x128. Here the patches are gathered
-//! by a custom op whose backward scatters them back (col2im), and the rest is one matmul.
+//! gradient as kernel, which takes seconds per step at 128x128. Here one custom op gathers the
+//! patches and multiplies them by the kernel; its backward scatters the patches' gradient back
+//! (col2im) and computes only the gradients the graph asks for. candle's matmul would compute
+//! both of its operands' and hold a zeroed gradient for the patches, where the discriminator's
+//! step sees detached renders (no image gradient) and the generator is judged by a frozen
+//! discriminator (no kernel gradient).
 
+use super::gemm::{self, Mat};
 use super::storage;
 use crate::{Error, Result};
-use candle_core::{CpuStorage, CustomOp1, Layout, Shape, Tensor};
+use candle_core::{CpuStorage, CustomOp2, Layout, Shape, Storage, Tensor};
 use rayon::prelude::*;
+use std::sync::Mutex;
 
 /// Square kernel, stride and zero padding of a convolution.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -52,38 +58,32 @@ impl Patches {
     }
 }
 
-/// The patches as a custom op. Gather (im2col): (B, H, W, C) -> (B * Ho * Wo, k * k * C), row
-/// (b, oy, ox), column (ky, kx, c). Scatter (col2im), its adjoint: back to (B, H, W, C),
-/// overlapping patches summed. Each one's backward is the other.
-#[derive(Debug, Clone, Copy)]
-enum PatchOp {
-    Gather(Patches),
-    Scatter(Patches),
-}
-
-impl PatchOp {
-    fn gather(p: &Patches, x: &[f32]) -> (Vec<f32>, Shape) {
-        let (b, h, wd, c) = p.dims;
-        let (ho, wo, cols) = p.output();
+impl Patches {
+    /// Gather (im2col): (B, H, W, C) -> (B * Ho * Wo, k * k * C), row (b, oy, ox), column
+    /// (ky, kx, c).
+    fn gather(&self, x: &[f32]) -> (Vec<f32>, Shape) {
+        let (b, h, wd, c) = self.dims;
+        let (ho, wo, cols) = self.output();
         let mut out = vec![0.0f32; b * ho * wo * cols];
         out.par_chunks_mut(cols).enumerate().for_each(|(row, dst)| {
             let (image, oy, ox) = (row / (ho * wo), (row / wo) % ho, row % wo);
             let x = &x[image * h * wd * c..];
-            p.taps(oy, ox, |t, pixel| dst[t * c..][..c].copy_from_slice(&x[pixel * c..][..c]));
+            self.taps(oy, ox, |t, pixel| dst[t * c..][..c].copy_from_slice(&x[pixel * c..][..c]));
         });
         (out, Shape::from((b * ho * wo, cols)))
     }
 
-    fn scatter(p: &Patches, g: &[f32]) -> (Vec<f32>, Shape) {
-        let (b, h, wd, c) = p.dims;
-        let (ho, wo, cols) = p.output();
+    /// Scatter (col2im), the adjoint of gather: back to (B, H, W, C), overlapping patches summed.
+    fn scatter(&self, g: &[f32]) -> (Vec<f32>, Shape) {
+        let (b, h, wd, c) = self.dims;
+        let (ho, wo, cols) = self.output();
         let mut out = vec![0.0f32; b * h * wd * c];
         // one image per task: patches of different images never overlap
         out.par_chunks_mut(h * wd * c).enumerate().for_each(|(image, img)| {
             for oy in 0..ho {
                 for ox in 0..wo {
                     let row = &g[((image * ho + oy) * wo + ox) * cols..][..cols];
-                    p.taps(oy, ox, |t, pixel| {
+                    self.taps(oy, ox, |t, pixel| {
                         for (d, s) in img[pixel * c..][..c].iter_mut().zip(&row[t * c..][..c]) {
                             *d += s;
                         }
@@ -95,34 +95,84 @@ impl PatchOp {
     }
 }
 
-impl CustomOp1 for PatchOp {
+/// The patches times the kernel matrix (k * k * Cin, Cout): (B * Ho * Wo, Cout). Both
+/// matmuls of the backward pass are the gemm calls candle's matmul makes (same kernel, strides
+/// and threads), so the gradients are candle's to the bit.
+struct ConvRowsOp {
+    patches: Patches,
+    /// The forward pass's patches, for the kernel's gradient.
+    cols: Mutex<Option<Vec<f32>>>,
+}
+
+fn threads() -> usize {
+    rayon::current_num_threads()
+}
+
+fn product(m: usize, n: usize, k: usize, a: Mat<'_>, b: Mat<'_>) -> candle_core::Result<Vec<f32>> {
+    let mut dst = vec![0.0f32; m * n];
+    gemm::matmul(&mut dst, m, n, k, a, b, false, threads()).map_err(|e| candle_core::Error::Msg(e.to_string()))?;
+    Ok(dst)
+}
+
+/// A CPU tensor's contiguous f32 values, borrowed, handed to `f`.
+fn with_values<T>(t: &Tensor, what: &str, f: impl FnOnce(&[f32]) -> candle_core::Result<T>) -> candle_core::Result<T> {
+    let t = t.contiguous()?;
+    let (storage, layout) = t.storage_and_layout();
+    match &*storage {
+        Storage::Cpu(cpu) => f(storage::f32s(cpu, layout, "conv rows", what)?),
+        _ => candle_core::bail!("conv rows: {what} must be on the CPU"),
+    }
+}
+
+impl CustomOp2 for ConvRowsOp {
     fn name(&self) -> &'static str {
-        match self {
-            PatchOp::Gather(_) => "im2col",
-            PatchOp::Scatter(_) => "col2im",
-        }
+        "conv-rows"
     }
 
-    fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> candle_core::Result<(CpuStorage, Shape)> {
-        let x = storage::f32s(storage, layout, self.name(), "the input")?;
-        let (out, shape) = match self {
-            PatchOp::Gather(p) => Self::gather(p, x),
-            PatchOp::Scatter(p) => Self::scatter(p, x),
-        };
-        Ok((CpuStorage::F32(out), shape))
+    fn cpu_fwd(&self, s1: &CpuStorage, l1: &Layout, s2: &CpuStorage, l2: &Layout) -> candle_core::Result<(CpuStorage, Shape)> {
+        let x = storage::f32s(s1, l1, self.name(), "the images")?;
+        let w = storage::f32s(s2, l2, self.name(), "the kernel")?;
+        let (cols, shape) = self.patches.gather(x);
+        let (rows, k) = shape.dims2()?;
+        let cout = l2.shape().dims2()?.1;
+        let out = product(rows, cout, k, Mat::rows(&cols, k), Mat::rows(w, cout))?;
+        *self.cols.lock().map_err(|_| candle_core::Error::Msg("conv rows: a poisoned lock".into()))? = Some(cols);
+        Ok((CpuStorage::F32(out), Shape::from((rows, cout))))
     }
 
-    fn bwd(&self, _arg: &Tensor, _res: &Tensor, grad: &Tensor) -> candle_core::Result<Option<Tensor>> {
-        let adjoint = match *self {
-            PatchOp::Gather(p) => PatchOp::Scatter(p),
-            PatchOp::Scatter(p) => PatchOp::Gather(p),
-        };
-        Ok(Some(grad.contiguous()?.apply_op1_no_bwd(&adjoint)?))
+    fn bwd(
+        &self,
+        x: &Tensor,
+        w: &Tensor,
+        _res: &Tensor,
+        grad: &Tensor,
+    ) -> candle_core::Result<(Option<Tensor>, Option<Tensor>)> {
+        let (k, cout) = w.dims2()?;
+        let rows = grad.dim(0)?;
+        let dev = x.device();
+        with_values(grad, "the gradient", |g| {
+            let dw = if w.track_op() {
+                let cols = self.cols.lock().map_err(|_| candle_core::Error::Msg("conv rows: a poisoned lock".into()))?;
+                let cols = cols.as_ref().ok_or_else(|| candle_core::Error::Msg("conv rows: backward before forward".into()))?;
+                Some(Tensor::from_vec(product(k, cout, rows, Mat::transposed(cols, k), Mat::rows(g, cout))?, (k, cout), dev)?)
+            } else {
+                None
+            };
+            let dx = if x.track_op() {
+                let dcols = with_values(w, "the kernel", |w| product(rows, k, cout, Mat::rows(g, cout), Mat::transposed(w, cout)))?;
+                let (dx, shape) = self.patches.scatter(&dcols);
+                Some(Tensor::from_vec(dx, shape, dev)?)
+            } else {
+                None
+            };
+            Ok((dx, dw))
+        })
     }
 }
 
 /// Convolution of channel-last images x (B, H, W, Cin) by a PyTorch-layout kernel
-/// (Cout, Cin, k, k), no bias: (B * Ho * Wo, Cout) rows, with the output size.
+/// (Cout, Cin, k, k), no bias: (B * Ho * Wo, Cout) rows, with the output size. A detached
+/// input or kernel gets no gradient computed.
 pub fn conv2d_rows(x: &Tensor, kernel: &Tensor, window: Window) -> Result<(Tensor, (usize, usize))> {
     let (b, h, wd, c) = x.dims4()?;
     let (cout, cin, kh, kw) = kernel.dims4()?;
@@ -138,10 +188,10 @@ pub fn conv2d_rows(x: &Tensor, kernel: &Tensor, window: Window) -> Result<(Tenso
             kernel.dims()
         )));
     }
-    let cols = x.contiguous()?.apply_op1(PatchOp::Gather(Patches { window, dims: (b, h, wd, c) }))?;
     // column (ky, kx, c) of the patches meets kernel[o, c, ky, kx]
-    let w = kernel.permute((2, 3, 1, 0))?.reshape((kh * kw * cin, cout))?;
-    Ok((cols.matmul(&w)?, (window.output(h), window.output(wd))))
+    let w = kernel.permute((2, 3, 1, 0))?.reshape((kh * kw * cin, cout))?.contiguous()?;
+    let op = ConvRowsOp { patches: Patches { window, dims: (b, h, wd, c) }, cols: Mutex::new(None) };
+    Ok((x.contiguous()?.apply_op2(&w, op)?, (window.output(h), window.output(wd))))
 }
 
 #[cfg(test)]
@@ -192,17 +242,43 @@ mod tests {
     /// col2im is the adjoint of im2col: <im2col(x), y> = <x, col2im(y)>, on a non-square image.
     #[test]
     fn col2im_is_the_adjoint_of_im2col() {
-        let dev = Device::Cpu;
         let dims = (2, 9, 7, 3);
         let window = Window { kernel: 4, stride: 2, padding: 1 };
-        let x = Tensor::from_vec(pseudo_random(2 * 9 * 7 * 3, 5), dims, &dev).unwrap();
-        let cols = x.apply_op1_no_bwd(&PatchOp::Gather(Patches { window, dims })).unwrap();
-        let y = Tensor::from_vec(pseudo_random(cols.elem_count(), 6), cols.dims(), &dev).unwrap();
-        let back = y.apply_op1_no_bwd(&PatchOp::Scatter(Patches { window, dims })).unwrap();
-        let lhs = (&cols * &y).unwrap().sum_all().unwrap().to_scalar::<f32>().unwrap();
-        let rhs = (&x * &back).unwrap().sum_all().unwrap().to_scalar::<f32>().unwrap();
-        assert!((lhs - rhs).abs() < 1e-3 * lhs.abs().max(1.0), "{lhs} vs {rhs}");
-        assert_eq!(cols.dims(), &[2 * 4 * 3, 48]);
+        let x = pseudo_random(2 * 9 * 7 * 3, 5);
+        let p = Patches { window, dims };
+        let (cols, shape) = p.gather(&x);
+        let y = pseudo_random(cols.len(), 6);
+        let (back, back_shape) = p.scatter(&y);
+        let dot = |a: &[f32], b: &[f32]| a.iter().zip(b).map(|(a, b)| (a * b) as f64).sum::<f64>();
+        let (lhs, rhs) = (dot(&cols, &y), dot(&x, &back));
+        assert!((lhs - rhs).abs() < 1e-4 * lhs.abs().max(1.0), "{lhs} vs {rhs}");
+        assert_eq!((shape.dims(), back_shape.dims()), (&[2 * 4 * 3, 48][..], &[2, 9, 7, 3][..]));
+    }
+
+    /// The backward pass computes a gradient only for an input that tracks one: the
+    /// discriminator's step (detached renders) and the generator's (a frozen kernel).
+    #[test]
+    fn a_detached_input_gets_no_gradient_computed() {
+        let dev = Device::Cpu;
+        let window = Window { kernel: 4, stride: 2, padding: 1 };
+        let (b, h, w, c, cout) = (2, 8, 8, 3, 4);
+        let x = Var::from_vec(pseudo_random(b * h * w * c, 7), (b, h, w, c), &dev).unwrap();
+        let k = Var::from_vec(pseudo_random(48 * cout, 8), (48, cout), &dev).unwrap();
+        let op = || ConvRowsOp { patches: Patches { window, dims: (b, h, w, c) }, cols: Mutex::new(None) };
+        let grads = |x: &Tensor, k: &Tensor| {
+            let o = op();
+            let out = x.apply_op2_no_bwd(k, &o).unwrap();
+            let g = Tensor::from_vec(pseudo_random(out.elem_count(), 9), out.dims(), &dev).unwrap();
+            o.bwd(x, k, &out, &g).unwrap()
+        };
+        let (dx, dk) = grads(x.as_tensor(), k.as_tensor());
+        let (none, dk_alone) = grads(&x.as_tensor().detach(), k.as_tensor());
+        let (dx_alone, none_too) = grads(x.as_tensor(), &k.as_tensor().detach());
+        assert!(none.is_none() && none_too.is_none());
+        let same = |a: Option<Tensor>, b: Option<Tensor>| a.unwrap().to_vec2::<f32>().ok() == b.unwrap().to_vec2::<f32>().ok();
+        assert!(same(dk, dk_alone));
+        let flat = |t: Option<Tensor>| t.unwrap().flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        assert_eq!(flat(dx), flat(dx_alone));
     }
 
     #[test]

@@ -133,8 +133,13 @@ impl TrainConfig {
         if self.batch < 2 {
             return bad("the batch needs at least 2 shapes (the covariance loss divides by B - 1)");
         }
-        if self.points == 0 || self.iterations == 0 || self.handles == 0 || self.control_points == 0 {
-            return bad("points, iterations, handles and control points must be positive");
+        if self.points == 0
+            || self.iterations == 0
+            || self.epoch_iterations == 0
+            || self.handles == 0
+            || self.control_points == 0
+        {
+            return bad("points, iterations, epoch iterations, handles and control points must be positive");
         }
         use crate::limits::{check_count, MAX_BATCH, MAX_CONTROL_POINTS, MAX_HANDLES, MAX_POINTS};
         check_count("the batch", self.batch, MAX_BATCH)?;

@@ -313,7 +313,7 @@ impl Trainer {
         logged.insert("d_fake".into(), scalar(&d_fake)?);
         logged.insert("d_accuracy".into(), accuracy);
         // the generator is judged by the updated discriminator
-        let logits = self.discriminator.logits(&fake, Mode::Train)?;
+        let logits = self.discriminator.judge(&fake)?;
         losses::bce_with_logits(&logits, &Tensor::ones((b, 1), candle_core::DType::F32, &self.device)?)
     }
 

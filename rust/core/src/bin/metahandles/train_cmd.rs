@@ -28,8 +28,18 @@ pub struct Args {
     /// Overrides of the preset.
     #[arg(long)]
     iterations: Option<usize>,
+    /// Iterations per epoch of the schedule, which halves the learning rate and the BatchNorm
+    /// momentum every 5 epochs (cpu: 80, a 30th of its 2400 iterations). A longer run from the
+    /// start sets it to stretch the schedule (4800 iterations: 160); extending a finished run
+    /// by resuming keeps the epoch it was trained with.
+    #[arg(long)]
+    epoch_iterations: Option<usize>,
     #[arg(long)]
     batch: Option<usize>,
+    /// Meta-handles the model learns (15, the authors' count). Fewer is fine for a category
+    /// whose artists need only a handful of distinct sliders.
+    #[arg(long)]
+    handles: Option<usize>,
     #[arg(long)]
     points: Option<usize>,
     #[arg(long)]
@@ -74,8 +84,14 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(v) = args.iterations {
         config.iterations = v;
     }
+    if let Some(v) = args.epoch_iterations {
+        config.epoch_iterations = v;
+    }
     if let Some(v) = args.batch {
         config.batch = v;
+    }
+    if let Some(v) = args.handles {
+        config.handles = v;
     }
     if let Some(v) = args.points {
         config.points = v;

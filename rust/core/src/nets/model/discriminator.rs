@@ -44,6 +44,17 @@ impl Discriminator {
 
     /// Logits (B, 1); sigmoid of them is the authors' output (kept apart for a stable BCE).
     pub fn logits(&self, images: &Tensor, mode: Mode) -> Result<Tensor> {
+        self.logits_with(images, mode, false)
+    }
+
+    /// The logits as the generator's judge, in training mode: the same values, but the
+    /// convolution kernels are held fixed, so a backward pass through them computes the images'
+    /// gradient alone (the generator's step does not train the discriminator).
+    pub fn judge(&self, images: &Tensor) -> Result<Tensor> {
+        self.logits_with(images, Mode::Train, true)
+    }
+
+    fn logits_with(&self, images: &Tensor, mode: Mode, frozen_kernels: bool) -> Result<Tensor> {
         let (b, h, w, ch) = images.dims4()?;
         if (h, w, ch) != (IMAGE_SIZE, IMAGE_SIZE, IMAGE_CHANNELS) {
             return Err(Error::InvalidArgument(format!(
@@ -54,7 +65,8 @@ impl Discriminator {
         let window = Window { kernel: 4, stride: 2, padding: 1 };
         let mut x = images.clone();
         for (conv, bn) in self.convs.iter().zip(&self.bns) {
-            let (rows, (hh, ww)) = conv2d_rows(&x, conv.as_tensor(), window)?;
+            let kernel = if frozen_kernels { conv.as_tensor().detach() } else { conv.as_tensor().clone() };
+            let (rows, (hh, ww)) = conv2d_rows(&x, &kernel, window)?;
             let c = rows.dim(1)?;
             x = bn.forward_then(&rows, mode, Activation::Leaky(LEAKY_SLOPE))?.reshape((b, hh, ww, c))?;
         }
