@@ -82,6 +82,19 @@ pub fn matmul(
     Ok(())
 }
 
+/// All of rayon's threads: the fused ops' gemms outside any parallel loop, as candle's own
+/// matmul (same split, same bits).
+pub fn all_threads() -> usize {
+    rayon::current_num_threads()
+}
+
+/// a (m x k) * b (k x n) as a new contiguous (m x n) matrix, on all of rayon's threads.
+pub fn product(m: usize, n: usize, k: usize, a: Mat<'_>, b: Mat<'_>) -> Result<Vec<f32>> {
+    let mut dst = vec![0.0f32; m * n];
+    matmul(&mut dst, m, n, k, a, b, false, all_threads())?;
+    Ok(dst)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -104,14 +104,8 @@ struct ConvRowsOp {
     cols: Mutex<Option<Vec<f32>>>,
 }
 
-fn threads() -> usize {
-    rayon::current_num_threads()
-}
-
 fn product(m: usize, n: usize, k: usize, a: Mat<'_>, b: Mat<'_>) -> candle_core::Result<Vec<f32>> {
-    let mut dst = vec![0.0f32; m * n];
-    gemm::matmul(&mut dst, m, n, k, a, b, false, threads()).map_err(|e| candle_core::Error::Msg(e.to_string()))?;
-    Ok(dst)
+    gemm::product(m, n, k, a, b).map_err(|e| failure(&e.to_string()))
 }
 
 /// A CPU tensor's contiguous f32 values, borrowed, handed to `f`.
@@ -129,14 +123,20 @@ impl CustomOp2 for ConvRowsOp {
         "conv-rows"
     }
 
-    fn cpu_fwd(&self, s1: &CpuStorage, l1: &Layout, s2: &CpuStorage, l2: &Layout) -> candle_core::Result<(CpuStorage, Shape)> {
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+    ) -> candle_core::Result<(CpuStorage, Shape)> {
         let x = storage::f32s(s1, l1, self.name(), "the images")?;
         let w = storage::f32s(s2, l2, self.name(), "the kernel")?;
         let (cols, shape) = self.patches.gather(x);
         let (rows, k) = shape.dims2()?;
         let cout = l2.shape().dims2()?.1;
         let out = product(rows, cout, k, Mat::rows(&cols, k), Mat::rows(w, cout))?;
-        *self.cols.lock().map_err(|_| candle_core::Error::Msg("conv rows: a poisoned lock".into()))? = Some(cols);
+        *self.cols.lock().map_err(|_| failure("a poisoned lock"))? = Some(cols);
         Ok((CpuStorage::F32(out), Shape::from((rows, cout))))
     }
 
@@ -152,14 +152,17 @@ impl CustomOp2 for ConvRowsOp {
         let dev = x.device();
         with_values(grad, "the gradient", |g| {
             let dw = if w.track_op() {
-                let cols = self.cols.lock().map_err(|_| candle_core::Error::Msg("conv rows: a poisoned lock".into()))?;
-                let cols = cols.as_ref().ok_or_else(|| candle_core::Error::Msg("conv rows: backward before forward".into()))?;
-                Some(Tensor::from_vec(product(k, cout, rows, Mat::transposed(cols, k), Mat::rows(g, cout))?, (k, cout), dev)?)
+                let saved = self.cols.lock().map_err(|_| failure("a poisoned lock"))?;
+                let cols = saved.as_ref().ok_or_else(|| failure("backward before forward"))?;
+                let dw = product(k, cout, rows, Mat::transposed(cols, k), Mat::rows(g, cout))?;
+                Some(Tensor::from_vec(dw, (k, cout), dev)?)
             } else {
                 None
             };
             let dx = if x.track_op() {
-                let dcols = with_values(w, "the kernel", |w| product(rows, k, cout, Mat::rows(g, cout), Mat::transposed(w, cout)))?;
+                let dcols = with_values(w, "the kernel", |w| {
+                    product(rows, k, cout, Mat::rows(g, cout), Mat::transposed(w, cout))
+                })?;
                 let (dx, shape) = self.patches.scatter(&dcols);
                 Some(Tensor::from_vec(dx, shape, dev)?)
             } else {
@@ -168,6 +171,10 @@ impl CustomOp2 for ConvRowsOp {
             Ok((dx, dw))
         })
     }
+}
+
+fn failure(what: &str) -> candle_core::Error {
+    candle_core::Error::Msg(format!("conv rows: {what}"))
 }
 
 /// Convolution of channel-last images x (B, H, W, Cin) by a PyTorch-layout kernel
@@ -275,7 +282,8 @@ mod tests {
         let (none, dk_alone) = grads(&x.as_tensor().detach(), k.as_tensor());
         let (dx_alone, none_too) = grads(x.as_tensor(), &k.as_tensor().detach());
         assert!(none.is_none() && none_too.is_none());
-        let same = |a: Option<Tensor>, b: Option<Tensor>| a.unwrap().to_vec2::<f32>().ok() == b.unwrap().to_vec2::<f32>().ok();
+        let same =
+            |a: Option<Tensor>, b: Option<Tensor>| a.unwrap().to_vec2::<f32>().ok() == b.unwrap().to_vec2::<f32>().ok();
         assert!(same(dk, dk_alone));
         let flat = |t: Option<Tensor>| t.unwrap().flatten_all().unwrap().to_vec1::<f32>().unwrap();
         assert_eq!(flat(dx), flat(dx_alone));

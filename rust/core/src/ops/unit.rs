@@ -28,10 +28,6 @@ impl UnitTrainOp {
     }
 }
 
-fn threads() -> usize {
-    rayon::current_num_threads()
-}
-
 impl F32Op3 for UnitTrainOp {
     const NAME: &'static str = "metahandles-unit-train";
     const INPUTS: [&'static str; 3] = ["input", "weight", "parameters"];
@@ -65,9 +61,18 @@ impl F32Op3 for UnitTrainOp {
         let dv = bn.dx;
         // dW = dv^T x (out x in), dx = dv W (rows x in)
         let mut dw = vec![0.0f32; cout * cin];
-        gemm::matmul(&mut dw, cout, cin, rows, Mat::transposed(&dv, cout), Mat::rows(x, cin), false, threads())?;
+        gemm::matmul(
+            &mut dw,
+            cout,
+            cin,
+            rows,
+            Mat::transposed(&dv, cout),
+            Mat::rows(x, cin),
+            false,
+            gemm::all_threads(),
+        )?;
         let mut dx = vec![0.0f32; rows * cin];
-        gemm::matmul(&mut dx, rows, cin, cout, Mat::rows(&dv, cout), Mat::rows(w, cin), false, threads())?;
+        gemm::matmul(&mut dx, rows, cin, cout, Mat::rows(&dv, cout), Mat::rows(w, cin), false, gemm::all_threads())?;
         let mut dp = Vec::with_capacity(3 * cout);
         dp.extend(bn.dx_sums);
         dp.extend(bn.dgamma);
@@ -80,7 +85,7 @@ impl F32Op3 for UnitTrainOp {
 pub(crate) fn conv(x: &[f32], w: &[f32], bias: &[f32], rows: usize, cin: usize) -> Result<Vec<f32>> {
     let cout = bias.len();
     let mut v = vec![0.0f32; rows * cout];
-    gemm::matmul(&mut v, rows, cout, cin, Mat::rows(x, cin), Mat::transposed(w, cin), false, threads())?;
+    gemm::matmul(&mut v, rows, cout, cin, Mat::rows(x, cin), Mat::transposed(w, cin), false, gemm::all_threads())?;
     for row in v.chunks_exact_mut(cout) {
         row.iter_mut().zip(bias).for_each(|(y, b)| *y += b);
     }

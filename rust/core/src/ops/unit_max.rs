@@ -51,19 +51,8 @@ impl UnitMaxOp {
     }
 }
 
-fn threads() -> usize {
-    rayon::current_num_threads()
-}
-
 fn dot(a: &[f32], b: &[f32]) -> f32 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
-}
-
-/// dst (m x n) = a (m x k) * b (k x n), both given as `Mat`s.
-fn product(m: usize, n: usize, k: usize, a: Mat<'_>, b: Mat<'_>) -> Result<Vec<f32>> {
-    let mut dst = vec![0.0f32; m * n];
-    gemm::matmul(&mut dst, m, n, k, a, b, false, threads())?;
-    Ok(dst)
 }
 
 /// The parameters, split: bias, gamma, beta (out each) and P (q x out).
@@ -136,7 +125,7 @@ impl F32Op3 for UnitMaxOp {
             // out P^T = Xc (W^T diag(k) P^T) + P (k (mean x . W + bias - mean) + beta)
             let wk: Vec<f32> =
                 w.chunks_exact(cin).zip(&scale).flat_map(|(r, &k)| r.iter().map(move |v| v * k)).collect();
-            let qm = product(cin, pr.q, cout, Mat::transposed(&wk, cin), Mat::transposed(pr.proj, cout))?;
+            let qm = gemm::product(cin, pr.q, cout, Mat::transposed(&wk, cin), Mat::transposed(pr.proj, cout))?;
             let offset: Vec<f32> = (0..cout)
                 .map(|j| scale[j] * (dot(&w[j * cin..(j + 1) * cin], &x_mean) + pr.bias[j] - mean[j]) + pr.beta[j])
                 .collect();
@@ -145,7 +134,16 @@ impl F32Op3 for UnitMaxOp {
             for row in projected.chunks_exact_mut(pr.q) {
                 row.copy_from_slice(&c0);
             }
-            gemm::matmul(projected, rows, pr.q, cin, Mat::rows(&xc, cin), Mat::rows(&qm, pr.q), true, threads())?;
+            gemm::matmul(
+                projected,
+                rows,
+                pr.q,
+                cin,
+                Mat::rows(&xc, cin),
+                Mat::rows(&qm, pr.q),
+                true,
+                gemm::all_threads(),
+            )?;
         }
         batch_norm::keep(&self.moments, mean, var)?;
         *self.saved.lock().map_err(|_| poisoned())? = Some(Saved { rows: rows_of, xhat, x_mean, xc });
@@ -182,8 +180,8 @@ impl F32Op3 for UnitMaxOp {
             for (pq, &gs) in pr.proj.chunks_exact(cout).zip(&gsum) {
                 gp_p_sum.iter_mut().zip(pq).for_each(|(a, p)| *a += gs * p);
             }
-            h = product(q, cin, rows, Mat::transposed(gp, q), Mat::rows(&s.xc, cin))?;
-            t = product(cout, cin, q, Mat::transposed(pr.proj, cout), Mat::rows(&h, cin))?;
+            h = gemm::product(q, cin, rows, Mat::transposed(gp, q), Mat::rows(&s.xc, cin))?;
+            t = gemm::product(cout, cin, q, Mat::transposed(pr.proj, cout), Mat::rows(&h, cin))?;
             for j in 0..cout {
                 s1[j] += gp_p_sum[j] as f64;
                 s2[j] += (inv[j] * (dot(&t[j * cin..(j + 1) * cin], &w[j * cin..(j + 1) * cin]) + d[j] * gp_p_sum[j]))
@@ -193,9 +191,9 @@ impl F32Op3 for UnitMaxOp {
         // the dense part of dv besides k (Gp P): alpha + beta (x - mean x) . W_c
         let beta: Vec<f32> = (0..cout).map(|j| -k[j] * inv[j] * (s2[j] / n) as f32).collect();
         let alpha: Vec<f32> = (0..cout).map(|j| -k[j] * (s1[j] / n) as f32 + beta[j] * d[j]).collect();
-        let gram = product(cin, cin, rows, Mat::transposed(&s.xc, cin), Mat::rows(&s.xc, cin))?;
+        let gram = gemm::product(cin, cin, rows, Mat::transposed(&s.xc, cin), Mat::rows(&s.xc, cin))?;
         // dW = diag(k) T + diag(beta) W C + (n alpha + k gp_p_sum) mean(x)^T + sparse
-        let mut dw = product(cout, cin, cin, Mat::rows(w, cin), Mat::rows(&gram, cin))?;
+        let mut dw = gemm::product(cout, cin, cin, Mat::rows(w, cin), Mat::rows(&gram, cin))?;
         for (j, row) in dw.chunks_exact_mut(cin).enumerate() {
             let a = n as f32 * alpha[j] + k[j] * gp_p_sum[j];
             row.iter_mut().zip(&s.x_mean).for_each(|(dv, m)| *dv = *dv * beta[j] + a * m);
@@ -205,12 +203,12 @@ impl F32Op3 for UnitMaxOp {
         }
         // dX = Xc W^T diag(beta) W + Gp P diag(k) W + alpha^T W + sparse
         let wb: Vec<f32> = w.chunks_exact(cin).zip(&beta).flat_map(|(r, &b)| r.iter().map(move |v| v * b)).collect();
-        let m = product(cin, cin, cout, Mat::transposed(w, cin), Mat::rows(&wb, cin))?;
-        let mut dx = product(rows, cin, cin, Mat::rows(&s.xc, cin), Mat::rows(&m, cin))?;
+        let m = gemm::product(cin, cin, cout, Mat::transposed(w, cin), Mat::rows(&wb, cin))?;
+        let mut dx = gemm::product(rows, cin, cin, Mat::rows(&s.xc, cin), Mat::rows(&m, cin))?;
         if q > 0 {
             let wk: Vec<f32> = w.chunks_exact(cin).zip(&k).flat_map(|(r, &k)| r.iter().map(move |v| v * k)).collect();
-            let z = product(q, cin, cout, Mat::rows(pr.proj, cout), Mat::rows(&wk, cin))?;
-            gemm::matmul(&mut dx, rows, cin, q, Mat::rows(gp, q), Mat::rows(&z, cin), true, threads())?;
+            let z = gemm::product(q, cin, cout, Mat::rows(pr.proj, cout), Mat::rows(&wk, cin))?;
+            gemm::matmul(&mut dx, rows, cin, q, Mat::rows(gp, q), Mat::rows(&z, cin), true, gemm::all_threads())?;
         }
         let mut aw = vec![0.0f32; cin];
         for (wr, &a) in w.chunks_exact(cin).zip(&alpha) {
@@ -234,7 +232,7 @@ impl F32Op3 for UnitMaxOp {
         dp.extend(s1.iter().map(|&v| v as f32));
         if q > 0 {
             // dP = Gp^T out = k_c (H W^T)_qc + gsum_q (k_c d_c + beta_c), over the centered input
-            let hw = product(q, cout, cin, Mat::rows(&h, cin), Mat::transposed(w, cin))?;
+            let hw = gemm::product(q, cout, cin, Mat::rows(&h, cin), Mat::transposed(w, cin))?;
             for (qq, row) in hw.chunks_exact(cout).enumerate() {
                 dp.extend((0..cout).map(|j| k[j] * row[j] + gsum[qq] * (k[j] * d[j] + pr.beta[j])));
             }
