@@ -5,7 +5,7 @@
 
 use super::storage;
 use crate::Result;
-use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Storage, StorageRef, Tensor};
+use candle_core::{CpuStorage, CustomOp3, Layout, Shape, Tensor};
 use std::sync::Arc;
 
 pub(crate) trait F32Op3: Send + Sync {
@@ -30,17 +30,6 @@ struct Adapter<T>(T);
 
 fn candle_error(e: crate::Error) -> candle_core::Error {
     candle_core::Error::Msg(e.to_string())
-}
-
-/// A CPU tensor's f32 values, borrowed from its storage.
-fn in_place<'a, T: F32Op3>(
-    (storage, layout): &'a (StorageRef<'_>, &Layout),
-    what: &str,
-) -> candle_core::Result<&'a [f32]> {
-    match &**storage {
-        Storage::Cpu(cpu) => storage::f32s(cpu, layout, T::NAME, what),
-        _ => candle_core::bail!("{}: {what} must be on the CPU", T::NAME),
-    }
 }
 
 impl<T: F32Op3> CustomOp3 for Adapter<T> {
@@ -81,10 +70,10 @@ impl<T: F32Op3> CustomOp3 for Adapter<T> {
         let [sa, sb, sc, sg] = tensors.each_ref().map(|t| t.storage_and_layout());
         let [n1, n2, n3] = T::INPUTS;
         let (va, vb, vc, g) = (
-            in_place::<T>(&sa, n1)?,
-            in_place::<T>(&sb, n2)?,
-            in_place::<T>(&sc, n3)?,
-            in_place::<T>(&sg, "gradient")?,
+            storage::cpu_f32s(&sa.0, sa.1, T::NAME, n1)?,
+            storage::cpu_f32s(&sb.0, sb.1, T::NAME, n2)?,
+            storage::cpu_f32s(&sc.0, sc.1, T::NAME, n3)?,
+            storage::cpu_f32s(&sg.0, sg.1, T::NAME, "gradient")?,
         );
         let [da, db, dc] = self.0.backward([va, vb, vc], [a.shape(), b.shape(), c.shape()], g).map_err(candle_error)?;
         let dev = a.device();

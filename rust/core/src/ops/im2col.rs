@@ -10,7 +10,7 @@
 use super::gemm::{self, Mat};
 use super::storage;
 use crate::{Error, Result};
-use candle_core::{CpuStorage, CustomOp2, Layout, Shape, Storage, Tensor};
+use candle_core::{CpuStorage, CustomOp2, Layout, Shape, Tensor};
 use rayon::prelude::*;
 use std::sync::Mutex;
 
@@ -111,11 +111,8 @@ fn product(m: usize, n: usize, k: usize, a: Mat<'_>, b: Mat<'_>) -> candle_core:
 /// A CPU tensor's contiguous f32 values, borrowed, handed to `f`.
 fn with_values<T>(t: &Tensor, what: &str, f: impl FnOnce(&[f32]) -> candle_core::Result<T>) -> candle_core::Result<T> {
     let t = t.contiguous()?;
-    let (storage, layout) = t.storage_and_layout();
-    match &*storage {
-        Storage::Cpu(cpu) => f(storage::f32s(cpu, layout, "conv rows", what)?),
-        _ => candle_core::bail!("conv rows: {what} must be on the CPU"),
-    }
+    let (values, layout) = t.storage_and_layout();
+    f(storage::cpu_f32s(&values, layout, "conv rows", what)?)
 }
 
 impl CustomOp2 for ConvRowsOp {

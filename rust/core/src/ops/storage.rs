@@ -2,13 +2,21 @@
 //! place (`f32s`); the losses' ops compute in f64 for f32 and f64 tensors alike (`read`,
 //! `write`: f64 lets the tests check gradients by finite differences).
 
-use candle_core::{bail, CpuStorage, DType, Layout, Result};
+use candle_core::{bail, CpuStorage, DType, Layout, Result, Storage};
 
 /// The values of a contiguous f32 storage, borrowed; `what` names the input in errors.
 pub fn f32s<'a>(s: &'a CpuStorage, l: &Layout, op: &str, what: &str) -> Result<&'a [f32]> {
     let CpuStorage::F32(data) = s else { bail!("{op}: {what} must be f32") };
     let Some((a, b)) = l.contiguous_offsets() else { bail!("{op}: {what} must be contiguous") };
     Ok(&data[a..b])
+}
+
+/// The values of a contiguous f32 tensor's storage, which must be on the CPU, borrowed.
+pub fn cpu_f32s<'a>(s: &'a Storage, l: &Layout, op: &str, what: &str) -> Result<&'a [f32]> {
+    match s {
+        Storage::Cpu(cpu) => f32s(cpu, l, op, what),
+        _ => bail!("{op}: {what} must be on the CPU"),
+    }
 }
 
 /// The values of a contiguous f32 or f64 storage, as f64.
