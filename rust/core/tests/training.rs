@@ -269,6 +269,7 @@ fn train_then_eval_through_the_cli_is_deterministic_and_records_metrics() {
     assert!(travel > 0.0 && travel.is_finite(), "{travel}");
     assert!((0.5 - 1e-6..=1.0).contains(&balance), "balanced ranges by construction: {balance}");
     assert!(markdown.contains("travel, median % of the diagonal"), "{markdown}");
+    assert_eq!(json["slider_rule"], serde_json::json!([]), "the naming rule judges on real shapes, and there are none");
     let recorded = Model::load(&model).unwrap().metadata.metrics;
     assert_eq!(serde_json::from_str::<serde_json::Value>(&recorded).unwrap()["target_driven"], *td);
 }

@@ -10,6 +10,7 @@ pub mod handle_quality;
 pub mod handle_sheets;
 pub mod motion;
 pub mod report;
+pub mod slider_rule;
 
 use crate::data::Shape;
 use crate::geometry::Vec3;
@@ -113,6 +114,8 @@ pub struct EvalReport {
     /// The same protocol and the sliders' measures (handle_quality.rs) on real (Sweet Home 3D,
     /// no generative parameters) and procedural held-out shapes apart.
     pub groups: Vec<GroupReport>,
+    /// Which handles the naming rule gives a slider (slider_rule.rs); empty without real shapes.
+    pub slider_rule: Vec<slider_rule::SliderVerdict>,
 }
 
 /// One group of held-out shapes: pairs within the group, variants of the group's training
@@ -232,6 +235,13 @@ pub fn evaluate(
         let train_g: Vec<&Shape> = train.iter().filter(|s| group_of(s) == group).collect();
         groups.push(group_report(model, group, &train_g, &test_g, opts, progress)?);
     }
+    let slider_rule = match groups.iter().find(|g| g.group == "real") {
+        Some(real) => {
+            let procedural = groups.iter().find(|g| g.group == "procedural").map_or(&[][..], |g| &g.directions);
+            slider_rule::verdicts(&real.directions, procedural, &real.handles.twin_pairs)
+        }
+        None => Vec::new(),
+    };
     Ok(EvalReport {
         model: name.to_string(),
         test_shapes: test.len(),
@@ -242,6 +252,7 @@ pub fn evaluate(
         range_widths: widths,
         motions,
         groups,
+        slider_rule,
     })
 }
 

@@ -65,6 +65,7 @@ pub fn markdown(r: &EvalReport) -> String {
     let _ = writeln!(s, "| SVD (S1) | {:.5} | | {} |", d.svd, paper("svd"));
     let _ = writeln!(s, "| mean abs(r) between handles' coefficients | {:.2} | | |", d.coefficient_correlation);
     groups(&mut s, r);
+    slider_rule(&mut s, r);
     if !r.parameters.is_empty() {
         let _ = writeln!(s, "\n| generative parameter | best handle | correlation | runner-up abs(r) | pairs |");
         let _ = writeln!(s, "|---|---|---|---|---|");
@@ -98,6 +99,27 @@ pub fn markdown(r: &EvalReport) -> String {
         );
     }
     s
+}
+
+/// The naming rule's verdict per handle (slider_rule.rs).
+fn slider_rule(s: &mut String, r: &EvalReport) {
+    if r.slider_rule.is_empty() {
+        return;
+    }
+    let sliders: Vec<String> = r.slider_rule.iter().filter(|v| v.slider).map(|v| v.handle.to_string()).collect();
+    let _ = writeln!(
+        s,
+        "\nNaming rule: a slider for each handle whose direction holds on at least 5 of 6 real shapes, unless \
+         a twin of it on half of them or more holds better. {} sliders ({}); name the others \"unused\" (apply it \
+         before naming: a named model's twins are counted among its sliders).\n",
+        sliders.len(),
+        sliders.join(", ")
+    );
+    let _ = writeln!(s, "| handle | slider | why |");
+    let _ = writeln!(s, "|---|---|---|");
+    for v in &r.slider_rule {
+        let _ = writeln!(s, "| {} | {} | {} |", v.handle, if v.slider { "yes" } else { "unused" }, v.reason);
+    }
 }
 
 fn opt(v: Option<f64>, digits: usize) -> String {
