@@ -193,7 +193,7 @@ fn groups(s: &mut String, r: &EvalReport) {
             .handles
             .twin_pairs
             .iter()
-            .filter(|p| p.2 >= 50.0)
+            .filter(|p| p.2 >= super::slider_rule::TWIN_SHARE)
             .map(|(i, j, share)| format!("{i}-{j} ({share:.0} %)"))
             .collect();
         if !pairs.is_empty() {

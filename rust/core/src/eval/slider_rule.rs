@@ -11,8 +11,8 @@
 use super::motion::DirectionAgreement;
 use serde::Serialize;
 
-/// The share of shapes (%) from which two handles count as twins for the rule.
-const TWIN_SHARE: f64 = 50.0;
+/// The share of shapes (%) from which two handles count as twins, here and in the report.
+pub const TWIN_SHARE: f64 = 50.0;
 
 /// One handle's verdict and why.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -50,14 +50,14 @@ pub fn verdicts(
     // strongest twins first, so that a handle dropped for one pair does not also cost another
     let mut pairs: Vec<&(usize, usize, f64)> = twin_pairs.iter().filter(|p| p.2 >= TWIN_SHARE).collect();
     pairs.sort_by(|a, b| b.2.total_cmp(&a.2).then((a.0, a.1).cmp(&(b.0, b.1))));
+    let kept = |out: &[SliderVerdict], h: usize| out.iter().any(|v| v.handle == h && v.slider);
+    let key = |h: usize| (agree(real, h), agree(procedural, h), std::cmp::Reverse(h));
+    let counts = |h: usize| format!("{} real, {} procedural", agree(real, h), agree(procedural, h));
     for &&(i, j, share) in &pairs {
-        let kept = |out: &[SliderVerdict], h: usize| out.iter().any(|v| v.handle == h && v.slider);
         if !kept(&out, i) || !kept(&out, j) {
             continue;
         }
-        let key = |h: usize| (agree(real, h), agree(procedural, h), std::cmp::Reverse(h));
         let (winner, loser) = if key(i) >= key(j) { (i, j) } else { (j, i) };
-        let counts = |h: usize| format!("{} real, {} procedural", agree(real, h), agree(procedural, h));
         if let Some(v) = out.iter_mut().find(|v| v.handle == loser) {
             v.slider = false;
             v.reason = format!(
