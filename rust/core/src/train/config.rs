@@ -158,6 +158,13 @@ impl TrainConfig {
         if self.checkpoint_every == 0 {
             return bad("checkpoint_every must be positive");
         }
+        let w = &self.weights;
+        if !(w.travel_target > 0.0 && w.travel_target.is_finite()) {
+            return bad("the travel target must be a positive share of the diagonal");
+        }
+        if w.travel_cap.is_some_and(|cap| !(cap > w.travel_target && cap.is_finite())) {
+            return bad("the travel cap must lie above the travel target");
+        }
         Ok(())
     }
 
@@ -236,6 +243,25 @@ mod tests {
             let e = with(share).unwrap_err().to_string();
             assert_eq!(e, "invalid argument: training config: the joint-extremes share must be between 0 and 1");
         }
+    }
+
+    #[test]
+    fn a_travel_cap_lies_above_the_target_and_is_left_out_of_configs_without_one() {
+        let with = |cap| {
+            let mut c = TrainConfig::cpu();
+            c.weights.travel_cap = cap;
+            c
+        };
+        assert!(with(Some(0.15)).validate().is_ok());
+        for cap in [0.1, 0.05, f64::NAN, f64::INFINITY] {
+            let e = with(Some(cap)).validate().unwrap_err().to_string();
+            assert_eq!(e, "invalid argument: training config: the travel cap must lie above the travel target");
+        }
+        let json = serde_json::to_value(with(None)).unwrap();
+        assert!(json["weights"].get("travel_cap").is_none(), "a run without a cap saves the config it always did");
+        let capped: TrainConfig = serde_json::from_value(serde_json::to_value(with(Some(0.15))).unwrap()).unwrap();
+        assert_eq!(capped.weights.travel_cap, Some(0.15));
+        assert!(!capped.resumable_from(&with(None)), "a cap is another run");
     }
 
     #[test]

@@ -271,8 +271,9 @@ impl Trainer {
         terms.push((Term::Svd, losses::svd(&out.meta.handles)?));
         terms.push((Term::Distinctness, losses::distinctness(&out.meta.handles, &batch.point_weights)?));
         let w = &self.config.weights;
+        let (handles, ranges) = (&out.meta.handles, &out.meta.ranges);
         let travel =
-            losses::travel(&out.meta.handles, &out.meta.ranges, &batch.point_weights, &batch.points, w.travel_target)?;
+            losses::travel(handles, ranges, &batch.point_weights, &batch.points, w.travel_target, w.travel_cap)?;
         terms.push((Term::Travel, travel));
 
         // how far the predicted ranges let shapes move: they start near 0 and must grow

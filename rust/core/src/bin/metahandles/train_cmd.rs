@@ -58,6 +58,10 @@ pub struct Args {
     /// point by (0.1).
     #[arg(long)]
     travel_target: Option<f64>,
+    /// The share of the diagonal past which the travel term costs again, keeping each handle's
+    /// farther end between the target and this cap (none).
+    #[arg(long)]
+    travel_cap: Option<f64>,
     /// Share of the shapes sampled for the plausibility terms that put every handle at one end
     /// of its range, all L or all R (0).
     #[arg(long)]
@@ -110,6 +114,9 @@ pub fn run(args: Args) -> Result<()> {
     }
     if let Some(v) = args.travel_target {
         config.weights.travel_target = v;
+    }
+    if args.travel_cap.is_some() {
+        config.weights.travel_cap = args.travel_cap;
     }
     if let Some(v) = args.joint_extremes {
         config.joint_extremes = v;

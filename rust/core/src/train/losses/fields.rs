@@ -7,6 +7,9 @@
 //!   of the shape's bounding-box diagonal: mean over handles of max(0, 1 - t_j / target) with
 //!   t_j = max(|L_j|, |R_j|) max_n |F_j(n)| / diagonal. It opens the ranges that the
 //!   plausibility terms (adversarial, Laplacian) would otherwise close to a few percent.
+//!   With a `cap`, it also costs max(0, t_j / cap - 1): past the cap a handle's variants leave
+//!   the shapes they came from faster than they get anywhere plausible, and nothing else in the
+//!   loss holds ranges back once the fit has opened them.
 
 use crate::{Error, Result};
 use candle_core::{Tensor, D};
@@ -45,19 +48,21 @@ pub fn distinctness(handles: &Tensor, point_weights: &Tensor) -> Result<Tensor> 
     Ok((cos.sqr()?.broadcast_mul(&off)?.sum_all()? / (b * m * (m - 1)) as f64)?)
 }
 
-/// The travel shortfall (see the module doc); points (B, N, 3) give each shape's diagonal.
+/// The travel shortfall, and the excess past `cap` when there is one (see the module doc);
+/// points (B, N, 3) give each shape's diagonal.
 pub fn travel(
     handles: &Tensor,
     ranges: &Tensor,
     point_weights: &Tensor,
     points: &Tensor,
     target: f64,
+    cap: Option<f64>,
 ) -> Result<Tensor> {
     let f = fields(handles, point_weights, "travel")?;
     let (b, m, _, _) = f.dims4()?;
-    if ranges.dims() != [b, m, 2] || points.dims3()?.0 != b || !(target > 0.0) {
+    if ranges.dims() != [b, m, 2] || points.dims3()?.0 != b || !(target > 0.0) || cap.is_some_and(|c| !(c > target)) {
         return Err(Error::InvalidArgument(format!(
-            "travel: ranges {:?} for {m} handles, points {:?}, target {target}",
+            "travel: ranges {:?} for {m} handles, points {:?}, target {target}, cap {cap:?}",
             ranges.dims(),
             points.dims()
         )));
@@ -67,7 +72,13 @@ pub fn travel(
     let extent = (points.max(1)? - points.min(1)?)?.detach(); // (B, 3)
     let diagonal = extent.sqr()?.sum_keepdim(D::Minus1)?.sqrt()?; // (B, 1)
     let t = (reach * end)?.broadcast_div(&diagonal)?;
-    Ok((1.0 - (t / target)?)?.relu()?.mean_all()?)
+    let short = (1.0 - (&t / target)?)?.relu()?;
+    // without a cap the graph is the one runs before the cap were trained with: bit for bit
+    let cost = match cap {
+        None => short,
+        Some(cap) => (short + ((t / cap)? - 1.0)?.relu()?)?,
+    };
+    Ok(cost.mean_all()?)
 }
 
 #[cfg(test)]
@@ -100,11 +111,32 @@ mod tests {
         let points = t(vec![0.0, 0.0, 0.0, 1.0, 1.0, 1.0], &[1, 2, 3]);
         let d = 3f64.sqrt();
         let at = |lo: f64, hi: f64| {
-            travel(&h, &t(vec![lo, hi], &[1, 1, 2]), &identity(1, 2), &points, 0.1).unwrap().to_scalar::<f64>().unwrap()
+            travel(&h, &t(vec![lo, hi], &[1, 1, 2]), &identity(1, 2), &points, 0.1, None)
+                .unwrap()
+                .to_scalar::<f64>()
+                .unwrap()
         };
         assert!(at(-0.2 * d, 0.05).abs() < 1e-6, "the far end reaches 20 % of the diagonal");
         assert!((at(-0.05 * d, 0.01) - 0.5).abs() < 1e-6, "5 % of the diagonal: half the target short");
         assert!(at(-0.01, 0.01 * d) > at(-0.01, 0.05 * d));
+    }
+
+    #[test]
+    fn a_travel_cap_costs_only_past_itself() {
+        let h = t(vec![1.0, 0.0, 0.0, 0.0, 0.0, 0.0], &[1, 1, 2, 3]);
+        let points = t(vec![0.0, 0.0, 0.0, 1.0, 1.0, 1.0], &[1, 2, 3]);
+        let d = 3f64.sqrt();
+        let at = |lo: f64, hi: f64, cap| {
+            travel(&h, &t(vec![lo, hi], &[1, 1, 2]), &identity(1, 2), &points, 0.1, cap)
+                .unwrap()
+                .to_scalar::<f64>()
+                .unwrap()
+        };
+        assert!(at(-0.12 * d, 0.05, Some(0.15)).abs() < 1e-6, "12 % lies between target and cap");
+        assert!((at(-0.3 * d, 0.05, Some(0.15)) - 1.0).abs() < 1e-6, "30 % is the cap over by itself");
+        assert_eq!(at(-0.3 * d, 0.05, None), 0.0, "no cap, no cost past the target");
+        assert!((at(-0.05 * d, 0.01, Some(0.15)) - 0.5).abs() < 1e-6, "the shortfall stays as it was");
+        assert!(travel(&h, &t(vec![-0.1, 0.1], &[1, 1, 2]), &identity(1, 2), &points, 0.1, Some(0.1)).is_err());
     }
 
     #[test]
@@ -114,6 +146,11 @@ mod tests {
         finite_difference_check(&[h.clone(), w.clone()], |x| distinctness(&x[0], &x[1]), 1e-6);
         let r = noise(&[2, 3, 2], 0.1, 13);
         let p = noise(&[2, 5, 3], 1.0, 14);
-        finite_difference_check(&[h, r, w], |x| travel(&x[0], &x[1], &x[2], &p, 0.5), 1e-6);
+        finite_difference_check(
+            &[h.clone(), r.clone(), w.clone()],
+            |x| travel(&x[0], &x[1], &x[2], &p, 0.5, None),
+            1e-6,
+        );
+        finite_difference_check(&[h, r, w], |x| travel(&x[0], &x[1], &x[2], &p, 0.05, Some(0.2)), 1e-6);
     }
 }

@@ -105,6 +105,10 @@ pub struct LossWeights {
     /// handle's farther end to move some point by.
     #[serde(default = "default_travel_target")]
     pub travel_target: f64,
+    /// Not a term's weight: the share of the diagonal past which the travel term costs again
+    /// (none by default; left out of saved configs when none, so theirs read as before).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub travel_cap: Option<f64>,
 }
 
 fn default_travel_target() -> f64 {
@@ -128,6 +132,7 @@ impl Default for LossWeights {
             distinctness: 0.0,
             travel: 0.0,
             travel_target: default_travel_target(),
+            travel_cap: None,
         }
     }
 }
