@@ -5,6 +5,7 @@
 //! normalize, the gradient through the batch statistics.
 
 use super::f32_op3::F32Op3;
+use super::simd::wide;
 use crate::nets::model::layers::BN_EPS;
 use crate::{Error, Result};
 use candle_core::{Shape, Tensor};
@@ -61,11 +62,13 @@ pub(crate) fn column_sums(x: &[f32], c: usize, f: impl Fn(usize, &[f32], &mut [f
         .par_chunks(ROWS * c)
         .enumerate()
         .map(|(i, chunk)| {
-            let mut acc = vec![0.0f64; 2 * c];
-            for (r, row) in chunk.chunks_exact(c).enumerate() {
-                f(i * ROWS + r, row, &mut acc);
-            }
-            acc
+            wide(|| {
+                let mut acc = vec![0.0f64; 2 * c];
+                for (r, row) in chunk.chunks_exact(c).enumerate() {
+                    f(i * ROWS + r, row, &mut acc);
+                }
+                acc
+            })
         })
         .collect();
     in_order(partials, 2 * c)
@@ -135,11 +138,13 @@ fn normalize_then(
     let (scale, shift) = fold(gamma, beta, &mean, &var);
     let mut y = vec![0.0f32; rows * c];
     y.par_chunks_mut(ROWS * c).zip(x.par_chunks(ROWS * c)).for_each(|(yc, xc)| {
-        for (yr, xr) in yc.chunks_exact_mut(c).zip(xc.chunks_exact(c)) {
-            for (((y, &x), &scale), &shift) in yr.iter_mut().zip(xr).zip(&scale).zip(&shift) {
-                *y = act(x * scale + shift);
+        wide(|| {
+            for (yr, xr) in yc.chunks_exact_mut(c).zip(xc.chunks_exact(c)) {
+                for (((y, &x), &scale), &shift) in yr.iter_mut().zip(xr).zip(&scale).zip(&shift) {
+                    *y = act(x * scale + shift);
+                }
             }
-        }
+        })
     });
     (y, mean, var)
 }
@@ -203,17 +208,19 @@ fn backward_through(
         .zip(g.par_chunks(ROWS * c))
         .zip(x.par_chunks(ROWS * c))
         .map(|((dc, gc), xc)| {
-            let mut acc = vec![0.0f64; c];
-            let (mg, mgx, sum) = (&mg[..c], &mgx[..c], &mut acc[..c]);
-            for ((dr, gr), xr) in dc.chunks_exact_mut(c).zip(gc.chunks_exact(c)).zip(xc.chunks_exact(c)) {
-                for j in 0..c {
-                    let xh = (xr[j] - mean[j]) * inv[j];
-                    let gj = grad(xr[j] * scale[j] + shift[j], gr[j]);
-                    dr[j] = gamma[j] * inv[j] * (gj - mg[j] - xh * mgx[j]);
-                    sum[j] += dr[j] as f64;
+            wide(|| {
+                let mut acc = vec![0.0f64; c];
+                let (mg, mgx, sum) = (&mg[..c], &mgx[..c], &mut acc[..c]);
+                for ((dr, gr), xr) in dc.chunks_exact_mut(c).zip(gc.chunks_exact(c)).zip(xc.chunks_exact(c)) {
+                    for j in 0..c {
+                        let xh = (xr[j] - mean[j]) * inv[j];
+                        let gj = grad(xr[j] * scale[j] + shift[j], gr[j]);
+                        dr[j] = gamma[j] * inv[j] * (gj - mg[j] - xh * mgx[j]);
+                        sum[j] += dr[j] as f64;
+                    }
                 }
-            }
-            acc
+                acc
+            })
         })
         .collect();
     let dx_sums = in_order(partials, c).iter().map(|&s| s as f32).collect();

@@ -3,7 +3,7 @@
 //! renderer and the losses call them through the safe functions each module exports; `storage`
 //! is how every op reads and writes candle's CPU storage, `f32_op3` the one adapter of the
 //! three-input f32 ops (BatchNorm, the fused units, the pair block) to candle, and `gemm` the raw
-//! matmul kernel of the fused paths.
+//! matmul kernel of the fused paths, `simd` the AVX2 build of their loops.
 
 pub(crate) mod batch_norm;
 pub(crate) mod bce;
@@ -16,6 +16,7 @@ pub(crate) mod normal;
 pub mod pair;
 pub(crate) mod row_norm;
 pub mod silhouette;
+pub(crate) mod simd;
 pub(crate) mod storage;
 pub(crate) mod unit;
 pub(crate) mod unit_max;

@@ -16,6 +16,7 @@
 
 use super::f32_op3::{self, F32Op3};
 use super::gemm::{matmul, Mat};
+use super::simd::wide;
 use crate::nets::model::layers::{BatchNorm, Linear, Mode, BN_EPS};
 use crate::nets::model::param_store::ParamStore;
 use crate::{Error, Result};
@@ -409,7 +410,7 @@ impl PairOp {
                     .into_par_iter()
                     .map(|bb| {
                         let (u, v, w) = self.inputs(u, v, bb);
-                        shape_sums(u, v, w, d)
+                        wide(|| shape_sums(u, v, w, d))
                     })
                     .collect();
                 let (m, s) = first_layer_stats(&sums, p.v, d);
@@ -424,8 +425,10 @@ impl PairOp {
                 |s, bk| {
                     let (u, v, w) = self.inputs(u, v, bk / k);
                     let kk = bk % k;
-                    block(u, &v[kk * c..(kk + 1) * c], &w[kk * d.n..(kk + 1) * d.n], p, &folded, d, s)?;
-                    Ok(block_stats(&s.h, d, self.rows, self.running.is_none()))
+                    wide(|| {
+                        block(u, &v[kk * c..(kk + 1) * c], &w[kk * d.n..(kk + 1) * d.n], p, &folded, d, s)?;
+                        Ok(block_stats(&s.h, d, self.rows, self.running.is_none()))
+                    })
                 },
             )
             .collect::<Result<_>>()?;
@@ -508,73 +511,76 @@ impl PairOp {
         let parts: Vec<Part> = (0..b)
             .into_par_iter()
             .map(|bb| -> Result<Part> {
-                let (ub, vb, wb) = self.inputs(u, v, bb);
-                let mut sc = Scratch::new(d);
-                let mut dh = vec![0.0f32; n * c];
-                let mut da = vec![0.0f32; n * c];
-                let mut block_gw = vec![0.0f32; c];
-                let mut part = Part {
-                    gu: vec![0.0; n * c],
-                    gv: vec![0.0; k * c],
-                    gw: vec![0.0; c],
-                    dw2: vec![0.0; c * c],
-                    db2: vec![0.0; c],
-                    dg1: vec![0.0; c],
-                    db1: vec![0.0; c],
-                };
-                for kk in 0..k {
-                    let (v_row, w_col) = (&vb[kk * c..(kk + 1) * c], &wb[kk * n..(kk + 1) * n]);
-                    block(ub, v_row, w_col, p, &folded, d, &mut sc)?;
-                    let (scale2, a2, c2, mean2, inv2) = (&scale2[..c], &a2[..c], &c2[..c], &s.mean2[..c], &inv2[..c]);
-                    for (dr, hr) in dh.chunks_exact_mut(c).zip(sc.h.chunks_exact(c)) {
-                        for j in 0..c {
-                            dr[j] = -scale2[j] * (a2[j] + (hr[j] - mean2[j]) * inv2[j] * c2[j]);
-                        }
-                    }
-                    let o = (bb * k + kk) * c;
-                    for j in 0..c {
-                        dh[s.rows[o + j] as usize * c + j] += scale2[j] * grad[o + j];
-                    }
-                    for dr in dh.chunks_exact(c) {
-                        part.db2.iter_mut().zip(dr).for_each(|(s, &x)| *s += x as f64);
-                    }
-                    // dW2 (out x in) += dh^T a ; da = dh W2
-                    matmul(&mut part.dw2, c, c, n, Mat::transposed(&dh, c), Mat::rows(&sc.a, c), true, 1)?;
-                    matmul(&mut da, n, c, c, Mat::rows(&dh, c), Mat::rows(p.w2, c), false, 1)?;
-                    // The ReLU's gradient g1 summed per point (gu), per control point (gv) and
-                    // weighted by w (gw); BN21's sums of g1 and g1 xhat1 follow from those after
-                    // the loop. Every slice is exactly c long: no bounds checks, the loop vectorizes.
-                    let gv = &mut part.gv[kk * c..(kk + 1) * c];
-                    let gw = &mut block_gw[..c];
-                    gw.fill(0.0);
-                    for nn in 0..n {
-                        let w = w_col[nn];
-                        let (ar, dar) = (&sc.a[nn * c..(nn + 1) * c], &da[nn * c..(nn + 1) * c]);
-                        let gur = &mut part.gu[nn * c..(nn + 1) * c];
-                        for j in 0..c {
-                            let g1 = if ar[j] > 0.0 { dar[j] } else { 0.0 };
-                            gur[j] += g1;
-                            gv[j] += g1;
-                            gw[j] += w * g1;
-                        }
-                    }
-                    part.gw.iter_mut().zip(gw.iter()).for_each(|(t, &x)| *t += x as f64);
-                }
-                // sum over (k, n) of g1 xhat1 = inv1 (sum_n U_n gu_n + v sum w g1 + sum_k (V_k - mean1) gv_k)
-                let mut sum_ug = vec![0.0f64; c];
-                for (ur, gur) in ub.chunks_exact(c).zip(part.gu.chunks_exact(c)) {
-                    sum_ug.iter_mut().zip(ur.iter().zip(gur)).for_each(|(t, (&u, &g))| *t += u as f64 * g as f64);
-                }
-                for j in 0..c {
-                    let mut centered = 0.0f64;
+                wide(|| {
+                    let (ub, vb, wb) = self.inputs(u, v, bb);
+                    let mut sc = Scratch::new(d);
+                    let mut dh = vec![0.0f32; n * c];
+                    let mut da = vec![0.0f32; n * c];
+                    let mut block_gw = vec![0.0f32; c];
+                    let mut part = Part {
+                        gu: vec![0.0; n * c],
+                        gv: vec![0.0; k * c],
+                        gw: vec![0.0; c],
+                        dw2: vec![0.0; c * c],
+                        db2: vec![0.0; c],
+                        dg1: vec![0.0; c],
+                        db1: vec![0.0; c],
+                    };
                     for kk in 0..k {
-                        let gvk = part.gv[kk * c + j] as f64;
-                        part.db1[j] += gvk;
-                        centered += (vb[kk * c + j] as f64 - s.mean1[j] as f64) * gvk;
+                        let (v_row, w_col) = (&vb[kk * c..(kk + 1) * c], &wb[kk * n..(kk + 1) * n]);
+                        block(ub, v_row, w_col, p, &folded, d, &mut sc)?;
+                        let (scale2, a2, c2, mean2, inv2) =
+                            (&scale2[..c], &a2[..c], &c2[..c], &s.mean2[..c], &inv2[..c]);
+                        for (dr, hr) in dh.chunks_exact_mut(c).zip(sc.h.chunks_exact(c)) {
+                            for j in 0..c {
+                                dr[j] = -scale2[j] * (a2[j] + (hr[j] - mean2[j]) * inv2[j] * c2[j]);
+                            }
+                        }
+                        let o = (bb * k + kk) * c;
+                        for j in 0..c {
+                            dh[s.rows[o + j] as usize * c + j] += scale2[j] * grad[o + j];
+                        }
+                        for dr in dh.chunks_exact(c) {
+                            part.db2.iter_mut().zip(dr).for_each(|(s, &x)| *s += x as f64);
+                        }
+                        // dW2 (out x in) += dh^T a ; da = dh W2
+                        matmul(&mut part.dw2, c, c, n, Mat::transposed(&dh, c), Mat::rows(&sc.a, c), true, 1)?;
+                        matmul(&mut da, n, c, c, Mat::rows(&dh, c), Mat::rows(p.w2, c), false, 1)?;
+                        // The ReLU's gradient g1 summed per point (gu), per control point (gv) and
+                        // weighted by w (gw); BN21's sums of g1 and g1 xhat1 follow from those after
+                        // the loop. Every slice is exactly c long: no bounds checks, the loop vectorizes.
+                        let gv = &mut part.gv[kk * c..(kk + 1) * c];
+                        let gw = &mut block_gw[..c];
+                        gw.fill(0.0);
+                        for nn in 0..n {
+                            let w = w_col[nn];
+                            let (ar, dar) = (&sc.a[nn * c..(nn + 1) * c], &da[nn * c..(nn + 1) * c]);
+                            let gur = &mut part.gu[nn * c..(nn + 1) * c];
+                            for j in 0..c {
+                                let g1 = if ar[j] > 0.0 { dar[j] } else { 0.0 };
+                                gur[j] += g1;
+                                gv[j] += g1;
+                                gw[j] += w * g1;
+                            }
+                        }
+                        part.gw.iter_mut().zip(gw.iter()).for_each(|(t, &x)| *t += x as f64);
                     }
-                    part.dg1[j] = inv1[j] as f64 * (sum_ug[j] + p.v[j] as f64 * part.gw[j] + centered);
-                }
-                Ok(part)
+                    // sum over (k, n) of g1 xhat1 = inv1 (sum_n U_n gu_n + v sum w g1 + sum_k (V_k - mean1) gv_k)
+                    let mut sum_ug = vec![0.0f64; c];
+                    for (ur, gur) in ub.chunks_exact(c).zip(part.gu.chunks_exact(c)) {
+                        sum_ug.iter_mut().zip(ur.iter().zip(gur)).for_each(|(t, (&u, &g))| *t += u as f64 * g as f64);
+                    }
+                    for j in 0..c {
+                        let mut centered = 0.0f64;
+                        for kk in 0..k {
+                            let gvk = part.gv[kk * c + j] as f64;
+                            part.db1[j] += gvk;
+                            centered += (vb[kk * c + j] as f64 - s.mean1[j] as f64) * gvk;
+                        }
+                        part.dg1[j] = inv1[j] as f64 * (sum_ug[j] + p.v[j] as f64 * part.gw[j] + centered);
+                    }
+                    Ok(part)
+                })
             })
             .collect::<Result<_>>()?;
 

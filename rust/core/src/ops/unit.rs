@@ -9,8 +9,10 @@
 use super::batch_norm::{self, Activation, Moments};
 use super::f32_op3::F32Op3;
 use super::gemm::{self, Mat};
+use super::simd::wide;
 use crate::{Error, Result};
 use candle_core::Shape;
+use rayon::prelude::*;
 use std::sync::Mutex;
 
 /// Inputs: x (rows, in), the conv's weight (out, in), and [bias | gamma | beta] (3 out).
@@ -86,9 +88,7 @@ pub(crate) fn conv(x: &[f32], w: &[f32], bias: &[f32], rows: usize, cin: usize) 
     let cout = bias.len();
     let mut v = vec![0.0f32; rows * cout];
     gemm::matmul(&mut v, rows, cout, cin, Mat::rows(x, cin), Mat::transposed(w, cin), false, gemm::all_threads())?;
-    for row in v.chunks_exact_mut(cout) {
-        row.iter_mut().zip(bias).for_each(|(y, b)| *y += b);
-    }
+    v.par_chunks_mut(cout).for_each(|row| wide(|| row.iter_mut().zip(bias).for_each(|(y, b)| *y += b)));
     Ok(v)
 }
 

@@ -21,6 +21,7 @@
 use super::batch_norm::{self, inv_std, Moments};
 use super::f32_op3::F32Op3;
 use super::gemm::{self, Mat};
+use super::simd::wide;
 use super::unit;
 use crate::{Error, Result};
 use candle_core::Shape;
@@ -257,7 +258,7 @@ fn column_means(x: &[f32], c: usize) -> Vec<f32> {
 
 fn centered(x: &[f32], mean: &[f32]) -> Vec<f32> {
     let mut xc = x.to_vec();
-    xc.par_chunks_mut(mean.len()).for_each(|row| row.iter_mut().zip(mean).for_each(|(v, m)| *v -= m));
+    xc.par_chunks_mut(mean.len()).for_each(|row| wide(|| row.iter_mut().zip(mean).for_each(|(v, m)| *v -= m)));
     xc
 }
 

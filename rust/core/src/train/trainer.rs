@@ -4,6 +4,11 @@
 //!
 //! Every iteration draws its randomness from its own ChaCha stream (seed, iteration), so a run
 //! resumed from a checkpoint continues exactly as if it had not stopped.
+//!
+//! The real shapes' renders need nothing from the generator, so they run beside its forward
+//! pass, on the cores its serial stretches leave idle. Their views are drawn before, in the
+//! stream's order as the loop above uses it (sample ratios, fake views, real views), so the
+//! overlap changes no bit.
 
 use super::batch::{Batch, TrainShape};
 use super::checkpoint::{self, TrainState};
@@ -197,14 +202,25 @@ impl Trainer {
 
         let mut stages = Stages::start();
         let batch = Batch::draw(&self.shapes, c.batch, c.points, &mut rng, &self.device)?;
+        let rho = sample_ratios(c.batch, c.handles, c.joint_extremes, &mut rng);
+        let adversarial = c.weights.of(Term::Adversarial) > 0.0;
+        let views = adversarial.then(|| Views::draw(c.batch, &mut rng));
         let g = &self.model.generator;
-        let out = g.forward(&batch.points, &batch.target_points, &batch.controls, &batch.point_weights, Mode::Train)?;
+        let (generator, reals) = rayon::join(
+            || -> Result<_> {
+                let out =
+                    g.forward(&batch.points, &batch.target_points, &batch.controls, &batch.point_weights, Mode::Train)?;
+                let mut logged: BTreeMap<String, f64> = BTreeMap::new();
+                let (terms, deformed) = self.generator_terms(&batch, &out, rho, &mut logged)?;
+                Ok((terms, deformed, logged))
+            },
+            || views.as_ref().map(|v| self.render_reals(&batch, &v.real)).transpose(),
+        );
+        let ((mut terms, deformed, mut logged), reals) = (generator?, reals?);
         stages.lap("forward");
-        let mut logged: BTreeMap<String, f64> = BTreeMap::new();
-        let (mut terms, deformed) = self.generator_terms(&batch, &out, &mut rng, &mut logged)?;
-        stages.lap("losses");
-        if c.weights.of(Term::Adversarial) > 0.0 {
-            let adversarial = self.discriminator_step(&batch, &deformed, &mut rng, &mut logged, &mut stages)?;
+        if let (Some(views), Some(real)) = (&views, reals) {
+            let adversarial =
+                self.discriminator_step(&batch, &deformed, &views.fake, real, &mut rng, &mut logged, &mut stages)?;
             terms.push((Term::Adversarial, adversarial));
             stages.lap("discriminator");
         }
@@ -239,14 +255,13 @@ impl Trainer {
         &self,
         batch: &Batch,
         out: &GeneratorOutput,
-        rng: &mut ChaCha8Rng,
+        rho: Vec<f32>,
         logged: &mut BTreeMap<String, f64>,
     ) -> Result<(Terms, Vec<Tensor>)> {
         let mut terms = vec![(Term::Fit, losses::fitting(&out.deformed_points, &batch.target_points)?)];
 
         // a random shape within the predicted ranges: a = rho L + (1 - rho) R
         let (b, m) = (self.config.batch, self.config.handles);
-        let rho = sample_ratios(b, m, self.config.joint_extremes, rng);
         let rho = Tensor::from_vec(rho, (b, m), &self.device)?;
         let lo = out.meta.ranges.narrow(2, 0, 1)?.squeeze(2)?;
         let hi = out.meta.ranges.narrow(2, 1, 1)?.squeeze(2)?;
@@ -281,23 +296,23 @@ impl Trainer {
         Ok((terms, deformed))
     }
 
-    /// Renders the deformed sources and the batch's real shapes, takes one discriminator step on
-    /// them (detached), and returns the adversarial term: the updated discriminator's verdict on
-    /// the fakes, which the generator wants to be "real".
+    /// Renders the deformed sources, takes one discriminator step on them and the real shapes'
+    /// renders (detached), and returns the adversarial term: the updated discriminator's verdict
+    /// on the fakes, which the generator wants to be "real".
+    #[allow(clippy::too_many_arguments)] // the iteration's pieces, each used once
     fn discriminator_step(
         &mut self,
         batch: &Batch,
         deformed: &[Tensor],
+        fake_views: &[Camera],
+        real: Tensor,
         rng: &mut ChaCha8Rng,
         logged: &mut BTreeMap<String, f64>,
         stages: &mut Stages,
     ) -> Result<Tensor> {
         let b = self.config.batch;
         let sources: Vec<&TrainShape> = batch.sources.iter().map(|&i| &self.shapes[i]).collect();
-        let fake = self.render(deformed, &sources, rng)?;
-        let reals: Vec<&TrainShape> = batch.reals.iter().map(|&i| &self.shapes[i]).collect();
-        let real_vertices: Vec<Tensor> = reals.iter().map(|s| s.vertices.clone()).collect();
-        let real = self.render(&real_vertices, &reals, rng)?;
+        let fake = self.render(deformed, &sources, fake_views)?;
         stages.lap("render");
         // discriminator step on detached renders, soft labels U[0.9, 1] and U[0, 0.1]
         let real_labels: Vec<f32> = (0..b).map(|_| 0.9 + 0.1 * rng.random::<f32>()).collect();
@@ -318,14 +333,35 @@ impl Trainer {
         losses::bce_with_logits(&logits, &Tensor::ones((b, 1), candle_core::DType::F32, &self.device)?)
     }
 
-    /// Soft silhouettes from fresh random views, as the discriminator takes them.
-    fn render(&self, vertices: &[Tensor], shapes: &[&TrainShape], rng: &mut ChaCha8Rng) -> Result<Tensor> {
+    /// The batch's real shapes, rendered from `views`.
+    fn render_reals(&self, batch: &Batch, views: &[Camera]) -> Result<Tensor> {
+        let reals: Vec<&TrainShape> = batch.reals.iter().map(|&i| &self.shapes[i]).collect();
+        let vertices: Vec<Tensor> = reals.iter().map(|s| s.vertices.clone()).collect();
+        self.render(&vertices, &reals, views)
+    }
+
+    /// Soft silhouettes from the given views, as the discriminator takes them.
+    fn render(&self, vertices: &[Tensor], shapes: &[&TrainShape], views: &[Camera]) -> Result<Tensor> {
         let images = vertices
             .iter()
             .zip(shapes)
-            .map(|(v, s)| self.rasterizer.silhouette(v, &s.faces, &Camera::random(rng)))
+            .zip(views)
+            .map(|((v, s), camera)| self.rasterizer.silhouette(v, &s.faces, camera))
             .collect::<Result<Vec<_>>>()?;
         discriminator_images(&images)
+    }
+}
+
+/// The random views of one iteration's renders: the deformed sources', then the real shapes'.
+struct Views {
+    fake: Vec<Camera>,
+    real: Vec<Camera>,
+}
+
+impl Views {
+    fn draw(b: usize, rng: &mut ChaCha8Rng) -> Views {
+        let fake = (0..b).map(|_| Camera::random(rng)).collect();
+        Views { fake, real: (0..b).map(|_| Camera::random(rng)).collect() }
     }
 }
 
