@@ -203,8 +203,7 @@ impl Trainer {
         let mut stages = Stages::start();
         let batch = Batch::draw(&self.shapes, c.batch, c.points, &mut rng, &self.device)?;
         let rho = sample_ratios(c.batch, c.handles, c.joint_extremes, &mut rng);
-        let adversarial = c.weights.of(Term::Adversarial) > 0.0;
-        let views = adversarial.then(|| Views::draw(c.batch, &mut rng));
+        let views = (c.weights.of(Term::Adversarial) > 0.0).then(|| Views::draw(c.batch, &mut rng));
         let g = &self.model.generator;
         let (generator, reals) = rayon::join(
             || -> Result<_> {
