@@ -74,7 +74,7 @@ def test_fit_optimizes_with_learned_and_global_handles(model):
 def test_shipped_models_by_name():
     assert mh.shipped_models() == ["chair", "table"]
     chair = mh.load_model("chair")
-    assert chair.metadata["category"] == "chair" and chair.metadata["handles"] == 15
+    assert chair.metadata["category"] == "chair" and chair.metadata["handles"] == 12
     with pytest.raises(OSError, match="chair, table"):
         mh.load_model("sofa")
 

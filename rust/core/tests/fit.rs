@@ -104,7 +104,7 @@ fn fits_never_end_worse_than_the_undeformed_source_and_beat_simpler_fits() {
             );
             assert!(fit.distance_after <= net.distance_after, "{i}->{j}: worse than DeformNet's guess");
             assert!(fit.distance_after <= global.distance_after, "{i}->{j}: worse than the global handles alone");
-            assert_eq!(global.coefficients, Array1::<f64>::zeros(15));
+            assert_eq!(global.coefficients, Array1::<f64>::zeros(model.metadata.handles));
             if fit.distance_after < 0.95 * global.distance_after {
                 learned_gain += 1;
             }
