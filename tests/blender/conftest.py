@@ -1,13 +1,23 @@
 """Headless Blender (PyPI bpy) with the built extension installed in a throwaway repository."""
+import atexit
 import os
 import pathlib
 import re
+import shutil
 import sys
 import tempfile
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 _USER = tempfile.mkdtemp(prefix="mh_blender_user_")
 os.environ["BLENDER_USER_RESOURCES"] = _USER  # before bpy: keeps the real user folders untouched
+
+
+def _remove_user_folder():
+    # The installed extension (its wheel unpacked, about 150 MB) goes when the session ends.
+    shutil.rmtree(_USER, ignore_errors=True)
+
+
+atexit.register(_remove_user_folder)
 
 import pytest  # noqa: E402
 
@@ -68,6 +78,7 @@ def model_file(tmp_path_factory):
 
 
 def _leave(status):
+    _remove_user_folder()  # os._exit skips the atexit handler registered above
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(status)
@@ -78,6 +89,4 @@ def pytest_sessionfinish(session, exitstatus):
     # static destructors free those add-on classes after Python is gone (SIGSEGV in
     # bpy_class_free; a plain glTF export of a cube does it too). The results are final here.
     if bpy is not None and bpy.app.version < (4, 3, 0):
-        import atexit
-
         atexit.register(_leave, int(exitstatus))
