@@ -158,3 +158,145 @@ fn shapes_are_deterministic_and_independent_of_the_count() {
     // Rebuilding from the recorded parameters gives the same mesh.
     assert_eq!(build(Kind::Chair, a.params.clone()).mesh, a.mesh);
 }
+
+/// Corners of the axis-aligned box of some points.
+fn bounds(points: &[[f64; 3]]) -> [(f64, f64); 3] {
+    std::array::from_fn(|k| extent(points, k))
+}
+
+#[test]
+fn varied_tables_have_the_parameters_they_claim() {
+    use metahandles::synth::table_varied::{stretcher_thickness, LEGS, PANELS, PEDESTAL, TRESTLE};
+    let mut seen = std::collections::BTreeSet::new();
+    for index in 0..160 {
+        let shape = generate(Kind::TableVaried, 7, index);
+        let p = shape.params.clone();
+        let (base, lt, h) = (p["base"], p["leg_thickness"], p["height"]);
+        let top = &part_vertices(&shape, "top")[0];
+        assert_close(extent(top, 0).1 - extent(top, 0).0, p["top_width"], "top width");
+        assert_close(extent(top, 1).1 - extent(top, 1).0, p["top_depth"], "top depth");
+        assert_close(extent(top, 2).1, h, "height");
+        assert_close(extent(top, 2).1 - extent(top, 2).0, p["top_thickness"], "top thickness");
+        let under = h - p["top_thickness"];
+        let lowest = extent(&shape.mesh.positions, 2).0;
+        let use_ = match h {
+            h if h < 50.0 => "coffee",
+            h if h < 66.0 => "side",
+            h if h < 90.0 => "dining",
+            _ => "bar",
+        };
+        let mut variant = format!("{use_} base {base}");
+        if base == LEGS {
+            check_legs(&shape, &p);
+            assert!(lowest <= 0.0 && lowest > -lt, "stands on the floor: {lowest}");
+            let st = stretcher_thickness(lt);
+            let z = p["stretcher_height"];
+            if p["stretcher"] == 1.0 {
+                let bars = part_vertices(&shape, "stretcher");
+                let expected = if p["leg_count"] == 3.0 {
+                    3
+                } else if p["top_round"] == 1.0 {
+                    2
+                } else {
+                    3
+                };
+                assert_eq!(bars.len(), expected);
+                for bar in &bars {
+                    // Horizontal bars whose top is at the stretcher height.
+                    assert_close(extent(bar, 2).1, z, "stretcher height");
+                    assert_close(extent(bar, 2).1 - extent(bar, 2).0, st, "stretcher thickness");
+                }
+            } else if p["stretcher"] == 2.0 {
+                let shelf = &part_vertices(&shape, "shelf")[0];
+                assert_close(extent(shelf, 2).1, z, "shelf height");
+                // It reaches the legs' axes at its height, inside the legs' footprint.
+                let legs = part_vertices(&shape, "leg").concat();
+                assert!(extent(shelf, 0).1 < extent(&legs, 0).1 && extent(shelf, 0).1 > 0.0);
+            } else {
+                assert!(part_vertices(&shape, "stretcher").is_empty() && part_vertices(&shape, "shelf").is_empty());
+            }
+            variant += &format!(" legs {} stretcher {}", p["leg_count"], p["stretcher"]);
+        } else {
+            assert_close(lowest, 0.0, "stands on the floor");
+        }
+        if base == PEDESTAL {
+            let column = &part_vertices(&shape, "leg")[0];
+            assert_close(extent(column, 2).1 - extent(column, 2).0, p["leg_length"], "column length");
+            assert_close(extent(column, 0).1 - extent(column, 0).0, lt, "column diameter");
+            assert_close(extent(column, 2).1, under, "column under the top");
+            let feet = part_vertices(&shape, "foot").concat();
+            assert_close(extent(&feet, 2).1, p["foot_thickness"], "foot thickness");
+            // A disk reaches its radius on X; diagonal feet reach it on the diagonal.
+            let reach = feet.iter().map(|v| v[0].hypot(v[1])).fold(0.0, f64::max);
+            if p["foot"] == 1.0 {
+                assert_close(extent(&feet, 0).1, p["foot_radius"], "disk radius");
+            } else {
+                assert_eq!(part_vertices(&shape, "foot").len(), 4);
+                // The end faces' outer corners: half the foot's width beside its axis' end.
+                assert_close(reach, p["foot_radius"].hypot(p["foot_thickness"] / 2.0), "feet's reach");
+            }
+            variant += &format!(" foot {}", p["foot"]);
+        }
+        if base == TRESTLE {
+            let uprights = part_vertices(&shape, "leg");
+            assert_eq!(uprights.len(), 2);
+            for u in &uprights {
+                let [x, y, z] = bounds(u);
+                assert_close(x.1 - x.0, lt, "upright thickness");
+                assert_close(y.1 - y.0, p["leg_width"], "upright width");
+                assert_close(z.1 - z.0, p["leg_length"], "upright length");
+                assert_close(z.1, under, "upright under the top");
+            }
+            assert_close(extent(&uprights.concat(), 0).1, p["top_width"] / 2.0 - p["leg_inset"], "upright inset");
+            let feet = part_vertices(&shape, "foot").concat();
+            assert_close(extent(&feet, 1).1, p["foot_radius"], "foot half length");
+            assert_close(extent(&feet, 2).1, p["foot_thickness"], "foot height");
+            let bar = &part_vertices(&shape, "stretcher")[0];
+            assert_close(extent(bar, 2).1, p["stretcher_height"], "stretcher height");
+        }
+        if base == PANELS {
+            let panels = part_vertices(&shape, "panel");
+            assert_eq!(panels.len(), 2);
+            for panel in &panels {
+                let [x, y, z] = bounds(panel);
+                assert_close(x.1 - x.0, lt, "panel thickness");
+                assert_close(y.1 - y.0, p["top_depth"] - 2.0 * p["leg_inset"], "panel depth");
+                assert_close(z.1, under, "panel under the top");
+            }
+            let modesty = part_vertices(&shape, "modesty");
+            assert_eq!(modesty.len() as f64, p["modesty"]);
+            if let Some(m) = modesty.first() {
+                assert_close(extent(m, 2).1 - extent(m, 2).0, p["modesty_height"], "modesty height");
+            }
+            variant += &format!(" modesty {}", p["modesty"]);
+        }
+        assert_mirror_symmetric(&shape);
+        // Rebuilding from the recorded parameters gives the same mesh.
+        assert_eq!(build(Kind::TableVaried, p).mesh, shape.mesh);
+        seen.insert(variant);
+    }
+    // The sample covers every use, base and variant.
+    for want in [
+        "coffee base 0",
+        "side base 0",
+        "dining base 0",
+        "bar base 0",
+        "base 0 legs 3 stretcher 1",
+        "base 0 legs 4 stretcher 2",
+        "base 0 legs 4 stretcher 0",
+        "base 1 foot 1",
+        "base 1 foot 2",
+        "base 2",
+        "base 3 modesty 1",
+        "base 3 modesty 0",
+    ] {
+        assert!(seen.iter().any(|v| v.contains(want)), "no {want:?} among {seen:?}");
+    }
+}
+
+#[test]
+fn varied_tables_are_a_table_category_of_their_own_names() {
+    assert_eq!(Kind::parse("table-varied"), Some(Kind::TableVaried));
+    assert_eq!(Kind::TableVaried.category(), "table");
+    assert_eq!(shape_name(Kind::TableVaried, 0, 3), "synth-table-varied-s0-00003");
+}

@@ -123,8 +123,9 @@ impl MeshBuilder {
         let axis = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
         // Counter-clockwise around the axis, so that the side quads face outwards.
         let r2 = if dot(cross(r1, r2), axis) < 0.0 { scale(r2, -1.0) } else { r2 };
-        // Even, so that a mirrored cylinder has the mirrored vertex set.
-        let n = (divisions(std::f64::consts::PI * (norm(r1) + norm(r2))).div_ceil(2) * 2).clamp(12, 48);
+        // A multiple of 4: a mirrored cylinder has the mirrored vertex set, and the section's
+        // vertices include the ends of both its axes (so its extents are the diameters).
+        let n = (divisions(std::f64::consts::PI * (norm(r1) + norm(r2))).div_ceil(4) * 4).clamp(12, 48);
         let rings = divisions(norm(axis));
         let mut positions = Vec::with_capacity(n * (rings + 1));
         for m in 0..=rings {

@@ -11,13 +11,9 @@
 //! - arms: `arms` (0/1), `arm_height` (armrest top above the seat top), `arm_thickness`.
 
 use super::builder::MeshBuilder;
-use super::Params;
+use super::{uniform, Params};
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
-
-fn uniform(rng: &mut ChaCha8Rng, lo: f64, hi: f64) -> f64 {
-    lo + (hi - lo) * rng.random::<f64>()
-}
 
 pub fn sample(rng: &mut ChaCha8Rng) -> Params {
     let mut p = Params::new();

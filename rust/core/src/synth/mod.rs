@@ -1,11 +1,15 @@
 //! Procedural furniture with known generative parameters: chairs and tables built from separate
 //! boxes and cylinders (one closed part per leg, seat, slat...), symmetric in X, Z up, front
-//! towards -Y, in cm. Shape i of seed s is the same whatever the count (its own ChaCha stream),
-//! so datasets of different sizes share their first shapes.
+//! towards -Y, in cm. Kinds: `chair`, `table` (four or six legs at dining height) and
+//! `table-varied` (pedestal, trestle and panel-end bases, tripods, stretchers and shelves, from
+//! coffee to bar height; a separate kind so that `table` datasets stay as they were made).
+//! Shape i of seed s is the same whatever the count (its own ChaCha stream), so datasets of
+//! different sizes share their first shapes.
 
 mod builder;
 pub mod chair;
 pub mod table;
+pub mod table_varied;
 
 pub use builder::MeshBuilder;
 
@@ -19,6 +23,12 @@ use rand_chacha::ChaCha8Rng;
 use std::collections::BTreeMap;
 use std::path::Path;
 
+/// A draw from [lo, hi).
+fn uniform(rng: &mut ChaCha8Rng, lo: f64, hi: f64) -> f64 {
+    use rand::RngExt;
+    lo + (hi - lo) * rng.random::<f64>()
+}
+
 /// Generative parameters by name: lengths in cm, angles in degrees, flags and counts as numbers.
 pub type Params = BTreeMap<String, f64>;
 
@@ -26,6 +36,7 @@ pub type Params = BTreeMap<String, f64>;
 pub enum Kind {
     Chair,
     Table,
+    TableVaried,
 }
 
 impl Kind {
@@ -33,11 +44,20 @@ impl Kind {
         match self {
             Kind::Chair => "chair",
             Kind::Table => "table",
+            Kind::TableVaried => "table-varied",
+        }
+    }
+
+    /// The dataset category its shapes belong to.
+    pub fn category(self) -> &'static str {
+        match self {
+            Kind::Chair => "chair",
+            Kind::Table | Kind::TableVaried => "table",
         }
     }
 
     pub fn parse(text: &str) -> Option<Kind> {
-        [Kind::Chair, Kind::Table].into_iter().find(|k| k.name() == text)
+        [Kind::Chair, Kind::Table, Kind::TableVaried].into_iter().find(|k| k.name() == text)
     }
 }
 
@@ -55,6 +75,7 @@ pub fn generate(kind: Kind, seed: u64, index: u64) -> SynthShape {
     let params = match kind {
         Kind::Chair => chair::sample(&mut rng),
         Kind::Table => table::sample(&mut rng),
+        Kind::TableVaried => table_varied::sample(&mut rng),
     };
     build(kind, params)
 }
@@ -65,6 +86,7 @@ pub fn build(kind: Kind, params: Params) -> SynthShape {
     match kind {
         Kind::Chair => chair::build(&params, &mut b),
         Kind::Table => table::build(&params, &mut b),
+        Kind::TableVaried => table_varied::build(&params, &mut b),
     }
     SynthShape { mesh: b.mesh, parts: b.parts, params }
 }
@@ -81,10 +103,10 @@ pub fn import(kind: Kind, count: usize, seed: u64, out: &Path, command: &str) ->
     }
     let source = Source {
         kind: "synth".into(),
-        description: format!("{count} procedural {}s, seed {seed}", kind.name()),
+        description: format!("{count} procedural shapes of kind {}, seed {seed}", kind.name()),
         command: command.into(),
     };
-    let mut writer = DatasetWriter::create(out, kind.name(), source)?;
+    let mut writer = DatasetWriter::create(out, kind.category(), source)?;
     for index in 0..count as u64 {
         let shape = generate(kind, seed, index);
         let name = shape_name(kind, seed, index);

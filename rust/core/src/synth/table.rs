@@ -7,13 +7,9 @@
 //! - `apron` (0/1): rails of height `apron_height` under a rectangular top, between the legs.
 
 use super::builder::MeshBuilder;
-use super::Params;
+use super::{uniform, Params};
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
-
-fn uniform(rng: &mut ChaCha8Rng, lo: f64, hi: f64) -> f64 {
-    lo + (hi - lo) * rng.random::<f64>()
-}
 
 /// Thickness of the apron's rails (cm).
 const APRON_THICKNESS: f64 = 2.0;
@@ -45,12 +41,19 @@ pub fn sample(rng: &mut ChaCha8Rng) -> Params {
 }
 
 pub fn build(p: &Params, b: &mut MeshBuilder) {
-    let (w, d, t) = (p["top_width"], p["top_depth"], p["top_thickness"]);
     let splay = p["leg_splay"].to_radians();
-    let (length, lt, inset) = (p["leg_length"], p["leg_thickness"], p["leg_inset"]);
-    let bottom = length * splay.cos();
-    let round = p["top_round"] == 1.0;
-    if round {
+    let bottom = p["leg_length"] * splay.cos();
+    top(p, b, bottom);
+    b.splayed_legs(&leg_attachments(p), bottom, p["leg_length"], splay, p["leg_thickness"], p["leg_round"] == 1.0);
+    if p["apron"] == 1.0 && p["top_round"] != 1.0 {
+        apron(p, b, bottom);
+    }
+}
+
+/// The top, its underside at `bottom`: a box, or an elliptic slab when `top_round` is 1.
+pub fn top(p: &Params, b: &mut MeshBuilder, bottom: f64) {
+    let (w, d, t) = (p["top_width"], p["top_depth"], p["top_thickness"]);
+    if p["top_round"] == 1.0 {
         b.elliptic_cylinder(
             "top",
             [0.0, 0.0, bottom],
@@ -61,7 +64,14 @@ pub fn build(p: &Params, b: &mut MeshBuilder) {
     } else {
         b.aligned_box("top", [-w / 2.0, -d / 2.0, bottom], [w / 2.0, d / 2.0, bottom + t]);
     }
-    let (x, y) = if round {
+}
+
+/// Where the legs meet the top's underside: its corners less `leg_inset` and the leg's size
+/// (on the diagonals for round tops), in the order front right, front left, rear right, rear
+/// left, then the middles of the long sides when `leg_count` is 6.
+pub fn leg_attachments(p: &Params) -> Vec<[f64; 2]> {
+    let (w, d, lt, inset) = (p["top_width"], p["top_depth"], p["leg_thickness"], p["leg_inset"]);
+    let (x, y) = if p["top_round"] == 1.0 {
         // On the diagonals, inside the ellipse by the leg's size.
         let c = std::f64::consts::FRAC_1_SQRT_2;
         (c * (w / 2.0 - inset - lt), c * (d / 2.0 - inset - lt))
@@ -72,14 +82,19 @@ pub fn build(p: &Params, b: &mut MeshBuilder) {
     if p["leg_count"] == 6.0 {
         attach.extend([[0.0, -y], [0.0, y]]);
     }
-    b.splayed_legs(&attach, bottom, length, splay, lt, p["leg_round"] == 1.0);
-    if p["apron"] == 1.0 && !round {
-        let (ah, at) = (p["apron_height"], APRON_THICKNESS);
-        let (xi, yi) = (x - lt / 2.0, y - lt / 2.0);
-        let (z0, z1) = (bottom - ah, bottom);
-        b.aligned_box("apron_front", [-xi, -y - at / 2.0, z0], [xi, -y + at / 2.0, z1]);
-        b.aligned_box("apron_back", [-xi, y - at / 2.0, z0], [xi, y + at / 2.0, z1]);
-        b.aligned_box("apron_right", [x - at / 2.0, -yi, z0], [x + at / 2.0, yi, z1]);
-        b.aligned_box("apron_left", [-x - at / 2.0, -yi, z0], [-x + at / 2.0, yi, z1]);
-    }
+    attach
+}
+
+/// Rails `apron_height` tall under a rectangular top, between the legs.
+pub fn apron(p: &Params, b: &mut MeshBuilder, bottom: f64) {
+    let lt = p["leg_thickness"];
+    let [x, y] = leg_attachments(p)[0];
+    let y = -y;
+    let (ah, at) = (p["apron_height"], APRON_THICKNESS);
+    let (xi, yi) = (x - lt / 2.0, y - lt / 2.0);
+    let (z0, z1) = (bottom - ah, bottom);
+    b.aligned_box("apron_front", [-xi, -y - at / 2.0, z0], [xi, -y + at / 2.0, z1]);
+    b.aligned_box("apron_back", [-xi, y - at / 2.0, z0], [xi, y + at / 2.0, z1]);
+    b.aligned_box("apron_right", [x - at / 2.0, -yi, z0], [x + at / 2.0, yi, z1]);
+    b.aligned_box("apron_left", [-x - at / 2.0, -yi, z0], [-x + at / 2.0, yi, z1]);
 }

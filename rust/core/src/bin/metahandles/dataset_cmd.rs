@@ -38,7 +38,8 @@ enum DatasetCommand {
     },
     /// Procedural chairs or tables with known generative parameters.
     Synth {
-        /// chair or table.
+        /// chair, table (legs, dining height) or table-varied (pedestals, trestles, panel ends,
+        /// stretchers; coffee to bar height).
         #[arg(long)]
         kind: String,
         #[arg(long, default_value_t = 200)]
@@ -142,8 +143,9 @@ pub fn run(args: Args) -> Result<()> {
             (output.clone(), settings)
         }
         DatasetCommand::Synth { kind, count, seed, output, settings } => {
-            let kind = Kind::parse(kind)
-                .ok_or_else(|| Error::InvalidArgument(format!("unknown kind {kind:?}: use chair or table")))?;
+            let kind = Kind::parse(kind).ok_or_else(|| {
+                Error::InvalidArgument(format!("unknown kind {kind:?}: use chair, table or table-varied"))
+            })?;
             let m = synth::import(kind, *count, *seed, output, &command)?;
             eprintln!("generated {} shapes into {}", m.shapes.len(), output.display());
             (output.clone(), settings)
