@@ -159,9 +159,14 @@ fn shapes_are_deterministic_and_independent_of_the_count() {
     assert_eq!(build(Kind::Chair, a.params.clone()).mesh, a.mesh);
 }
 
-/// Corners of the axis-aligned box of some points.
-fn bounds(points: &[[f64; 3]]) -> [(f64, f64); 3] {
-    std::array::from_fn(|k| extent(points, k))
+/// Upright slabs (trestle uprights, panel ends): their size along X and Y, their top at `top`.
+fn check_slabs(slabs: &[Vec<[f64; 3]>], what: &str, size_xy: [f64; 2], top: f64) {
+    for slab in slabs {
+        let (x, y, z) = (extent(slab, 0), extent(slab, 1), extent(slab, 2));
+        assert_close(x.1 - x.0, size_xy[0], &format!("{what} thickness"));
+        assert_close(y.1 - y.0, size_xy[1], &format!("{what} depth"));
+        assert_close(z.1, top, &format!("{what} under the top"));
+    }
 }
 
 #[test]
@@ -240,12 +245,10 @@ fn varied_tables_have_the_parameters_they_claim() {
         if base == TRESTLE {
             let uprights = part_vertices(&shape, "leg");
             assert_eq!(uprights.len(), 2);
+            check_slabs(&uprights, "upright", [lt, p["leg_width"]], under);
             for u in &uprights {
-                let [x, y, z] = bounds(u);
-                assert_close(x.1 - x.0, lt, "upright thickness");
-                assert_close(y.1 - y.0, p["leg_width"], "upright width");
+                let z = extent(u, 2);
                 assert_close(z.1 - z.0, p["leg_length"], "upright length");
-                assert_close(z.1, under, "upright under the top");
             }
             assert_close(extent(&uprights.concat(), 0).1, p["top_width"] / 2.0 - p["leg_inset"], "upright inset");
             let feet = part_vertices(&shape, "foot").concat();
@@ -257,12 +260,7 @@ fn varied_tables_have_the_parameters_they_claim() {
         if base == PANELS {
             let panels = part_vertices(&shape, "panel");
             assert_eq!(panels.len(), 2);
-            for panel in &panels {
-                let [x, y, z] = bounds(panel);
-                assert_close(x.1 - x.0, lt, "panel thickness");
-                assert_close(y.1 - y.0, p["top_depth"] - 2.0 * p["leg_inset"], "panel depth");
-                assert_close(z.1, under, "panel under the top");
-            }
+            check_slabs(&panels, "panel", [lt, p["top_depth"] - 2.0 * p["leg_inset"]], under);
             let modesty = part_vertices(&shape, "modesty");
             assert_eq!(modesty.len() as f64, p["modesty"]);
             if let Some(m) = modesty.first() {

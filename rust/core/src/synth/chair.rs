@@ -11,7 +11,7 @@
 //! - arms: `arms` (0/1), `arm_height` (armrest top above the seat top), `arm_thickness`.
 
 use super::builder::MeshBuilder;
-use super::{uniform, Params};
+use super::{chance, uniform, Params};
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 
@@ -23,20 +23,20 @@ pub fn sample(rng: &mut ChaCha8Rng) -> Params {
     set("seat_width", uniform(rng, 38.0, 56.0));
     set("seat_depth", uniform(rng, 36.0, 52.0));
     set("seat_thickness", uniform(rng, 2.0, 8.0));
-    set("leg_count", if rng.random::<f64>() < 0.8 { 4.0 } else { 3.0 });
+    set("leg_count", if chance(rng, 0.8) { 4.0 } else { 3.0 });
     set("leg_length", uniform(rng, 35.0, 50.0));
     set("leg_thickness", uniform(rng, 2.5, 6.0));
-    set("leg_splay", if rng.random::<f64>() < 0.4 { 0.0 } else { uniform(rng, 0.0, 12.0) });
-    set("leg_round", if rng.random::<f64>() < 0.5 { 1.0 } else { 0.0 });
-    let stool = rng.random::<f64>() < 0.15;
+    set("leg_splay", if chance(rng, 0.4) { 0.0 } else { uniform(rng, 0.0, 12.0) });
+    set("leg_round", if chance(rng, 0.5) { 1.0 } else { 0.0 });
+    let stool = chance(rng, 0.15);
     set("back_height", if stool { 0.0 } else { uniform(rng, 20.0, 55.0) });
     set("back_tilt", if stool { 0.0 } else { uniform(rng, 0.0, 20.0) });
     set("back_thickness", uniform(rng, 2.0, 5.0));
     set(
         "back_slats",
-        if stool || rng.random::<f64>() < 0.4 { 0.0 } else { (2 + (rng.random::<f64>() * 5.0) as usize).min(6) as f64 },
+        if stool || chance(rng, 0.4) { 0.0 } else { (2 + (rng.random::<f64>() * 5.0) as usize).min(6) as f64 },
     );
-    let arms = !stool && rng.random::<f64>() < 0.3;
+    let arms = !stool && chance(rng, 0.3);
     set("arms", if arms { 1.0 } else { 0.0 });
     set("arm_height", if arms { uniform(rng, 16.0, 28.0) } else { 0.0 });
     set("arm_thickness", if arms { uniform(rng, 3.0, 6.0) } else { 0.0 });

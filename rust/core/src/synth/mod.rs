@@ -29,6 +29,12 @@ fn uniform(rng: &mut ChaCha8Rng, lo: f64, hi: f64) -> f64 {
     lo + (hi - lo) * rng.random::<f64>()
 }
 
+/// True with probability p (one draw, as `uniform`).
+fn chance(rng: &mut ChaCha8Rng, p: f64) -> bool {
+    use rand::RngExt;
+    rng.random::<f64>() < p
+}
+
 /// Generative parameters by name: lengths in cm, angles in degrees, flags and counts as numbers.
 pub type Params = BTreeMap<String, f64>;
 

@@ -7,8 +7,7 @@
 //! - `apron` (0/1): rails of height `apron_height` under a rectangular top, between the legs.
 
 use super::builder::MeshBuilder;
-use super::{uniform, Params};
-use rand::RngExt;
+use super::{chance, uniform, Params};
 use rand_chacha::ChaCha8Rng;
 
 /// Thickness of the apron's rails (cm).
@@ -16,9 +15,9 @@ const APRON_THICKNESS: f64 = 2.0;
 
 pub fn sample(rng: &mut ChaCha8Rng) -> Params {
     let mut p = Params::new();
-    let round = rng.random::<f64>() < 0.25;
+    let round = chance(rng, 0.25);
     let width = uniform(rng, 70.0, 200.0);
-    let depth = if round && rng.random::<f64>() < 0.5 { width } else { uniform(rng, 50.0, width.min(110.0)) };
+    let depth = if round && chance(rng, 0.5) { width } else { uniform(rng, 50.0, width.min(110.0)) };
     let mut set = |k: &str, v: f64| {
         p.insert(k.to_string(), v);
     };
@@ -26,13 +25,13 @@ pub fn sample(rng: &mut ChaCha8Rng) -> Params {
     set("top_width", width);
     set("top_depth", depth);
     set("top_thickness", uniform(rng, 2.0, 7.0));
-    set("leg_count", if !round && width > 150.0 && rng.random::<f64>() < 0.5 { 6.0 } else { 4.0 });
+    set("leg_count", if !round && width > 150.0 && chance(rng, 0.5) { 6.0 } else { 4.0 });
     set("leg_length", uniform(rng, 60.0, 76.0));
     set("leg_thickness", uniform(rng, 3.0, 10.0));
-    set("leg_splay", if rng.random::<f64>() < 0.5 { 0.0 } else { uniform(rng, 0.0, 10.0) });
+    set("leg_splay", if chance(rng, 0.5) { 0.0 } else { uniform(rng, 0.0, 10.0) });
     set("leg_inset", uniform(rng, 2.0, 12.0));
-    set("leg_round", if rng.random::<f64>() < 0.5 { 1.0 } else { 0.0 });
-    let apron = !round && rng.random::<f64>() < 0.5;
+    set("leg_round", if chance(rng, 0.5) { 1.0 } else { 0.0 });
+    let apron = !round && chance(rng, 0.5);
     set("apron", if apron { 1.0 } else { 0.0 });
     set("apron_height", if apron { uniform(rng, 5.0, 12.0) } else { 0.0 });
     let height = p["leg_length"] * p["leg_splay"].to_radians().cos() + p["top_thickness"];
@@ -44,9 +43,10 @@ pub fn build(p: &Params, b: &mut MeshBuilder) {
     let splay = p["leg_splay"].to_radians();
     let bottom = p["leg_length"] * splay.cos();
     top(p, b, bottom);
-    b.splayed_legs(&leg_attachments(p), bottom, p["leg_length"], splay, p["leg_thickness"], p["leg_round"] == 1.0);
+    let attach = leg_attachments(p);
+    b.splayed_legs(&attach, bottom, p["leg_length"], splay, p["leg_thickness"], p["leg_round"] == 1.0);
     if p["apron"] == 1.0 && p["top_round"] != 1.0 {
-        apron(p, b, bottom);
+        apron(p, b, bottom, attach[0]);
     }
 }
 
@@ -85,11 +85,11 @@ pub fn leg_attachments(p: &Params) -> Vec<[f64; 2]> {
     attach
 }
 
-/// Rails `apron_height` tall under a rectangular top, between the legs.
-pub fn apron(p: &Params, b: &mut MeshBuilder, bottom: f64) {
+/// Rails `apron_height` tall under a rectangular top, between the legs; `front_right` is the
+/// first of `leg_attachments`.
+pub fn apron(p: &Params, b: &mut MeshBuilder, bottom: f64, front_right: [f64; 2]) {
     let lt = p["leg_thickness"];
-    let [x, y] = leg_attachments(p)[0];
-    let y = -y;
+    let [x, y] = [front_right[0], -front_right[1]];
     let (ah, at) = (p["apron_height"], APRON_THICKNESS);
     let (xi, yi) = (x - lt / 2.0, y - lt / 2.0);
     let (z0, z1) = (bottom - ah, bottom);

@@ -19,13 +19,9 @@
 
 use super::builder::MeshBuilder;
 use super::table;
-use super::{uniform, Params};
+use super::{chance, uniform, Params};
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
-
-fn chance(rng: &mut ChaCha8Rng, p: f64) -> bool {
-    rng.random::<f64>() < p
-}
 
 /// Thickness of a shelf, and of a rear modesty panel (cm).
 const SHELF_THICKNESS: f64 = 2.0;
@@ -200,7 +196,7 @@ fn legs(p: &Params, b: &mut MeshBuilder, bottom: f64) {
     };
     b.splayed_legs(&attach, bottom, p["leg_length"], splay, lt, p["leg_round"] == 1.0);
     if p["apron"] == 1.0 {
-        table::apron(p, b, bottom);
+        table::apron(p, b, bottom, attach[0]);
     }
     let z = p["stretcher_height"];
     // Where a leg's axis passes height z: it leans outwards from its attachment point.
