@@ -54,9 +54,12 @@ struct ScreenFace {
     z: [f64; 3],
     pixels: PixelBox,
     area: f64,
+    /// The area's sign as 1 or -1: a pixel is outside edge k where orientation * e_k < 0.
+    orientation: f64,
     zmin: f64,
-    /// Squared lengths of the edges v1v2, v2v0, v0v1 (opposite v0, v1, v2).
-    opposite_l2: [f64; 3],
+    /// blur_radius times the squared lengths of the edges v1v2, v2v0, v0v1 (opposite v0, v1,
+    /// v2): a pixel outside edge k with e_k^2 at least this is beyond the blur from its line.
+    reject_l2: [f64; 3],
 }
 
 pub(crate) fn rasterize(
@@ -67,9 +70,8 @@ pub(crate) fn rasterize(
 ) -> Fragments {
     let projected: Vec<Projected> = vertices.par_iter().map(|&p| camera.project(p)).collect();
     let s = settings.size;
-    let reach = settings.blur_radius.sqrt();
     let screen: Vec<Option<ScreenFace>> =
-        faces.par_iter().map(|f| screen_face(f.map(|i| projected[i as usize]), s, reach)).collect();
+        faces.par_iter().map(|f| screen_face(f.map(|i| projected[i as usize]), s, settings.blur_radius)).collect();
 
     let tiles_per_side = s.div_ceil(TILE);
     let mut bins: Vec<Vec<u32>> = vec![Vec::new(); tiles_per_side * tiles_per_side];
@@ -97,28 +99,31 @@ pub(crate) fn rasterize(
             let (rows, cols) = ((ty * TILE, ((ty + 1) * TILE).min(s)), (tx * TILE, ((tx + 1) * TILE).min(s)));
             // face by face over the pixels of the tile it covers, keeping each pixel's nearest
             let mut kept: Vec<Vec<Kept>> = (0..TILE * TILE).map(|_| Vec::with_capacity(k)).collect();
+            let xs: [f64; TILE] = std::array::from_fn(|i| pixel_ndc(cols.0 + i, s));
+            let ys: [f64; TILE] = std::array::from_fn(|i| pixel_ndc(rows.0 + i, s));
             for &fi in &bins[t] {
                 let sf = screen[fi as usize].as_ref().expect("binned faces are visible");
                 let Some(part) = sf.pixels.within(rows.0..rows.1, cols.0..cols.1) else { continue };
                 for row in part.rows.0..=part.rows.1 {
                     for col in part.cols.0..=part.cols.1 {
-                        let p = [pixel_ndc(col, s), pixel_ndc(row, s)];
+                        let p = [xs[col - cols.0], ys[row - rows.0]];
                         let here = &mut kept[(row - rows.0) * TILE + col - cols.0];
                         // the face's depth at p is at least its nearest vertex's
                         if here.len() == k && sf.zmin > here[0].z {
                             continue;
                         }
-                        let Some((inside, z)) = candidate(sf, p, settings.blur_radius) else { continue };
+                        let Some((inside, z)) = candidate(sf, p) else { continue };
+                        let rank = DepthRank::new(z, fi);
                         // a full pixel only takes faces nearer than its farthest: test that
                         // before the distances
-                        if here.len() == k && !nearer(z, fi, &here[0]) {
+                        if here.len() == k && rank >= here[0].rank {
                             continue;
                         }
                         let (dist, _) = nearest_edge(sf.v, p);
                         if !inside && dist >= settings.blur_radius {
                             continue;
                         }
-                        keep_nearest(here, k, Kept { z, face: fi, dist: if inside { -dist } else { dist } });
+                        keep_nearest(here, k, Kept { rank, z, dist: if inside { -dist } else { dist } });
                     }
                 }
             }
@@ -146,7 +151,7 @@ pub(crate) fn rasterize(
     Fragments { alpha, projected, pairs }
 }
 
-fn screen_face(q: [Projected; 3], size: usize, reach: f64) -> Option<ScreenFace> {
+fn screen_face(q: [Projected; 3], size: usize, blur_radius: f64) -> Option<ScreenFace> {
     // A face touching or behind the camera plane has no meaningful projection (pytorch3d drops
     // faces wholly behind and pixels whose depth is negative; in front of the camera, as the
     // authors' views always are, the two agree).
@@ -159,13 +164,23 @@ fn screen_face(q: [Projected; 3], size: usize, reach: f64) -> Option<ScreenFace>
         return None;
     }
     let ([xmin, ymin], [xmax, ymax]) = extent(&v);
+    let reach = blur_radius.sqrt();
     // ndc = 1 - (2 i + 1) / S, so i = ((1 - ndc) S - 1) / 2 runs opposite to ndc
     let cols = pixel_range(xmin - reach, xmax + reach, size)?;
     let rows = pixel_range(ymin - reach, ymax + reach, size)?;
     let l2 = |a: [f64; 2], b: [f64; 2]| (b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2);
-    let opposite_l2 = [l2(v[1], v[2]), l2(v[2], v[0]), l2(v[0], v[1])];
+    let reject_l2 = [l2(v[1], v[2]), l2(v[2], v[0]), l2(v[0], v[1])].map(|l| blur_radius * l);
     let z = q.map(|v| v.z);
-    Some(ScreenFace { v, z, pixels: PixelBox { rows, cols }, area, zmin: z[0].min(z[1]).min(z[2]), opposite_l2 })
+    let orientation = if area > 0.0 { 1.0 } else { -1.0 };
+    Some(ScreenFace {
+        v,
+        z,
+        pixels: PixelBox { rows, cols },
+        area,
+        orientation,
+        zmin: z[0].min(z[1]).min(z[2]),
+        reject_l2,
+    })
 }
 
 /// Pixel indices whose centres lie in the NDC interval [lo, hi], or None when none do.
@@ -183,15 +198,18 @@ fn edge(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
 
 /// Whether pixel p is inside the face, and the face's depth there; None when p is farther than
 /// the blur radius from one of its edge lines (so surely from the face).
-fn candidate(sf: &ScreenFace, p: [f64; 2], blur_radius: f64) -> Option<(bool, f64)> {
+fn candidate(sf: &ScreenFace, p: [f64; 2]) -> Option<(bool, f64)> {
     let [a, b, c] = sf.v;
     let e = [edge(p, b, c), edge(p, c, a), edge(p, a, b)];
+    // Outside edge k (its weight e_k / area < 0) and beyond the blur from its line: rejected by
+    // signs, before the divisions. The two tests agree: the quotient is negative exactly when the
+    // signs differ, save when it underflows to -0, and then e_k^2 is far below the bound.
+    if (0..3).any(|k| sf.orientation * e[k] < 0.0 && e[k] * e[k] >= sf.reject_l2[k]) {
+        return None;
+    }
     // divided, not multiplied by 1/area: depth ties between neighbours (clipped to a shared
     // vertex) then break exactly as pytorch3d's and the reference's
     let w = e.map(|x| x / sf.area);
-    if (0..3).any(|k| w[k] < 0.0 && e[k] * e[k] >= blur_radius * sf.opposite_l2[k]) {
-        return None;
-    }
     let inside = w.iter().all(|&x| x > 0.0);
     // depth from barycentric weights clipped to the triangle (pytorch3d clips when blurring)
     let clipped = w.map(|x| x.max(0.0));
@@ -219,46 +237,61 @@ fn segment_distance(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> (f64, f64) {
     (q[0] * q[0] + q[1] * q[1], t)
 }
 
+/// Depth order of the kept faces as one integer: by depth (f64::total_cmp's order, mapped onto
+/// i64), ties to the lower face index. One comparison instead of a float ordering and a tie-break.
+#[derive(Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+struct DepthRank(i128);
+
+impl DepthRank {
+    fn new(z: f64, face: u32) -> DepthRank {
+        // total_cmp's key: negative floats' magnitude bits flipped, so integer order is its order
+        let bits = z.to_bits() as i64;
+        let key = bits ^ (((bits >> 63) as u64) >> 1) as i64;
+        DepthRank(((key as i128) << 32) | face as i128)
+    }
+
+    fn face(self) -> u32 {
+        self.0 as u32
+    }
+}
+
 #[derive(Clone, Copy)]
 struct Kept {
+    rank: DepthRank,
     z: f64,
-    face: u32,
     dist: f64,
 }
 
-/// Depth order of the kept faces: by depth, ties to the lower face index.
-fn nearer(z: f64, face: u32, than: &Kept) -> bool {
-    z.total_cmp(&than.z).then(face.cmp(&than.face)).is_lt()
-}
-
-/// Keeps the k nearest faces in depth as a max-heap on depth order (the farthest at 0).
+/// Keeps the k nearest faces in depth as a max-heap on depth order (the farthest at 0). Sifting
+/// moves a hole rather than swapping: the same layout, so the blend's product order is the same.
 fn keep_nearest(heap: &mut Vec<Kept>, k: usize, new: Kept) {
-    let above = |h: &[Kept], i: usize, j: usize| nearer(h[j].z, h[j].face, &h[i]);
     if heap.len() < k {
+        let mut i = heap.len();
         heap.push(new);
-        let mut i = heap.len() - 1;
-        while i > 0 && above(heap, i, (i - 1) / 2) {
-            heap.swap(i, (i - 1) / 2);
+        while i > 0 && heap[(i - 1) / 2].rank < new.rank {
+            heap[i] = heap[(i - 1) / 2];
             i = (i - 1) / 2;
         }
-    } else if nearer(new.z, new.face, &heap[0]) {
-        heap[0] = new;
+        heap[i] = new;
+    } else if new.rank < heap[0].rank {
         let mut i = 0;
         loop {
             let (l, r) = (2 * i + 1, 2 * i + 2);
-            let mut top = i;
-            if l < heap.len() && above(heap, l, top) {
-                top = l;
+            let mut top = new.rank;
+            let mut to = i;
+            if l < heap.len() && top < heap[l].rank {
+                (top, to) = (heap[l].rank, l);
             }
-            if r < heap.len() && above(heap, r, top) {
-                top = r;
+            if r < heap.len() && top < heap[r].rank {
+                to = r;
             }
-            if top == i {
+            if to == i {
                 break;
             }
-            heap.swap(i, top);
-            i = top;
+            heap[i] = heap[to];
+            i = to;
         }
+        heap[i] = new;
     }
 }
 
@@ -269,7 +302,7 @@ fn blend(kept: &[Kept], sigma: f64, pixel: u32, pairs: &mut Vec<PixelFace>) -> f
     for k in kept {
         let dalpha_ddist = -transmittance * sigmoid(-k.dist / sigma) / sigma;
         if dalpha_ddist != 0.0 {
-            pairs.push(PixelFace { pixel, face: k.face, dalpha_ddist });
+            pairs.push(PixelFace { pixel, face: k.rank.face(), dalpha_ddist });
         }
     }
     1.0 - transmittance
@@ -293,4 +326,40 @@ pub(crate) fn signed_distance_gradient(v: [[f64; 2]; 3], p: [f64; 2]) -> [[f64; 
         g[(e + 1) % 3][k] = sign * 2.0 * r[k] * t;
     }
     g
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn depth_rank_orders_as_total_cmp_then_face() {
+        let depths =
+            [-f64::INFINITY, -2.5, -1e-300, -0.0, 0.0, 1e-300, 0.5, 0.5000000000000001, 3.0, f64::INFINITY, f64::NAN];
+        for (za, zb) in depths.iter().flat_map(|&a| depths.iter().map(move |&b| (a, b))) {
+            for (fa, fb) in [(0, 0), (1, 7), (7, 1), (u32::MAX, 0)] {
+                let expected = za.total_cmp(&zb).then(fa.cmp(&fb));
+                assert_eq!(DepthRank::new(za, fa).cmp(&DepthRank::new(zb, fb)), expected, "{za} {fa} vs {zb} {fb}");
+            }
+        }
+        assert_eq!(DepthRank::new(0.25, 12345).face(), 12345);
+    }
+
+    #[test]
+    fn the_heap_keeps_the_nearest_with_the_farthest_on_top() {
+        let k = 5;
+        let mut heap = Vec::new();
+        // depths in a scrambled order, with a tie broken by the face index
+        let depths = [0.9, 0.1, 0.5, 0.7, 0.3, 0.2, 0.8, 0.3, 0.05, 0.6];
+        for (face, &z) in depths.iter().enumerate() {
+            keep_nearest(&mut heap, k, Kept { rank: DepthRank::new(z, face as u32), z, dist: 0.0 });
+            for i in 1..heap.len() {
+                assert!(heap[(i - 1) / 2].rank > heap[i].rank, "heap order broken at {i}");
+            }
+        }
+        let mut faces: Vec<u32> = heap.iter().map(|h| h.rank.face()).collect();
+        faces.sort();
+        assert_eq!(faces, vec![1, 4, 5, 7, 8]);
+        assert_eq!(heap[0].rank.face(), 7, "the farthest kept (0.3, the later face) is on top");
+    }
 }

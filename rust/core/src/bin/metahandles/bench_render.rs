@@ -35,7 +35,7 @@ pub fn run(args: Args) -> Result<()> {
         r.sigma,
         r.faces_per_pixel
     );
-    println!("{:<28} {:>8} {:>8} {:>12} {:>12}", "mesh", "verts", "faces", "fwd ms", "fwd+bwd ms");
+    println!("{:<28} {:>8} {:>8} {:>12} {:>12} {:>18}", "mesh", "verts", "faces", "fwd ms", "fwd+bwd ms", "digest");
     for path in &args.meshes {
         let m = metahandles::mesh::load(path)?.mesh;
         let (mut v, mut f) = (m.vertices, m.faces);
@@ -47,6 +47,7 @@ pub fn run(args: Args) -> Result<()> {
         let var = Var::from_tensor(&Tensor::from_vec(flat, (v.len(), 3), &Device::Cpu)?)?;
         let mut rng = ChaCha8Rng::seed_from_u64(0);
         let (mut fwd, mut both) = (Vec::new(), Vec::new());
+        let mut digest = Digest::default();
         for i in 0..args.runs + 2 {
             let cam = Camera::random(&mut rng);
             let t0 = Instant::now();
@@ -55,7 +56,9 @@ pub fn run(args: Args) -> Result<()> {
             // a loss that weighs every pixel, so every fragment's gradient is computed
             let grads = (alpha.sqr()?.sum_all()?).backward()?;
             let t2 = Instant::now();
-            std::hint::black_box(grads.get(var.as_tensor()));
+            let grad = grads.get(var.as_tensor()).expect("the vertices are a leaf of the graph");
+            digest.add(&alpha.flatten_all()?.to_vec1::<f32>()?);
+            digest.add(&grad.flatten_all()?.to_vec1::<f32>()?);
             if i >= 2 {
                 fwd.push((t1 - t0).as_secs_f64() * 1e3);
                 both.push((t2 - t0).as_secs_f64() * 1e3);
@@ -63,10 +66,36 @@ pub fn run(args: Args) -> Result<()> {
         }
         let name = path.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned());
         let name = if args.subdivide > 0 { format!("{name} (x4^{})", args.subdivide) } else { name };
-        println!("{:<28} {:>8} {:>8} {:>12.2} {:>12.2}", name, v.len(), f.len(), median(&mut fwd), median(&mut both));
+        println!(
+            "{:<28} {:>8} {:>8} {:>12.2} {:>12.2} {:>18}",
+            name,
+            v.len(),
+            f.len(),
+            median(&mut fwd),
+            median(&mut both),
+            format!("{:016x}", digest.0)
+        );
     }
     println!("(median over {} random views; the sqr-sum loss and candle's graph are in fwd+bwd)", args.runs);
+    println!("(digest: FNV-1a of every view's silhouette and vertex gradient bits; equal across builds = same output)");
     Ok(())
+}
+
+/// FNV-1a over f32 bit patterns: a cheap fingerprint to compare builds' outputs exactly.
+struct Digest(u64);
+
+impl Default for Digest {
+    fn default() -> Self {
+        Digest(0xcbf2_9ce4_8422_2325)
+    }
+}
+
+impl Digest {
+    fn add(&mut self, values: &[f32]) {
+        for b in values.iter().flat_map(|x| x.to_bits().to_le_bytes()) {
+            self.0 = (self.0 ^ b as u64).wrapping_mul(0x0100_0000_01b3);
+        }
+    }
 }
 
 fn median(x: &mut [f64]) -> f64 {
