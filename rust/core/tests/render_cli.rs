@@ -3,6 +3,7 @@
 mod common;
 
 use common::{cli, mesh};
+use std::process::Command;
 
 #[test]
 fn preview_writes_a_sheet_of_meshes_by_azimuths() {
@@ -53,7 +54,26 @@ fn bench_render_reports_each_mesh() {
     let text = String::from_utf8_lossy(&r.stdout);
     let row = text.lines().find(|l| l.starts_with("decimated-knight.off")).expect("a row for the mesh");
     let cols: Vec<&str> = row.split_whitespace().collect();
-    // 1000 faces split once: 4000 faces; both timings are numbers
+    // 1000 faces split once: 4000 faces; both timings are numbers, then the output's digest
     assert!(cols.contains(&"4000"), "{row}");
-    assert!(cols[cols.len() - 2..].iter().all(|c| c.parse::<f64>().is_ok()), "{row}");
+    let n = cols.len();
+    assert!(cols[n - 3..n - 1].iter().all(|c| c.parse::<f64>().is_ok()), "{row}");
+    let digest = cols[n - 1];
+    assert!(digest.len() == 16 && u64::from_str_radix(digest, 16).is_ok(), "{row}");
+    // the same views render the same bits in another process and with another thread count
+    let again = Command::new(env!("CARGO_BIN_EXE_metahandles"))
+        .args([
+            "bench-render".as_ref(),
+            m.as_os_str(),
+            "--runs".as_ref(),
+            "2".as_ref(),
+            "--subdivide".as_ref(),
+            "1".as_ref(),
+        ])
+        .env("RAYON_NUM_THREADS", "1")
+        .output()
+        .unwrap();
+    let again = String::from_utf8_lossy(&again.stdout);
+    let row_again = again.lines().find(|l| l.starts_with("decimated-knight.off")).expect("a row for the mesh");
+    assert_eq!(row_again.split_whitespace().last(), Some(digest), "{row} vs {row_again}");
 }
