@@ -39,10 +39,12 @@ fn preview_writes_a_sheet_of_meshes_by_azimuths() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-#[test]
-fn bench_render_reports_each_mesh() {
+/// bench-render's row for the knight split once (2 timed views), at `threads` rayon threads
+/// when given.
+fn knight_bench_row(threads: Option<&str>) -> String {
     let m = mesh("clean/decimated-knight.off");
-    let r = cli(&[
+    let mut command = Command::new(env!("CARGO_BIN_EXE_metahandles"));
+    command.args([
         "bench-render".as_ref(),
         m.as_os_str(),
         "--runs".as_ref(),
@@ -50,9 +52,18 @@ fn bench_render_reports_each_mesh() {
         "--subdivide".as_ref(),
         "1".as_ref(),
     ]);
+    if let Some(t) = threads {
+        command.env("RAYON_NUM_THREADS", t);
+    }
+    let r = command.output().unwrap();
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     let text = String::from_utf8_lossy(&r.stdout);
-    let row = text.lines().find(|l| l.starts_with("decimated-knight.off")).expect("a row for the mesh");
+    text.lines().find(|l| l.starts_with("decimated-knight.off")).expect("a row for the mesh").to_string()
+}
+
+#[test]
+fn bench_render_reports_each_mesh() {
+    let row = knight_bench_row(None);
     let cols: Vec<&str> = row.split_whitespace().collect();
     // 1000 faces split once: 4000 faces; both timings are numbers, then the output's digest
     assert!(cols.contains(&"4000"), "{row}");
@@ -61,19 +72,6 @@ fn bench_render_reports_each_mesh() {
     let digest = cols[n - 1];
     assert!(digest.len() == 16 && u64::from_str_radix(digest, 16).is_ok(), "{row}");
     // the same views render the same bits in another process and with another thread count
-    let again = Command::new(env!("CARGO_BIN_EXE_metahandles"))
-        .args([
-            "bench-render".as_ref(),
-            m.as_os_str(),
-            "--runs".as_ref(),
-            "2".as_ref(),
-            "--subdivide".as_ref(),
-            "1".as_ref(),
-        ])
-        .env("RAYON_NUM_THREADS", "1")
-        .output()
-        .unwrap();
-    let again = String::from_utf8_lossy(&again.stdout);
-    let row_again = again.lines().find(|l| l.starts_with("decimated-knight.off")).expect("a row for the mesh");
+    let row_again = knight_bench_row(Some("1"));
     assert_eq!(row_again.split_whitespace().last(), Some(digest), "{row} vs {row_again}");
 }
