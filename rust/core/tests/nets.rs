@@ -3,6 +3,7 @@
 
 use candle_core::{DType, Device, Tensor, Var};
 use metahandles::nets::infer::{Model, ShapeInput};
+use metahandles::nets::io::keep_handles;
 use metahandles::nets::io::model_file::{self, ModelMetadata};
 use metahandles::nets::model::discriminator::Discriminator;
 use metahandles::nets::model::generator::{Generator, GeneratorConfig};
@@ -647,4 +648,65 @@ fn fused_batch_norm_equals_the_formula() {
         }
         assert!(max_abs_diff(&a.2, &e.2) < 1e-6 && max_abs_diff(&a.3, &e.3) < 1e-5);
     }
+}
+
+fn named(names: &[&str]) -> ModelMetadata {
+    let mut meta = ModelMetadata { handles: names.len(), ..Default::default() };
+    meta.extra.insert(model_file::HANDLE_NAMES.into(), serde_json::to_string(names).unwrap());
+    meta
+}
+
+#[test]
+fn a_model_kept_to_some_handles_predicts_exactly_those_handles() {
+    let config = GeneratorConfig { control_points: 5, handles: 4 };
+    let model = Model::init(config, 11, named(&["wider", "unused", "taller", "unused"])).unwrap();
+    model.generator.meta.set_layout(metahandles::nets::HandleLayout::symmetric_balanced());
+    let (p, w, c) = shape_input(40, 5, 4);
+    let s = ShapeInput { points: &p, point_weights: w.view(), control_positions: &c };
+    let (t, _, _) = shape_input(50, 5, 6);
+    let keep = keep_handles::slider_indices(&model.metadata);
+    assert_eq!(keep, [0, 2]);
+    let small = keep_handles::keep_handles(&model, &keep).unwrap();
+    assert_eq!(small.metadata.handles, 2);
+    assert_eq!(small.metadata.handle_names().unwrap(), ["wider", "taller"]);
+    assert_eq!(small.metadata.sliders(), [true, true]);
+    assert_eq!(small.generator.meta.layout(), model.generator.meta.layout());
+    let (full, kept) = (model.predict_fit(s, &t).unwrap(), small.predict_fit(s, &t).unwrap());
+    for (i, &j) in keep.iter().enumerate() {
+        let handle = (&full.handles.index_axis(ndarray::Axis(0), j) - &kept.handles.index_axis(ndarray::Axis(0), i))
+            .iter()
+            .fold(0.0f64, |m, x| m.max(x.abs()));
+        assert!(handle < 1e-6, "handle {j}: {handle}");
+        assert!((&full.ranges.row(j) - &kept.ranges.row(i)).iter().all(|x| x.abs() < 1e-7), "range {j}");
+        assert!((full.coefficients[j] - kept.coefficients[i]).abs() < 1e-6, "coefficient {j}");
+    }
+    // saved and loaded, it says which handles of how many it kept; kept again, of the first model
+    let path = temp("kept.safetensors");
+    small.save(&path).unwrap();
+    let back = Model::load(&path).unwrap();
+    assert_eq!(back.metadata.extra[keep_handles::METADATA_KEY], r#"{"of":4,"kept":[0,2]}"#);
+    let again = keep_handles::keep_handles(&back, &[1]).unwrap();
+    assert_eq!(again.metadata.extra[keep_handles::METADATA_KEY], r#"{"of":4,"kept":[2]}"#);
+    assert_eq!(again.metadata.handle_names().unwrap(), ["taller"]);
+    for bad in [&[][..], &[2, 0], &[0, 0], &[4]] {
+        assert!(matches!(keep_handles::keep_handles(&model, bad), Err(Error::InvalidArgument(_))), "{bad:?}");
+    }
+}
+
+#[test]
+fn a_fit_leaves_the_handles_without_a_slider_at_rest() {
+    let config = GeneratorConfig { control_points: 5, handles: 3 };
+    let all = Model::init(config, 12, ModelMetadata::default()).unwrap();
+    let named = Model::init(config, 12, named(&["a", "unused", "Unused "])).unwrap();
+    assert_eq!(named.metadata.sliders(), [true, false, false]);
+    let (p, w, c) = shape_input(60, 5, 8);
+    let s = ShapeInput { points: &p, point_weights: w.view(), control_positions: &c };
+    let (t, _, _) = shape_input(60, 5, 9);
+    let free = all.fit(s, &t).unwrap();
+    assert!(free.coefficients.iter().skip(1).any(|a| a.abs() > 1e-3), "{}", free.coefficients);
+    let fit = named.fit(s, &t).unwrap();
+    assert_eq!(fit.coefficients.as_slice().unwrap()[1..], [0.0, 0.0]);
+    assert!(fit.distance_after <= fit.distance_before);
+    // the ranges reported are still the model's
+    assert_eq!(fit.ranges, free.ranges);
 }

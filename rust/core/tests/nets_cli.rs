@@ -76,3 +76,50 @@ fn shipped_models_by_name_from_any_folder_and_bad_models_are_clear_errors() {
     assert!(!r.status.success());
     assert!(String::from_utf8_lossy(&r.stderr).contains("not a usable metahandles model"));
 }
+
+#[test]
+fn drop_unused_writes_the_sliders_alone_and_they_predict_as_before() {
+    let dir = scratch("nets-cli-drop-unused");
+    let full = common::repo().join("addon/models/table.safetensors");
+    let names = metahandles::nets::Model::load(&full).unwrap().metadata.handle_names().unwrap();
+    let kept: Vec<usize> = (0..names.len()).filter(|&j| names[j] != "unused").collect();
+    assert!(!kept.is_empty() && kept.len() < names.len(), "{names:?}");
+    let reduced = dir.join("table-sliders.safetensors");
+    let r = cli(&["model", utf8(&full), "--drop-unused", "-o", utf8(&reduced)], &dir);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(utf8_out(&r).contains(&format!("handles: {},", kept.len())), "{}", utf8_out(&r));
+    let model = metahandles::nets::Model::load(&reduced).unwrap();
+    assert_eq!(model.metadata.handle_names().unwrap(), kept.iter().map(|&j| names[j].clone()).collect::<Vec<_>>());
+    // the orientation prior rides along
+    let prior = metahandles::orient::prior::ShapePrior::from_model_file;
+    assert_eq!(prior(&reduced).unwrap(), prior(&full).unwrap());
+    assert!(prior(&full).unwrap().is_some());
+
+    // on a real table, the reduced model's handles and ranges are the full one's kept rows
+    let mesh_path = common::mesh("furniture/table-bar-scopia.obj");
+    let handles = |model: &Path, name: &str| {
+        let out = dir.join(name);
+        let mut npz = run_to_npz(&["handles", utf8(&mesh_path), "--model", utf8(model), "--resolution", "16"], &out, &dir);
+        let h: Array3<f64> = npz.by_name("handles").unwrap();
+        let ranges: Array2<f64> = npz.by_name("ranges").unwrap();
+        (h, ranges)
+    };
+    let ((h, ranges), (h_kept, ranges_kept)) = (handles(&full, "full.npz"), handles(&reduced, "kept.npz"));
+    assert_eq!(h_kept.dim().0, kept.len());
+    for (i, &j) in kept.iter().enumerate() {
+        let diff = (&h.index_axis(ndarray::Axis(0), j) - &h_kept.index_axis(ndarray::Axis(0), i)).mapv(f64::abs);
+        assert!(diff.iter().all(|&x| x < 1e-6), "handle {j}");
+        assert!((&ranges.row(j) - &ranges_kept.row(i)).iter().all(|x| x.abs() < 1e-6), "range {j}");
+    }
+
+    // without names there is nothing to tell which handles go, and --drop-unused needs -o
+    let r = cli(&["model", utf8(&small_model(&dir)), "--drop-unused", "-o", utf8(&dir.join("x.safetensors"))], &dir);
+    assert!(!r.status.success());
+    assert!(String::from_utf8_lossy(&r.stderr).contains("names no handles"), "{}", String::from_utf8_lossy(&r.stderr));
+    let r = cli(&["model", utf8(&full), "--drop-unused"], &dir);
+    assert!(!r.status.success() && String::from_utf8_lossy(&r.stderr).contains("--output"));
+}
+
+fn utf8_out(r: &std::process::Output) -> String {
+    String::from_utf8_lossy(&r.stdout).into_owned()
+}

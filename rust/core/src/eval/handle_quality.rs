@@ -59,18 +59,12 @@ pub struct HandleQuality {
     pub twin_pairs: Vec<(usize, usize, f64)>,
 }
 
-/// Handles that get a slider: not named "unused".
-pub fn slider_handles(model: &Model) -> Vec<bool> {
-    let names = super::handle_sheets::handle_names(model);
-    (0..model.metadata.handles).map(|j| names.as_ref().is_none_or(|n| n[j].trim() != "unused")).collect()
-}
-
 /// The measures of every slider handle of `model` on one shape.
 pub fn measure(model: &Model, shape: &Shape) -> Result<ShapeHandles> {
     let input = super::input(shape);
     let h = model.predict_handles(input)?;
     let (m, c, _) = h.handles.dim();
-    let sliders = slider_handles(model);
+    let sliders = model.metadata.sliders();
     let diagonal = diagonal(&shape.vertices);
     let symmetric = shape_asymmetry(&shape.points) <= SYMMETRIC_SHAPE;
     let mirror = if symmetric { Some(mirror_vertex(&shape.vertices)) } else { None };

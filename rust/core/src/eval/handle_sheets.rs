@@ -16,18 +16,12 @@ const MOVED_COLOUR: [f64; 3] = [0.95, 0.45, 0.1];
 /// Displacement (normalized frame) that gets the full tint.
 const FULL_TINT: f64 = 0.05;
 
-/// Handle names recorded in a model file (metadata "handle_names", a JSON list), if any.
-pub fn handle_names(model: &Model) -> Option<Vec<String>> {
-    let names: Vec<String> = serde_json::from_str(model.metadata.extra.get("handle_names")?).ok()?;
-    (names.len() == model.metadata.handles).then_some(names)
-}
-
 pub fn contact_sheet(model: &Model, shape: &Shape, path: &Path) -> Result<()> {
     let input = super::input(shape);
     let h = model.predict_handles(input)?;
     let m = h.ranges.nrows();
     let preview = Preview { size: 200, ..Preview::default() };
-    let names = handle_names(model);
+    let names = model.metadata.handle_names();
     let mut rows = Vec::with_capacity(m);
     let mut labels = Vec::with_capacity(m);
     for j in 0..m {
@@ -70,7 +64,7 @@ pub const JOINT_MIXES: usize = 3;
 pub fn joint_sheet(model: &Model, shapes: &[&Shape], seed: u64, path: &Path) -> Result<()> {
     use rand::{RngExt, SeedableRng};
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    let sliders = super::handle_quality::slider_handles(model);
+    let sliders = model.metadata.sliders();
     let preview = Preview { size: 200, ..Preview::default() };
     let mut rows = Vec::with_capacity(shapes.len());
     let mut labels = Vec::with_capacity(shapes.len());

@@ -220,7 +220,7 @@ pub fn evaluate(
             Ok(Source { shape, handles: h.handles, ranges: h.ranges })
         })
         .collect::<Result<_>>()?;
-    let sliders = handle_quality::slider_handles(model);
+    let sliders = model.metadata.sliders();
     let generation = generation(&sources, &sliders, test, opts, &mut rng, progress)?;
     let count = opts.motion_shapes.clamp(1, test.len());
     let spread: Vec<&Shape> = (0..count).map(|i| &test[i * test.len() / count]).collect();
@@ -303,7 +303,7 @@ fn group_report(
                 Ok(Source { shape, handles: h.handles, ranges: h.ranges })
             })
             .collect::<Result<_>>()?;
-        Some(generation(&sources, &handle_quality::slider_handles(model), test, opts, &mut rng, progress)?)
+        Some(generation(&sources, &model.metadata.sliders(), test, opts, &mut rng, progress)?)
     };
     let mut measured = Vec::with_capacity(test.len());
     for (i, shape) in test.iter().enumerate() {

@@ -1,11 +1,13 @@
-//! `metahandles model FILE [--handle-names a,b,...]`: what a model file is (category, sizes,
-//! training, metrics, handle names), and naming its handles after looking at contact sheets
-//! (`metahandles eval`). The extension labels its sliders with these names and gives no slider
-//! to a handle named "unused".
+//! `metahandles model FILE [--handle-names a,b,...] [--drop-unused -o OUT]`: what a model file
+//! is (category, sizes, training, metrics, handle names), naming its handles after looking at
+//! contact sheets (`metahandles eval`), and writing the model without the handles named
+//! "unused". The extension labels its sliders with these names and gives no slider to a handle
+//! named "unused".
 
+use metahandles::nets::io::keep_handles;
 use metahandles::nets::Model;
 use metahandles::{Error, Result};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -13,6 +15,13 @@ pub struct Args {
     /// One name per handle, comma-separated, in handle order ("unused" for empty ranges).
     #[arg(long)]
     handle_names: Option<String>,
+    /// Write the model without its handles named "unused" to --output (after naming, when
+    /// --handle-names is given too): the kept handles predict as before.
+    #[arg(long, requires = "output")]
+    drop_unused: bool,
+    /// Where --drop-unused writes the reduced model.
+    #[arg(short, long, requires = "drop_unused")]
+    output: Option<PathBuf>,
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -27,9 +36,12 @@ pub fn run(args: Args) -> Result<()> {
             )));
         }
         let json = serde_json::to_string(&names).map_err(|e| Error::Network(e.to_string()))?;
-        model.metadata.extra.insert("handle_names".into(), json);
+        model.metadata.extra.insert(metahandles::nets::io::model_file::HANDLE_NAMES.into(), json);
         metahandles::orient::prior::save_keeping_prior(&model, &args.model)?;
         eprintln!("named the {} handles of {}", names.len(), args.model.display());
+    }
+    if let Some(out) = args.output.as_deref().filter(|_| args.drop_unused) {
+        model = drop_unused(&model, &args.model, out)?;
     }
     let m = &model.metadata;
     println!("category: {}", m.category);
@@ -47,4 +59,32 @@ pub fn run(args: Args) -> Result<()> {
     }
     println!("metrics: {}", m.metrics);
     Ok(())
+}
+
+/// Writes `model` less its "unused" handles to `out`, with the orientation prior of `source`.
+fn drop_unused(model: &Model, source: &Path, out: &Path) -> Result<Model> {
+    if model.metadata.handle_names().is_none() {
+        return Err(Error::InvalidArgument(format!(
+            "{} names no handles: name them first (--handle-names), \"unused\" for the ones to drop",
+            source.display()
+        )));
+    }
+    let keep = keep_handles::slider_indices(&model.metadata);
+    if keep.is_empty() {
+        return Err(Error::InvalidArgument("every handle is named \"unused\": nothing would be left".into()));
+    }
+    let reduced = keep_handles::keep_handles(model, &keep)?;
+    // read before writing: OUT may be the source itself
+    let prior = metahandles::orient::prior::ShapePrior::from_model_file(source)?;
+    reduced.save(out)?;
+    if let Some(prior) = prior {
+        prior.write_into_model_file(out)?;
+    }
+    eprintln!(
+        "wrote {} with {} of the {} handles (the ones not named \"unused\": {keep:?})",
+        out.display(),
+        keep.len(),
+        model.metadata.handles
+    );
+    Ok(reduced)
 }

@@ -169,13 +169,20 @@ impl Model {
     }
 
     pub fn fit_with(&self, source: ShapeInput<'_>, target_points: &[Vec3], options: FitOptions) -> Result<FitResult> {
-        let (handles, ranges, predicted) = self.deform_net(&source, target_points)?;
+        let (handles, ranges, mut predicted) = self.deform_net(&source, target_points)?;
+        // A handle without a slider stays at rest (hard limits [0, 0]): the extension shows
+        // only sliders, so a fit that moved it would not be the fit the artist gets.
+        let mut limits = ranges.clone();
+        for (j, _) in self.metadata.sliders().iter().enumerate().filter(|(_, slider)| !**slider) {
+            limits.row_mut(j).fill(0.0);
+            predicted[j] = 0.0;
+        }
         let fit_source = FitSource {
             points: source.points,
             point_weights: source.point_weights,
             control_positions: source.control_positions,
             handles: &handles,
-            ranges: &ranges,
+            ranges: &limits,
         };
         let fitted = fit::fit(&fit_source, target_points, predicted.as_slice(), options)?;
         let deformed_points = deform(source.points, source.point_weights, &fitted.offsets)?;

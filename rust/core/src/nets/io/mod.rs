@@ -2,6 +2,7 @@
 //! into them.
 
 pub mod canonical;
+pub mod keep_handles;
 pub mod model_file;
 pub mod self_test;
 pub mod shipped;

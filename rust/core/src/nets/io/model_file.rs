@@ -71,7 +71,25 @@ const KNOWN: [&str; 12] = [
     "created",
 ];
 
+/// Metadata key of the handle names (a JSON list, one per handle).
+pub const HANDLE_NAMES: &str = "handle_names";
+/// The name of a handle that gets no slider.
+pub const UNUSED: &str = "unused";
+
 impl ModelMetadata {
+    /// The handle names the file records, if it records one per handle.
+    pub fn handle_names(&self) -> Option<Vec<String>> {
+        let names: Vec<String> = serde_json::from_str(self.extra.get(HANDLE_NAMES)?).ok()?;
+        (names.len() == self.handles).then_some(names)
+    }
+
+    /// Per handle, whether it gets a slider: every handle not named "unused" (all of them in a
+    /// file without names). Fitting moves these only, as the extension shows only these.
+    pub fn sliders(&self) -> Vec<bool> {
+        let names = self.handle_names();
+        (0..self.handles).map(|j| names.as_ref().is_none_or(|n| !n[j].trim().eq_ignore_ascii_case(UNUSED))).collect()
+    }
+
     pub fn config(&self) -> GeneratorConfig {
         GeneratorConfig { control_points: self.control_points, handles: self.handles }
     }
