@@ -59,6 +59,33 @@ def test_fit_target_sets_deformnet_coefficients(ext, model_file):
     assert len(animation.fcurves(obj)) == len(got)  # keyframed
 
 
+def test_fit_target_moves_only_sliders_and_shows_the_whole_fit(ext, model_file, tmp_path):
+    import metahandles
+
+    names = [f"part {i}" for i in range(15)]
+    unused = [3, 8]
+    for i in unused:
+        names[i] = "unused"
+    named = tmp_path / "named.safetensors"
+    metahandles.init_model(seed=3).save(named, metadata={"handle_names": json.dumps(names)})
+    obj, ref = rigged_chair(named)
+    target = mhtest.chair("target", leg=0.7, back=0.3)
+    prep = metahandles.prepare_mesh(mhtest.positions(target.data), mhtest.triangles(target.data))
+    tp = metahandles.sample_surface(prep["vertices"], prep["faces"], 4096, seed=0)["points"]
+    w = ref.weights
+    # the same network without names moves those handles too
+    free = mhtest.Reference(model_file, ref.V, mhtest.triangles(obj.data)).model
+    assert all(abs(free.fit(w["points"], w["point_weights"], w["control_positions"], tp)["coefficients"][i]) > 1e-4 for i in unused)
+    coeffs = ref.model.fit(w["points"], w["point_weights"], w["control_positions"], tp)["coefficients"]
+    assert [coeffs[i] for i in unused] == [0.0, 0.0]
+    bpy.context.scene.metahandles.fit_target = target
+    mhtest.activate(obj)
+    assert bpy.ops.metahandles.fit_target() == {"FINISHED"}
+    # what the artist sees is the whole fit the core found
+    whole = {i: float(a) for i, a in enumerate(coeffs)}
+    assert np.abs(mhtest.evaluated(obj) - expected(ref, whole)).max() < tol(ref.V)
+
+
 def test_apply_bakes_and_removes(ext, model_file):
     obj, ref = rigged_chair(model_file)
     assert bpy.ops.metahandles.randomize(seed=3) == {"FINISHED"}

@@ -137,7 +137,8 @@ impl Model {
     /// minimize the symmetric Chamfer distance inside the sliders' hard limits, the source's
     /// handles and ranges, its deformed control points and surface points, and the Chamfer
     /// distance before and after (`distance_before`, `distance_after`; normalized frame).
-    /// The networks read the first `metadata["points"]` samples; the fit uses them all.
+    /// Handles named "unused" stay at 0. The networks read the first `metadata["points"]`
+    /// samples; the fit uses them all.
     fn fit<'py>(
         &self,
         py: Python<'py>,
