@@ -99,7 +99,8 @@ fn drop_unused_writes_the_sliders_alone_and_they_predict_as_before() {
     let mesh_path = common::mesh("furniture/table-bar-scopia.obj");
     let handles = |model: &Path, name: &str| {
         let out = dir.join(name);
-        let mut npz = run_to_npz(&["handles", utf8(&mesh_path), "--model", utf8(model), "--resolution", "16"], &out, &dir);
+        let mut npz =
+            run_to_npz(&["handles", utf8(&mesh_path), "--model", utf8(model), "--resolution", "16"], &out, &dir);
         let h: Array3<f64> = npz.by_name("handles").unwrap();
         let ranges: Array2<f64> = npz.by_name("ranges").unwrap();
         (h, ranges)

@@ -42,7 +42,11 @@ pub fn keep_handles(model: &Model, keep: &[usize]) -> Result<Model> {
             .ok_or_else(|| Error::Network(format!("the model has no tensor {}", e.name)))?
             .var
             .as_tensor();
-        let value = if e.name == BASIS_WEIGHT || e.name == BASIS_BIAS { source.index_select(&rows, 0)? } else { source.clone() };
+        let value = if e.name == BASIS_WEIGHT || e.name == BASIS_BIAS {
+            source.index_select(&rows, 0)?
+        } else {
+            source.clone()
+        };
         e.var.set(&value)?;
     }
     Ok(Model { generator, metadata: reduced_metadata(&model.metadata, keep) })
