@@ -137,7 +137,7 @@ impl CustomOp1 for SilhouetteOp {
                 let f = self.faces[pf.face as usize];
                 let v = f.map(|i| [frags.projected[i as usize].x, frags.projected[i as usize].y]);
                 let (row, col) = (pf.pixel as usize / s, pf.pixel as usize % s);
-                let dd = signed_distance_gradient(v, [pixel_ndc(col, s), pixel_ndc(row, s)]);
+                let dd = signed_distance_gradient(v, [pixel_ndc(col, s), pixel_ndc(row, s)], pf.nearest);
                 Some((pf.face, dd.map(|d| [g * d[0], g * d[1]])))
             })
             .collect();

@@ -28,7 +28,8 @@ pub(crate) struct RasterSettings {
 }
 
 /// What the backward pass needs: the projected vertices and, for every (pixel, face) pair
-/// that was kept, d alpha / d dist (zero-gradient pairs are left out).
+/// that was kept, d alpha / d dist and where the distance was measured (zero-gradient pairs
+/// are left out).
 pub(crate) struct Fragments {
     pub alpha: Vec<f64>,
     pub projected: Vec<Projected>,
@@ -40,6 +41,16 @@ pub(crate) struct PixelFace {
     pub pixel: u32,
     pub face: u32,
     pub dalpha_ddist: f64,
+    pub nearest: NearestEdge,
+}
+
+/// Which edge of a face is nearest to a pixel (0: v0v1, 1: v1v2, 2: v2v0), and whether the
+/// pixel is inside the face: found by the forward pass, so that the backward pass measures
+/// one edge only.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct NearestEdge {
+    pub edge: u8,
+    pub inside: bool,
 }
 
 /// NDC coordinate of pixel centre i (a column for x, a row for y): row 0 is the top (+y), column
@@ -57,6 +68,9 @@ struct ScreenFace {
     /// The area's sign as 1 or -1: a pixel is outside edge k where orientation * e_k < 0.
     orientation: f64,
     zmin: f64,
+    /// zmin as a rank below every face's at that depth: a pixel whose farthest kept face ranks
+    /// below it cannot take this face (depths are positive, where the ranks order as the values).
+    zmin_rank: DepthRank,
     /// blur_radius times the squared lengths of the edges v1v2, v2v0, v0v1 (opposite v0, v1,
     /// v2): a pixel outside edge k with e_k^2 at least this is beyond the blur from its line.
     reject_l2: [f64; 3],
@@ -109,7 +123,7 @@ pub(crate) fn rasterize(
                         let p = [xs[col - cols.0], ys[row - rows.0]];
                         let here = &mut kept[(row - rows.0) * TILE + col - cols.0];
                         // the face's depth at p is at least its nearest vertex's
-                        if here.len() == k && sf.zmin > here[0].z {
+                        if here.len() == k && sf.zmin_rank > here[0].rank {
                             continue;
                         }
                         let Some((inside, z)) = candidate(sf, p) else { continue };
@@ -119,11 +133,12 @@ pub(crate) fn rasterize(
                         if here.len() == k && rank >= here[0].rank {
                             continue;
                         }
-                        let (dist, _) = nearest_edge(sf.v, p);
+                        let (dist, edge) = nearest_edge(sf.v, p);
                         if !inside && dist >= settings.blur_radius {
                             continue;
                         }
-                        keep_nearest(here, k, Kept { rank, z, dist: if inside { -dist } else { dist } });
+                        let nearest = NearestEdge { edge, inside };
+                        keep_nearest(here, k, Kept { rank, dist: if inside { -dist } else { dist }, nearest });
                     }
                 }
             }
@@ -172,13 +187,15 @@ fn screen_face(q: [Projected; 3], size: usize, blur_radius: f64) -> Option<Scree
     let reject_l2 = [l2(v[1], v[2]), l2(v[2], v[0]), l2(v[0], v[1])].map(|l| blur_radius * l);
     let z = q.map(|v| v.z);
     let orientation = if area > 0.0 { 1.0 } else { -1.0 };
+    let zmin = z[0].min(z[1]).min(z[2]);
     Some(ScreenFace {
         v,
         z,
         pixels: PixelBox { rows, cols },
         area,
         orientation,
-        zmin: z[0].min(z[1]).min(z[2]),
+        zmin,
+        zmin_rank: DepthRank::new(zmin, 0),
         reject_l2,
     })
 }
@@ -217,15 +234,17 @@ fn candidate(sf: &ScreenFace, p: [f64; 2]) -> Option<(bool, f64)> {
     Some((inside, (clipped[0] * sf.z[0] + clipped[1] * sf.z[1] + clipped[2] * sf.z[2]) / sum))
 }
 
-/// Squared distance from p to the nearest edge of the triangle, and that edge (0: v0v1, 1: v1v2, 2: v2v0).
-fn nearest_edge(v: [[f64; 2]; 3], p: [f64; 2]) -> (f64, usize) {
-    (0..3).map(|e| (segment_distance(p, v[e], v[(e + 1) % 3]).0, e)).fold((f64::INFINITY, 0), |best, x| {
-        if x.0 < best.0 {
-            x
-        } else {
-            best
+/// Squared distance from p to the nearest edge of the triangle, and that edge (0: v0v1, 1: v1v2,
+/// 2: v2v0; the first on ties).
+fn nearest_edge(v: [[f64; 2]; 3], p: [f64; 2]) -> (f64, u8) {
+    let mut best = (f64::INFINITY, 0);
+    for e in 0..3u8 {
+        let d = segment_distance(p, v[e as usize], v[(e as usize + 1) % 3]).0;
+        if d < best.0 {
+            best = (d, e);
         }
-    })
+    }
+    best
 }
 
 /// Squared distance from p to segment ab, and the parameter t of the nearest point a + t (b - a).
@@ -258,8 +277,8 @@ impl DepthRank {
 #[derive(Clone, Copy)]
 struct Kept {
     rank: DepthRank,
-    z: f64,
     dist: f64,
+    nearest: NearestEdge,
 }
 
 /// Keeps the k nearest faces in depth as a max-heap on depth order (the farthest at 0). Sifting
@@ -302,19 +321,18 @@ fn blend(kept: &[Kept], sigma: f64, pixel: u32, pairs: &mut Vec<PixelFace>) -> f
     for k in kept {
         let dalpha_ddist = -transmittance * sigmoid(-k.dist / sigma) / sigma;
         if dalpha_ddist != 0.0 {
-            pairs.push(PixelFace { pixel, face: k.rank.face(), dalpha_ddist });
+            pairs.push(PixelFace { pixel, face: k.rank.face(), dalpha_ddist, nearest: k.nearest });
         }
     }
     1.0 - transmittance
 }
 
 /// Gradient of the signed squared distance of face `v` at pixel p with respect to its three
-/// projected vertices (NDC x, y each). The nearest point moves with the nearest edge only.
-pub(crate) fn signed_distance_gradient(v: [[f64; 2]; 3], p: [f64; 2]) -> [[f64; 2]; 3] {
-    let area = edge(v[2], v[0], v[1]);
-    let inside = [edge(p, v[1], v[2]), edge(p, v[2], v[0]), edge(p, v[0], v[1])].iter().all(|&e| e / area > 0.0);
-    let sign = if inside { -1.0 } else { 1.0 };
-    let (_, e) = nearest_edge(v, p);
+/// projected vertices (NDC x, y each), on the nearest edge the forward pass found.
+/// The nearest point moves with the nearest edge only.
+pub(crate) fn signed_distance_gradient(v: [[f64; 2]; 3], p: [f64; 2], nearest: NearestEdge) -> [[f64; 2]; 3] {
+    let sign = if nearest.inside { -1.0 } else { 1.0 };
+    let e = nearest.edge as usize;
     let (a, b) = (v[e], v[(e + 1) % 3]);
     let (_, t) = segment_distance(p, a, b);
     // dist = |a + t (b - a) - p|^2; t's own variation is orthogonal to the residual (or t is
@@ -346,13 +364,26 @@ mod tests {
     }
 
     #[test]
+    fn zmin_rank_turns_away_exactly_the_pixels_the_depth_would() {
+        // faces have positive depths; the rank of (zmin, face 0) is above a kept face's rank
+        // exactly when zmin is beyond that face's depth
+        let depths = [1e-300, 1e-3, 0.5, 0.5000000000000001, 1.0, 7.25, 1e300];
+        for (zmin, z) in depths.iter().flat_map(|&a| depths.iter().map(move |&b| (a, b))) {
+            for face in [0, 1, u32::MAX] {
+                assert_eq!(DepthRank::new(zmin, 0) > DepthRank::new(z, face), zmin > z, "{zmin} vs {z} of face {face}");
+            }
+        }
+    }
+
+    #[test]
     fn the_heap_keeps_the_nearest_with_the_farthest_on_top() {
         let k = 5;
         let mut heap = Vec::new();
         // depths in a scrambled order, with a tie broken by the face index
         let depths = [0.9, 0.1, 0.5, 0.7, 0.3, 0.2, 0.8, 0.3, 0.05, 0.6];
         for (face, &z) in depths.iter().enumerate() {
-            keep_nearest(&mut heap, k, Kept { rank: DepthRank::new(z, face as u32), z, dist: 0.0 });
+            let nearest = NearestEdge { edge: 0, inside: true };
+            keep_nearest(&mut heap, k, Kept { rank: DepthRank::new(z, face as u32), dist: 0.0, nearest });
             for i in 1..heap.len() {
                 assert!(heap[(i - 1) / 2].rank > heap[i].rank, "heap order broken at {i}");
             }
