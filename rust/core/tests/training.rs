@@ -211,7 +211,7 @@ fn train_then_eval_through_the_cli_is_deterministic_and_records_metrics() {
     let model = run.join(MODEL_FILE);
     let model_s = model.to_str().unwrap();
 
-    let eval = |out: &Path, record: bool| {
+    let eval_of = |model_s: &str, out: &Path, record: bool| {
         let mut args = vec![
             "eval",
             model_s,
@@ -231,9 +231,10 @@ fn train_then_eval_through_the_cli_is_deterministic_and_records_metrics() {
         if record {
             args.push("--record");
         }
-        cli(&args);
-        std::fs::read_to_string(out.join("report.json")).unwrap()
+        let run = cli(&args);
+        (std::fs::read_to_string(out.join("report.json")).unwrap(), String::from_utf8_lossy(&run.stderr).into_owned())
     };
+    let eval = |out: &Path, record: bool| eval_of(model_s, out, record).0;
     let (first, second) = (run_dir("eval-first"), run_dir("eval-second"));
     let report = eval(&first, false);
     assert_eq!(
@@ -252,6 +253,18 @@ fn train_then_eval_through_the_cli_is_deterministic_and_records_metrics() {
     assert!(td["cd_undeformed_x100"].as_f64().unwrap() > 0.0, "distinct chairs are apart");
     let markdown = std::fs::read_to_string(first.join("report.md")).unwrap();
     assert!(markdown.contains("6.28"), "the paper's chair CD is the comparison column:\n{markdown}");
+    assert_eq!(json["trained"], serde_json::json!([2, 2]));
+    assert!(markdown.contains("Trained 2 of 2 iterations.\n"), "{markdown}");
+    // a snapshot of a run still going says so, in the report and on the terminal
+    let mut snapshot = Model::load(&model).unwrap();
+    snapshot.metadata.extra.insert("training_iterations".into(), "1".into());
+    let snapshot_path = run.join("snapshot.safetensors");
+    snapshot.save(&snapshot_path).unwrap();
+    let out = run_dir("eval-snapshot");
+    let (_, stderr) = eval_of(snapshot_path.to_str().unwrap(), &out, false);
+    assert!(stderr.contains("is a snapshot at iteration 1 of 2"), "{stderr}");
+    let markdown_snapshot = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(markdown_snapshot.contains("Trained 1 of 2 iterations: a snapshot of a run still training."));
     let sheets: Vec<_> = std::fs::read_dir(&first)
         .unwrap()
         .filter_map(|e| e.ok())

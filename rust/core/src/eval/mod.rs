@@ -101,6 +101,9 @@ pub struct Disentanglement {
 #[derive(Debug, Clone, Serialize)]
 pub struct EvalReport {
     pub model: String,
+    /// (iterations trained, planned) when the model file says: fewer trained than planned is
+    /// a snapshot of a run still going.
+    pub trained: Option<(usize, usize)>,
     pub test_shapes: usize,
     pub target_driven: TargetDriven,
     pub generation: Generation,
@@ -244,6 +247,7 @@ pub fn evaluate(
     };
     Ok(EvalReport {
         model: name.to_string(),
+        trained: model.metadata.training_progress(),
         test_shapes: test.len(),
         target_driven,
         generation,

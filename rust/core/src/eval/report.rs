@@ -28,6 +28,10 @@ pub fn markdown(r: &EvalReport) -> String {
     let d = &r.disentanglement;
     let mut s = String::new();
     let _ = writeln!(s, "### {} ({} held-out shapes)\n", r.model, r.test_shapes);
+    if let Some((done, planned)) = r.trained {
+        let snapshot = if done < planned { ": a snapshot of a run still training" } else { "" };
+        let _ = writeln!(s, "Trained {done} of {planned} iterations{snapshot}.\n");
+    }
     let _ = writeln!(s, "| metric | model | undeformed | paper (chair) |");
     let _ = writeln!(s, "|---|---|---|---|");
     let _ = writeln!(

@@ -43,6 +43,12 @@ pub struct Args {
 
 pub fn run(args: Args) -> Result<()> {
     let mut model = Model::load(&args.model)?;
+    if let Some((done, planned)) = model.metadata.training_progress().filter(|(done, planned)| done < planned) {
+        eprintln!(
+            "note: {} is a snapshot at iteration {done} of {planned}; its run may still be training",
+            args.model.display()
+        );
+    }
     let (test, _) = load_shapes(&args.data, Split::Test)?;
     let (train, _) = load_shapes(&args.data, Split::Train)?;
     let opts = EvalOptions {

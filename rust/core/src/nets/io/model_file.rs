@@ -90,6 +90,14 @@ impl ModelMetadata {
         (0..self.handles).map(|j| names.as_ref().is_none_or(|n| !n[j].trim().eq_ignore_ascii_case(UNUSED))).collect()
     }
 
+    /// (iterations trained, iterations planned) of a file written by `train`: its final file
+    /// or a snapshot of a run still going (the trainer refreshes the file at each checkpoint).
+    pub fn training_progress(&self) -> Option<(usize, usize)> {
+        let done = self.extra.get("training_iterations")?.parse().ok()?;
+        let config: serde_json::Value = serde_json::from_str(self.extra.get("training_config")?).ok()?;
+        Some((done, usize::try_from(config["iterations"].as_u64()?).ok()?))
+    }
+
     pub fn config(&self) -> GeneratorConfig {
         GeneratorConfig { control_points: self.control_points, handles: self.handles }
     }
