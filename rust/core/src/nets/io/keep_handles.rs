@@ -5,7 +5,7 @@
 //! from the file, not only hidden: random variants, fits and the extension all see the same
 //! handles.
 
-use super::model_file::{ModelMetadata, HANDLE_NAMES};
+use super::model_file::{ModelMetadata, BASIS_TENSOR, HANDLE_NAMES};
 use crate::nets::model::generator::{Generator, GeneratorConfig};
 use crate::nets::Model;
 use crate::{Error, Result};
@@ -14,7 +14,7 @@ use candle_core::Tensor;
 /// Metadata key recording which handles of the original model a reduced one keeps (JSON).
 pub const METADATA_KEY: &str = "kept_handles";
 
-const BASIS_WEIGHT: &str = "conv33.weight";
+/// The basis layer's bias, beside its weight (`BASIS_TENSOR`): both have 3 x handles rows.
 const BASIS_BIAS: &str = "conv33.bias";
 
 /// The model with handles `keep` only (distinct, in increasing order, at least one). Its
@@ -42,7 +42,7 @@ pub fn keep_handles(model: &Model, keep: &[usize]) -> Result<Model> {
             .ok_or_else(|| Error::Network(format!("the model has no tensor {}", e.name)))?
             .var
             .as_tensor();
-        let value = if e.name == BASIS_WEIGHT || e.name == BASIS_BIAS {
+        let value = if e.name == BASIS_TENSOR || e.name == BASIS_BIAS {
             source.index_select(&rows, 0)?
         } else {
             source.clone()

@@ -203,7 +203,7 @@ pub fn save(path: &Path, generator: &Generator, meta: &ModelMetadata) -> Result<
 }
 
 /// The last layer of the basis head: 3 x handles output channels.
-const BASIS_TENSOR: &str = "conv33.weight";
+pub(crate) const BASIS_TENSOR: &str = "conv33.weight";
 
 /// Reads and validates a model file.
 pub fn load(path: &Path, device: &Device) -> Result<(Generator, ModelMetadata)> {
