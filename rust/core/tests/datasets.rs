@@ -320,6 +320,18 @@ fn several_folders_open_as_one_dataset() {
     assert!(matches!(twice, Err(Error::InvalidArgument(m)) if m.contains("in two of the dataset folders")));
     let mixed = Dataset::open_many(&[&chairs.0, &other.0]);
     assert!(matches!(mixed, Err(Error::InvalidArgument(m)) if m.contains("other settings")));
+
+    // A folder of training-only shapes joins one that holds some out; each splits its own way.
+    let extra = TempDir::new("many-x");
+    synth::import(Kind::Table, 6, 7, &extra.0, "test").unwrap();
+    preprocess(&extra.0, &Settings { train_fraction: 1.0, ..quick() }, &silent).unwrap();
+    let extra_names = Dataset::open(&extra.0).unwrap().names(Split::Train);
+    assert_eq!(extra_names.len(), 6);
+    let three = Dataset::open_many(&[&chairs.0, &tables.0, &extra.0]).unwrap();
+    assert_eq!(three.names(Split::Test), both.names(Split::Test), "the held-out shapes stay the same");
+    let mut train = [both.names(Split::Train), extra_names].concat();
+    train.sort();
+    assert_eq!(three.names(Split::Train), train);
 }
 
 #[test]

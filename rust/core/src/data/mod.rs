@@ -57,6 +57,9 @@ pub struct Dataset {
     manifest: Manifest,
     /// Shape name -> (folder index, index in `manifest.shapes`).
     index: HashMap<String, (usize, usize)>,
+    /// Each folder's split (seed, train fraction): a folder of training-only shapes (fraction 1)
+    /// can join folders that hold some shapes out.
+    splits: Vec<(u64, f64)>,
 }
 
 impl Dataset {
@@ -72,6 +75,7 @@ impl Dataset {
         let mut merged: Option<Manifest> = None;
         let mut index = HashMap::new();
         let mut owned = Vec::new();
+        let mut splits = Vec::new();
         for (d, dir) in dirs.iter().enumerate() {
             let dir = dir.as_ref();
             let m = Manifest::read(dir)?;
@@ -87,11 +91,11 @@ impl Dataset {
                     return Err(Error::InvalidArgument(format!("shape {:?} is in two of the dataset folders", s.name)));
                 }
             }
+            splits.push((settings.split_seed, settings.train_fraction));
             match &mut merged {
                 None => merged = Some(m),
                 Some(all) => {
-                    let ours = all.settings.as_ref().map(|s| (s.cache_key(), s.split_seed, s.train_fraction));
-                    if ours != Some((settings.cache_key(), settings.split_seed, settings.train_fraction)) {
+                    if all.settings.as_ref().map(Settings::cache_key) != Some(settings.cache_key()) {
                         return Err(Error::InvalidArgument(format!(
                             "{} was preprocessed with other settings than {} ({} vs {}): preprocess both alike",
                             dir.display(),
@@ -110,19 +114,20 @@ impl Dataset {
             owned.push(dir.to_path_buf());
         }
         let manifest = merged.ok_or_else(|| Error::InvalidArgument("no dataset folder given".into()))?;
-        Ok(Dataset { dirs: owned, manifest, index })
+        Ok(Dataset { dirs: owned, manifest, index, splits })
     }
 
-    /// The ready shapes of a split, sorted by name.
+    /// The ready shapes of a split, sorted by name; each folder splits by its own seed and
+    /// train fraction.
     pub fn names(&self, split: Split) -> Vec<String> {
-        let Some(settings) = &self.manifest.settings else { return Vec::new() };
         let mut names: Vec<String> = self
             .manifest
             .shapes
             .iter()
             .filter(|s| s.status == Status::Ready)
             .filter(|s| {
-                split::is_train(&s.name, settings.split_seed, settings.train_fraction) == (split == Split::Train)
+                let (seed, fraction) = self.splits[self.index[&s.name].0];
+                split::is_train(&s.name, seed, fraction) == (split == Split::Train)
             })
             .map(|s| s.name.clone())
             .collect();
