@@ -253,6 +253,16 @@ fn train_then_eval_through_the_cli_is_deterministic_and_records_metrics() {
     assert!(td["cd_undeformed_x100"].as_f64().unwrap() > 0.0, "distinct chairs are apart");
     let markdown = std::fs::read_to_string(first.join("report.md")).unwrap();
     assert!(markdown.contains("6.28"), "the paper's chair CD is the comparison column:\n{markdown}");
+    // COV and MMD are the means of three draws of the variants, with one draw's spread
+    let g = &json["generation"];
+    assert_eq!(g["draws"], 3);
+    let (lo, mmd, hi) = (
+        g["mmd_x100_spread"][0].as_f64().unwrap(),
+        g["mmd_x100"].as_f64().unwrap(),
+        g["mmd_x100_spread"][1].as_f64().unwrap(),
+    );
+    assert!(lo <= mmd && mmd <= hi, "{g}");
+    assert!(markdown.contains("mean of 3 draws"), "{markdown}");
     assert_eq!(json["trained"], serde_json::json!([2, 2]));
     assert!(markdown.contains("Trained 2 of 2 iterations.\n"), "{markdown}");
     // a snapshot of a run still going says so, in the report and on the terminal

@@ -19,7 +19,7 @@ use crate::nets::{Model, ShapeInput};
 use crate::train::losses;
 use crate::{Error, Result};
 use candle_core::{Device, Tensor};
-use distance::{chamfer, coverage, Cloud};
+use distance::{chamfer, coverage, Cloud, Coverage};
 use ndarray::{Array1, Array3};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -33,6 +33,9 @@ pub struct EvalOptions {
     pub generation_sources: usize,
     /// Random variants per source (the paper: 20).
     pub variants: usize,
+    /// Independent draws of the variants; COV and MMD are their means. One draw's MMD moves by
+    /// a few hundredths from draw to draw, more than the differences between close models.
+    pub draws: usize,
     /// Points per cloud for coverage and MMD (subsampled; Chamfer cost grows with it).
     pub generation_points: usize,
     /// Held-out shapes (spread over the split) whose handle motions are averaged.
@@ -46,6 +49,7 @@ impl Default for EvalOptions {
             pairs: 100,
             generation_sources: 50,
             variants: 20,
+            draws: 3,
             generation_points: 1024,
             motion_shapes: 16,
             seed: 0,
@@ -67,10 +71,13 @@ pub struct TargetDriven {
 pub struct Generation {
     pub sources: usize,
     pub variants: usize,
+    pub draws: usize,
     pub references: usize,
-    /// In percent.
+    /// In percent; the mean over the draws.
     pub cov: f64,
     pub mmd_x100: f64,
+    /// The lowest and highest MMD x100 of one draw.
+    pub mmd_x100_spread: (f64, f64),
     /// The same with the undeformed sources as the generated set.
     pub cov_undeformed: f64,
     pub mmd_undeformed_x100: f64,
@@ -393,34 +400,44 @@ fn generation(
     let reference = test.iter().map(|s| Cloud::new(&subsample(&s.points, p))).collect::<Result<Vec<_>>>()?;
     let slider_count = sliders.iter().filter(|&&s| s).count();
     let some_unused = slider_count < sliders.len();
-    let (mut generated, mut slider_variants) = (Vec::new(), Vec::new());
-    for (i, s) in sources.iter().enumerate() {
-        progress("variants", i, sources.len());
-        for _ in 0..opts.variants.max(1) {
-            let mut a = variant_coefficients(&s.ranges, rng);
-            generated.push(Cloud::new(&subsample(&variant_points(s.shape, &s.handles, &a)?, p))?);
-            if some_unused {
-                a.iter_mut().zip(sliders).filter(|(_, &slider)| !slider).for_each(|(x, _)| *x = 0.0);
-                slider_variants.push(Cloud::new(&subsample(&variant_points(s.shape, &s.handles, &a)?, p))?);
+    let draws = opts.draws.max(1);
+    let (mut with, mut alone) = (Vec::with_capacity(draws), Vec::with_capacity(draws));
+    for draw in 0..draws {
+        let (mut generated, mut slider_variants) = (Vec::new(), Vec::new());
+        for (i, s) in sources.iter().enumerate() {
+            progress(&format!("variants, draw {} of {draws}", draw + 1), i, sources.len());
+            for _ in 0..opts.variants.max(1) {
+                let mut a = variant_coefficients(&s.ranges, rng);
+                generated.push(Cloud::new(&subsample(&variant_points(s.shape, &s.handles, &a)?, p))?);
+                if some_unused {
+                    a.iter_mut().zip(sliders).filter(|(_, &slider)| !slider).for_each(|(x, _)| *x = 0.0);
+                    slider_variants.push(Cloud::new(&subsample(&variant_points(s.shape, &s.handles, &a)?, p))?);
+                }
             }
+        }
+        progress("coverage", draw, draws);
+        with.push(coverage(&generated, &reference)?);
+        if some_unused {
+            alone.push(coverage(&slider_variants, &reference)?);
         }
     }
     let undeformed = sources.iter().map(|s| Cloud::new(&subsample(&s.shape.points, p))).collect::<Result<Vec<_>>>()?;
-    progress("coverage", 0, 1);
-    let with = coverage(&generated, &reference)?;
     let without = coverage(&undeformed, &reference)?;
-    let sliders_alone = if some_unused {
-        let c = coverage(&slider_variants, &reference)?;
-        Some(SliderGeneration { sliders: slider_count, cov: 100.0 * c.coverage, mmd_x100: 100.0 * c.mmd })
-    } else {
-        None
-    };
+    let mean = |cs: &[Coverage], f: fn(&Coverage) -> f64| 100.0 * cs.iter().map(f).sum::<f64>() / cs.len() as f64;
+    let mmds = with.iter().map(|c| 100.0 * c.mmd);
+    let sliders_alone = some_unused.then(|| SliderGeneration {
+        sliders: slider_count,
+        cov: mean(&alone, |c| c.coverage),
+        mmd_x100: mean(&alone, |c| c.mmd),
+    });
     Ok(Generation {
         sources: sources.len(),
         variants: opts.variants.max(1),
+        draws,
         references: reference.len(),
-        cov: 100.0 * with.coverage,
-        mmd_x100: 100.0 * with.mmd,
+        cov: mean(&with, |c| c.coverage),
+        mmd_x100: mean(&with, |c| c.mmd),
+        mmd_x100_spread: (mmds.clone().fold(f64::INFINITY, f64::min), mmds.fold(f64::NEG_INFINITY, f64::max)),
         cov_undeformed: 100.0 * without.coverage,
         mmd_undeformed_x100: 100.0 * without.mmd,
         sliders: sliders_alone,
@@ -469,6 +486,33 @@ mod tests {
         assert_eq!(sliders.sliders, 1);
         assert!(sliders.mmd_x100 > 2.0 * all.mmd_x100, "{} vs {}", sliders.mmd_x100, all.mmd_x100);
         assert!(sliders.mmd_x100 >= named.mmd_undeformed_x100 - 1e-12, "x moves only take the cube away");
+    }
+
+    #[test]
+    fn draws_average_one_draw_after_another() {
+        let shape = cube(0.0);
+        let handles = ndarray::arr3(&[[[0.0, 0.0, 1.0]]]);
+        let ranges = ndarray::arr2(&[[-1.0, 1.0]]);
+        let sources = [Source { shape: &shape, handles, ranges }];
+        let test = [cube(0.5), cube(-0.5), cube(0.2)];
+        let one = EvalOptions { variants: 3, draws: 1, generation_points: 8, ..Default::default() };
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let singles: Vec<Generation> =
+            (0..3).map(|_| generation(&sources, &[true], &test, &one, &mut rng, &mut |_, _, _| {}).unwrap()).collect();
+        let three = EvalOptions { draws: 3, ..one };
+        let mean =
+            generation(&sources, &[true], &test, &three, &mut ChaCha8Rng::seed_from_u64(5), &mut |_, _, _| {}).unwrap();
+        let mmds: Vec<f64> = singles.iter().map(|g| g.mmd_x100).collect();
+        assert!(mmds.windows(2).any(|w| w[0] != w[1]), "the draws differ: {mmds:?}");
+        assert!((mean.mmd_x100 - mmds.iter().sum::<f64>() / 3.0).abs() < 1e-12);
+        let cov = singles.iter().map(|g| g.cov).sum::<f64>() / 3.0;
+        assert!((mean.cov - cov).abs() < 1e-9);
+        let (lo, hi) = mean.mmd_x100_spread;
+        assert_eq!(
+            (lo, hi),
+            (mmds.iter().copied().fold(f64::INFINITY, f64::min), mmds.iter().copied().fold(0.0, f64::max))
+        );
+        assert_eq!((mean.draws, singles[0].draws), (3, 1));
     }
 
     #[test]

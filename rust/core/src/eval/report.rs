@@ -22,6 +22,14 @@ fn paper(key: &str) -> String {
     PAPER_CHAIR.iter().find(|(k, _)| *k == key).map_or("".into(), |(_, v)| format!("{v}"))
 }
 
+fn draws(n: usize) -> String {
+    if n == 1 {
+        "one draw".into()
+    } else {
+        format!("mean of {n} draws")
+    }
+}
+
 pub fn markdown(r: &EvalReport) -> String {
     let t = &r.target_driven;
     let g = &r.generation;
@@ -46,15 +54,24 @@ pub fn markdown(r: &EvalReport) -> String {
     let _ = writeln!(s, "| CotLap x10 | {:.3} | 0 | {} |", t.cotlap_x10, paper("cotlap_x10"));
     let _ = writeln!(
         s,
-        "| COV % ({} sources x {} variants vs {} shapes) | {:.1} | {:.1} | {} |",
+        "| COV % ({} sources x {} variants vs {} shapes, {}) | {:.1} | {:.1} | {} |",
         g.sources,
         g.variants,
         g.references,
+        draws(g.draws),
         g.cov,
         g.cov_undeformed,
         paper("cov")
     );
-    let _ = writeln!(s, "| MMD x100 | {:.3} | {:.3} | {} |", g.mmd_x100, g.mmd_undeformed_x100, paper("mmd_x100"));
+    let _ = writeln!(
+        s,
+        "| MMD x100 (one draw: {:.3} to {:.3}) | {:.3} | {:.3} | {} |",
+        g.mmd_x100_spread.0,
+        g.mmd_x100_spread.1,
+        g.mmd_x100,
+        g.mmd_undeformed_x100,
+        paper("mmd_x100")
+    );
     if let Some(x) = &g.sliders {
         let _ = writeln!(s, "| COV % (the {} sliders alone) | {:.1} | {:.1} | |", x.sliders, x.cov, g.cov_undeformed);
         let _ = writeln!(

@@ -24,6 +24,10 @@ pub struct Args {
     pairs: usize,
     #[arg(long, default_value_t = 20)]
     variants: usize,
+    /// Independent draws of the variants: COV and MMD are their means (one draw's MMD moves by
+    /// a few hundredths).
+    #[arg(long, default_value_t = 3)]
+    draws: usize,
     #[arg(long, default_value_t = 50)]
     sources: usize,
     /// Held-out shapes drawn on contact sheets (one sheet each), spread evenly over the split so
@@ -54,6 +58,7 @@ pub fn run(args: Args) -> Result<()> {
     let opts = EvalOptions {
         pairs: args.pairs,
         variants: args.variants,
+        draws: args.draws,
         generation_sources: args.sources,
         seed: args.seed,
         ..EvalOptions::default()

@@ -5,6 +5,7 @@
 //! named "unused".
 
 use metahandles::nets::io::keep_handles;
+use metahandles::nets::io::model_file::HANDLE_NAMES;
 use metahandles::nets::Model;
 use metahandles::{Error, Result};
 use std::path::{Path, PathBuf};
@@ -36,7 +37,7 @@ pub fn run(args: Args) -> Result<()> {
             )));
         }
         let json = serde_json::to_string(&names).map_err(|e| Error::Network(e.to_string()))?;
-        model.metadata.extra.insert(metahandles::nets::io::model_file::HANDLE_NAMES.into(), json);
+        model.metadata.extra.insert(HANDLE_NAMES.into(), json);
         metahandles::orient::prior::save_keeping_prior(&model, &args.model)?;
         eprintln!("named the {} handles of {}", names.len(), args.model.display());
     }
