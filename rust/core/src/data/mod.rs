@@ -152,6 +152,8 @@ impl Dataset {
     }
 
     /// Category, sources, settings and every shape's entry (creator, license, params, counts).
+    /// Folders share the preprocessing settings but not the split: the split seed and train
+    /// fraction in `settings` are the first folder's, and `names` uses each folder's own.
     pub fn manifest(&self) -> &Manifest {
         &self.manifest
     }
