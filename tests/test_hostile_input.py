@@ -35,7 +35,7 @@ def test_huge_counts_are_value_errors(spot):
 
 def test_a_lattice_too_large_for_the_machine_is_a_memory_error(data):
     bunny = mh.load_mesh(data / "meshes" / "clean" / "bunny.off")
-    with pytest.raises(MemoryError, match=r"^resolution 256 needs about \d+ GB; this machine has .* free; use \d+ or less$"):
+    with pytest.raises(MemoryError, match=r"^lattice resolution 256 needs about \d+ GB; this machine has .* free; use \d+ or less$"):
         mh.compute_weights(bunny["vertices"], bunny["faces"], resolution=256)
 
 

@@ -45,7 +45,7 @@ def test_a_real_chair_is_found_back_in_every_frame(models):
     for up, front in FRAMES:
         r = mh.frame_rotation(up, front)
         file_vertices = upright @ r  # model = r @ file, so file = r.T @ model
-        d = models["chair"].detect_frame(file_vertices, f)
+        d = mh.detect_frame(file_vertices, f, model=models["chair"])
         assert (d["up"], d["front"]) == (up, front), d["description"]
         assert d["method"] == "prior" and d["looks_like_category"] is True
         np.testing.assert_allclose(file_vertices @ d["rotation"].T, upright, atol=1e-12)
@@ -65,14 +65,14 @@ def test_real_tables_get_their_up_axis_in_every_frame(models):
 
 def test_the_category_check_and_heuristics_without_a_prior(models):
     chair, table = furniture("chair-teck-scopia"), furniture("table-technical-redsymbzone")
-    assert models["table"].detect_frame(*chair)["looks_like_category"] is False
-    assert models["chair"].detect_frame(*table)["looks_like_category"] is False
-    assert models["table"].detect_frame(*table)["looks_like_category"] is True
+    assert mh.detect_frame(*chair, model=models["table"])["looks_like_category"] is False
+    assert mh.detect_frame(*table, model=models["chair"])["looks_like_category"] is False
+    assert mh.detect_frame(*table, model=models["table"])["looks_like_category"] is True
     d = mh.detect_frame(*chair)
     assert d["method"] == "heuristics" and d["looks_like_category"] is None and d["category"] is None
     untrained = mh.init_model(seed=0, control_points=8, handles=2, points=64)
     assert not untrained.has_shape_prior
-    assert untrained.detect_frame(*chair)["method"] == "heuristics"
+    assert mh.detect_frame(*chair, model=untrained)["method"] == "heuristics"
     given = mh.detect_frame(*chair, up="y", front="z")
     assert given["method"] == "given" and (given["up"], given["front"]) == ("y", "z")
 

@@ -11,12 +11,9 @@ pub enum Error {
     #[error("{path}: {message}")]
     Parse { path: String, message: String },
 
-    #[error(
-        "{path}: unknown mesh format (expected {} or .{})",
-        crate::mesh::Format::extensions(),
-        crate::mesh::MEDIT_EXTENSION
-    )]
-    UnknownFormat { path: String },
+    /// A file whose extension names no format we read; `expected` lists the ones we do.
+    #[error("{path}: unknown mesh format (expected {expected})")]
+    UnknownFormat { path: String, expected: String },
 
     #[error("invalid mesh: {0}")]
     InvalidMesh(String),

@@ -5,7 +5,8 @@
 
 mod common;
 
-use metahandles::data::frame::{bounds, Frame};
+use metahandles::data::frame::Frame;
+use metahandles::geometry::bounding_box;
 use metahandles::data::sweethome3d::{self, Category, Selection, DEFAULT_FURNITURE_DIR};
 use metahandles::data::{folder, preprocess, Dataset, Manifest, Settings, Split, Status};
 use metahandles::mesh;
@@ -94,7 +95,7 @@ fn catalog_size_in_cm_becomes_the_bounding_box_in_the_dataset_frame() {
     let zip = furniture().join("Scopia.sh3f");
     let mut archive = zip::ZipArchive::new(std::fs::File::open(&zip).unwrap()).unwrap();
     let raw = sweethome3d::load_model(&mut archive, &zip, &model).unwrap();
-    let (lo, hi) = bounds(&raw.positions).unwrap();
+    let (lo, hi) = bounding_box(&raw.positions).unwrap();
     let size: Vec<f64> = (0..3).map(|k| hi[k] - lo[k]).collect();
     for (got, want) in size.iter().zip([42.0, 47.4, 88.0]) {
         assert!((got - want).abs() < 1e-9, "{size:?}");
@@ -102,7 +103,7 @@ fn catalog_size_in_cm_becomes_the_bounding_box_in_the_dataset_frame() {
     assert!(lo[2].abs() < 1e-12 && (lo[0] + hi[0]).abs() < 1e-9 && (lo[1] + hi[1]).abs() < 1e-9);
     // In the unit sphere the ratios stay those of the catalog.
     let prepared = mesh::prepare(&raw).unwrap();
-    let (nlo, nhi) = bounds(&prepared.mesh.vertices).unwrap();
+    let (nlo, nhi) = bounding_box(&prepared.mesh.vertices).unwrap();
     let n: Vec<f64> = (0..3).map(|k| nhi[k] - nlo[k]).collect();
     assert!((n[0] / n[2] - 42.0 / 88.0).abs() < 1e-9 && (n[1] / n[2] - 47.4 / 88.0).abs() < 1e-9, "{n:?}");
     let radius =
@@ -120,7 +121,7 @@ fn every_imported_chair_faces_minus_y_and_is_centred_in_x() {
         assert_eq!(s.status, Status::Pending, "{}: {:?}", s.name, s.error);
         let raw = mesh::read(&out.join(&s.mesh)).unwrap();
         let [w, d, h] = s.size.unwrap();
-        let (lo, hi) = bounds(&raw.positions).unwrap();
+        let (lo, hi) = bounding_box(&raw.positions).unwrap();
         assert!(
             (hi[2] - lo[2] - h).abs() < 1e-6 && (hi[1] - lo[1] - d).abs() < 1e-6 && (hi[0] - lo[0] - w).abs() < 1e-6
         );
@@ -161,7 +162,7 @@ fn sweethome3d_by_name_through_preprocessing_to_shapes() {
         let shape = data.load(name).unwrap();
         let entry = data.manifest().shape(name).unwrap();
         let [w, d, h] = entry.size.unwrap();
-        let (lo, hi) = bounds(&shape.vertices).unwrap();
+        let (lo, hi) = bounding_box(&shape.vertices).unwrap();
         assert!(((hi[0] - lo[0]) / (hi[2] - lo[2]) - w / h).abs() < 1e-9, "{name}");
         assert!(((hi[1] - lo[1]) / (hi[2] - lo[2]) - d / h).abs() < 1e-9, "{name}");
         // Normalized: mesh = center + scale * shape.
@@ -199,7 +200,7 @@ fn procedural_shapes_keep_their_geometry_and_parameters() {
             assert!(d < 1e-9, "{name}: vertex {v:?} is not the generator's");
         }
         let p = &made.params;
-        let top = bounds(&cm).unwrap().1[2];
+        let top = bounding_box(&cm).unwrap().1[2];
         let tilt = p["back_tilt"].to_radians();
         let claimed = if p["back_height"] > 0.0 {
             p["seat_height"] + p["back_height"] * tilt.cos() + p["back_thickness"] * tilt.sin()

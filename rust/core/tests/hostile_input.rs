@@ -158,7 +158,7 @@ fn weights_options_are_bounded() {
     assert_eq!(r.status.code(), Some(1));
     let text = stderr(&r);
     let message = text.lines().find(|l| l.starts_with("error: ")).unwrap_or_default();
-    assert!(message.starts_with("error: --resolution 256 needs about "), "{text}");
+    assert!(message.starts_with("error: lattice resolution 256 needs about "), "{text}");
     assert!(message.contains(" GB; this machine has ") && message.contains(" free; use "), "{text}");
     let suggested: usize = message.split("; use ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap();
     assert!((16..256).contains(&suggested), "{message}");

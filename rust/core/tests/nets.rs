@@ -2,13 +2,13 @@
 //! plain formulation (values and gradients), finite differences, model files.
 
 use candle_core::{DType, Device, Tensor, Var};
-use metahandles::nets::infer::{Model, ShapeInput};
+use metahandles::nets::{Model, ShapeInput};
 use metahandles::nets::io::keep_handles;
 use metahandles::nets::io::model_file::{self, ModelMetadata};
 use metahandles::nets::model::discriminator::Discriminator;
 use metahandles::nets::model::generator::{Generator, GeneratorConfig};
 use metahandles::nets::model::layers::Mode;
-use metahandles::ops::pair::PairBlock;
+use metahandles::nets::model::pair_block::PairBlock;
 use metahandles::Error;
 use ndarray::Array2;
 use rand::{RngExt, SeedableRng};
@@ -336,7 +336,7 @@ fn shape_input(n: usize, k: usize, seed: u64) -> (Vec<[f64; 3]>, Array2<f64>, Ve
 fn eval_inference_is_deterministic_and_consistent() {
     let model = Model::init(small(), 5, ModelMetadata::default()).unwrap();
     let (p, w, c) = shape_input(40, 5, 1);
-    let s = ShapeInput { points: &p, point_weights: w.view(), control_positions: &c };
+    let s = ShapeInput { points: &p, point_weights: w.view(), control_positions: &c, floor_weights: None };
     let a = model.predict_handles(s).unwrap();
     let b = model.predict_handles(s).unwrap();
     assert_eq!(a.handles, b.handles);
@@ -358,7 +358,7 @@ fn eval_inference_is_deterministic_and_consistent() {
     }
     // wrong control point count: a clear error
     let (p3, w3, c3) = shape_input(40, 4, 1);
-    let bad = ShapeInput { points: &p3, point_weights: w3.view(), control_positions: &c3 };
+    let bad = ShapeInput { points: &p3, point_weights: w3.view(), control_positions: &c3, floor_weights: None };
     assert!(matches!(model.predict_handles(bad), Err(Error::InvalidArgument(_))));
 }
 
@@ -388,7 +388,7 @@ fn save_then_load_is_exact() {
         assert_eq!(max_abs_diff(a.var.as_tensor(), b.var.as_tensor()), 0.0, "{}", a.name);
     }
     let (pp, ww, cc) = shape_input(30, 5, 3);
-    let s = ShapeInput { points: &pp, point_weights: ww.view(), control_positions: &cc };
+    let s = ShapeInput { points: &pp, point_weights: ww.view(), control_positions: &cc, floor_weights: None };
     assert_eq!(model.predict_handles(s).unwrap().handles, back.predict_handles(s).unwrap().handles);
 }
 
@@ -398,7 +398,7 @@ fn bad_model_files_are_errors() {
     let path = temp("good.safetensors");
     model.save(&path).unwrap();
     let bytes = std::fs::read(&path).unwrap();
-    let is_model_error = |b: &[u8]| matches!(model_file::load_bytes(b, &path, &CPU), Err(Error::Model { .. }));
+    let is_model_error = |b: &[u8]| matches!(Model::load_bytes(b, &path), Err(Error::Model { .. }));
     // truncated anywhere
     for cut in [0, 7, 8, 100, bytes.len() / 2, bytes.len() - 1] {
         assert!(is_model_error(&bytes[..cut]), "cut at {cut}");
@@ -442,7 +442,7 @@ fn fast_inference_equals_the_eval_graph() {
     model.generator.forward(&p0, &p0, &k0, &w0, Mode::Train).unwrap();
     let (p, w, c) = shape_input(300, 5, 1);
     let (t, _, _) = shape_input(260, 5, 2);
-    let s = ShapeInput { points: &p, point_weights: w.view(), control_positions: &c };
+    let s = ShapeInput { points: &p, point_weights: w.view(), control_positions: &c, floor_weights: None };
     let fast = model.predict_fit(s, &t).unwrap();
     let to_t = |v: &[[f64; 3]]| {
         Tensor::from_vec(v.iter().flatten().map(|&x| x as f32).collect::<Vec<_>>(), (1, v.len(), 3), &CPU).unwrap()
@@ -662,7 +662,7 @@ fn a_model_kept_to_some_handles_predicts_exactly_those_handles() {
     let model = Model::init(config, 11, named(&["wider", "unused", "taller", "unused"])).unwrap();
     model.generator.meta.set_layout(metahandles::nets::HandleLayout::symmetric_balanced());
     let (p, w, c) = shape_input(40, 5, 4);
-    let s = ShapeInput { points: &p, point_weights: w.view(), control_positions: &c };
+    let s = ShapeInput { points: &p, point_weights: w.view(), control_positions: &c, floor_weights: None };
     let (t, _, _) = shape_input(50, 5, 6);
     let keep = keep_handles::slider_indices(&model.metadata);
     assert_eq!(keep, [0, 2]);
@@ -700,7 +700,7 @@ fn a_fit_leaves_the_handles_without_a_slider_at_rest() {
     let named = Model::init(config, 12, named(&["a", "unused", "Unused "])).unwrap();
     assert_eq!(named.metadata.sliders(), [true, false, false]);
     let (p, w, c) = shape_input(60, 5, 8);
-    let s = ShapeInput { points: &p, point_weights: w.view(), control_positions: &c };
+    let s = ShapeInput { points: &p, point_weights: w.view(), control_positions: &c, floor_weights: None };
     let (t, _, _) = shape_input(60, 5, 9);
     let free = all.fit(s, &t).unwrap();
     assert!(free.coefficients.iter().skip(1).any(|a| a.abs() > 1e-3), "{}", free.coefficients);

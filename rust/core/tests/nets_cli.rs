@@ -91,9 +91,9 @@ fn drop_unused_writes_the_sliders_alone_and_they_predict_as_before() {
     let model = metahandles::nets::Model::load(&reduced).unwrap();
     assert_eq!(model.metadata.handle_names().unwrap(), kept.iter().map(|&j| names[j].clone()).collect::<Vec<_>>());
     // the orientation prior rides along
-    let prior = metahandles::orient::prior::ShapePrior::from_model_file;
-    assert_eq!(prior(&reduced).unwrap(), prior(&full).unwrap());
-    assert!(prior(&full).unwrap().is_some());
+    let prior = |path: &Path| metahandles::nets::Model::load(path).unwrap().prior;
+    assert_eq!(prior(&reduced), prior(&full));
+    assert!(prior(&full).is_some());
 
     // on a real table, the reduced model's handles and ranges are the full one's kept rows
     let mesh_path = common::mesh("furniture/table-bar-scopia.obj");

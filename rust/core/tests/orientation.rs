@@ -21,8 +21,7 @@ fn furniture(name: &str) -> PathBuf {
 }
 
 fn prior(category: &str) -> ShapePrior {
-    let path = repo(&format!("addon/models/{category}.safetensors"));
-    ShapePrior::from_model_file(&path).unwrap().expect("the shipped models carry a shape prior")
+    Model::load_named(category).unwrap().prior.expect("the shipped models carry a shape prior")
 }
 
 /// The mesh upright in the models' frame (the files are Y up, front +Z).
@@ -80,24 +79,25 @@ fn the_category_check_tells_chairs_from_tables() {
 fn priors_round_trip_and_files_without_one_fall_back_to_heuristics() {
     let dir = std::env::temp_dir().join(format!("metahandles-orient-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let shipped = repo("addon/models/chair.safetensors");
     let bare = dir.join("bare.safetensors");
-    let model = Model::load(&shipped).unwrap();
+    let mut model = Model::load_named("chair").unwrap();
+    let p = model.prior.take().expect("the shipped chair carries a prior");
     model.save(&bare).unwrap();
-    assert_eq!(ShapePrior::from_model_file(&bare).unwrap(), None);
+    let prior_of = |path: &Path| Model::load(path).unwrap().prior;
+    assert_eq!(prior_of(&bare), None);
     let m = mesh::load(&furniture("chair-teck-scopia")).unwrap().mesh;
     let d = detect(&m.vertices, &m.faces, FrameRequest::AUTO, None).unwrap();
     assert_eq!((d.method, d.looks_like_category), (Method::Heuristics, None));
-    // Written into the bare file: read back the same, and the file still loads as a model.
-    let p = prior("chair");
-    p.write_into_model_file(&bare).unwrap();
-    assert_eq!(ShapePrior::from_model_file(&bare).unwrap(), Some(p.clone()));
-    assert_eq!(Model::load(&bare).unwrap().metadata.category, "chair");
+    // Saved with the model: read back the same, and the file is the shipped one byte for byte.
+    model.prior = Some(p.clone());
+    model.save(&bare).unwrap();
+    assert_eq!(prior_of(&bare), Some(p.clone()));
+    assert_eq!(std::fs::read(&bare).unwrap(), std::fs::read(repo("addon/models/chair.safetensors")).unwrap());
     // Naming handles (saving the model over its file) keeps the prior.
     let names = vec!["h"; model.metadata.handles].join(",");
     let r = cli(&["model".as_ref(), bare.as_os_str(), "--handle-names".as_ref(), names.as_ref()]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-    assert_eq!(ShapePrior::from_model_file(&bare).unwrap(), Some(p));
+    assert_eq!(prior_of(&bare), Some(p));
 }
 
 fn cli(args: &[&std::ffi::OsStr]) -> std::process::Output {

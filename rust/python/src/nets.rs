@@ -7,7 +7,6 @@ use metahandles::nets::infer::{FitResult, HandlesResult};
 use metahandles::nets::io::model_file;
 use metahandles::nets::io::torch_import::import_checkpoint as import;
 use metahandles::nets::{GeneratorConfig, Model as CoreModel, ModelMetadata, ShapeInput};
-use metahandles::orient::ShapePrior;
 use ndarray::Array2;
 use numpy::{AllowTypeChange, IntoPyArray, PyArrayLike2};
 use pyo3::exceptions::PyValueError;
@@ -28,12 +27,11 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 
 type Weights<'py> = PyArrayLike2<'py, f64, AllowTypeChange>;
 
-/// A loaded model: MetaHandleNet + DeformNet in eval mode.
+/// A loaded model: MetaHandleNet + DeformNet in eval mode, and the file's shape prior (None
+/// for fresh or imported models).
 #[pyclass(frozen, module = "metahandles")]
 pub struct Model {
     pub(crate) inner: CoreModel,
-    /// The file's shape prior, for `detect_frame` (None for fresh or imported models).
-    pub(crate) prior: Option<ShapePrior>,
 }
 
 /// A shape's arrays, owned, so the GIL can be released while the networks run.
@@ -53,7 +51,7 @@ impl Shape {
     }
 
     fn input(&self) -> ShapeInput<'_> {
-        ShapeInput { points: &self.points, point_weights: self.weights.view(), control_positions: &self.controls }
+        ShapeInput { points: &self.points, point_weights: self.weights.view(), control_positions: &self.controls, floor_weights: None }
     }
 }
 
@@ -163,8 +161,9 @@ impl Model {
         self.fit_pair(py, [points, control_positions, target_points], point_weights, CoreModel::predict_fit)
     }
 
-    /// Write the model (.safetensors); `metadata` updates the text fields (category,
-    /// training_data, training_command, metrics, created; other keys are kept as extra).
+    /// Write the model (.safetensors) with its shape prior; `metadata` updates the text fields
+    /// (category, training_data, training_command, metrics, created; other keys are kept as
+    /// extra).
     #[pyo3(signature = (path, metadata=None))]
     fn save(&self, py: Python<'_>, path: PathBuf, metadata: Option<HashMap<String, String>>) -> PyResult<()> {
         let mut meta = self.inner.metadata.clone();
@@ -183,27 +182,15 @@ impl Model {
                 }
             }
         }
-        py.detach(|| model_file::save(&path, &self.inner.generator, &meta)).map_err(to_py)
-    }
-
-    /// The frame of a mesh judged by this model's shape prior (see `detect_frame`).
-    #[pyo3(signature = (positions, triangles, up="auto", front="auto"))]
-    fn detect_frame<'py>(
-        &self,
-        py: Python<'py>,
-        positions: Points<'py>,
-        triangles: crate::convert::IndexRows<'py>,
-        up: &str,
-        front: &str,
-    ) -> PyResult<Bound<'py, PyDict>> {
-        let category = Some(self.inner.metadata.category.clone());
-        crate::orient::detection_dict(py, &positions, &triangles, up, front, self.prior.as_ref(), category)
+        let m = &self.inner;
+        py.detach(|| metahandles::files::write(&path, &model_file::encode(&m.generator, &meta, m.prior.as_ref())?))
+            .map_err(to_py)
     }
 
     /// Whether the model file carries a shape prior (auto frames by the model's judgment).
     #[getter]
     fn has_shape_prior(&self) -> bool {
-        self.prior.is_some()
+        self.inner.prior.is_some()
     }
 
     fn __repr__(&self) -> String {
@@ -217,10 +204,8 @@ impl Model {
 #[pyfunction]
 fn load_model(py: Python<'_>, path: PathBuf) -> PyResult<Model> {
     let name = path.to_string_lossy().into_owned();
-    let (inner, prior) = py
-        .detach(|| Ok::<_, metahandles::Error>((CoreModel::load_named(&name)?, ShapePrior::from_named(&name)?)))
-        .map_err(to_py)?;
-    Ok(Model { inner, prior })
+    let inner = py.detach(|| CoreModel::load_named(&name)).map_err(to_py)?;
+    Ok(Model { inner })
 }
 
 /// The names of the models built into the module.
@@ -256,7 +241,7 @@ fn global_handles<'py>(
 fn init_model(seed: u64, control_points: usize, handles: usize, points: usize, category: &str) -> PyResult<Model> {
     let meta = ModelMetadata { points, category: category.into(), ..Default::default() };
     let inner = CoreModel::init(GeneratorConfig { control_points, handles }, seed, meta).map_err(to_py)?;
-    Ok(Model { inner, prior: None })
+    Ok(Model { inner })
 }
 
 /// The authors' PyTorch checkpoint (e.g. chair_15.pth), parsed without executing pickled code.
@@ -264,5 +249,5 @@ fn init_model(seed: u64, control_points: usize, handles: usize, points: usize, c
 #[pyo3(signature = (path, control_points=50, category="chair"))]
 fn import_checkpoint(py: Python<'_>, path: PathBuf, control_points: usize, category: &str) -> PyResult<Model> {
     let meta = ModelMetadata { control_points, category: category.into(), ..Default::default() };
-    Ok(Model { inner: py.detach(|| import(&path, meta)).map_err(to_py)?, prior: None })
+    Ok(Model { inner: py.detach(|| import(&path, meta)).map_err(to_py)? })
 }

@@ -47,22 +47,10 @@ fn detect_frame<'py>(
     front: &str,
     model: Option<PyRef<'py, Model>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let prior = model.as_ref().and_then(|m| m.prior.clone());
+    let prior: Option<&ShapePrior> = model.as_ref().and_then(|m| m.inner.prior.as_ref());
     let category = model.as_ref().map(|m| m.inner.metadata.category.clone());
-    detection_dict(py, &positions, &triangles, up, front, prior.as_ref(), category)
-}
-
-pub fn detection_dict<'py>(
-    py: Python<'py>,
-    positions: &Points<'py>,
-    triangles: &IndexRows<'py>,
-    up: &str,
-    front: &str,
-    prior: Option<&ShapePrior>,
-    category: Option<String>,
-) -> PyResult<Bound<'py, PyDict>> {
-    let v = points("positions", positions)?;
-    let f = index_rows::<3>("triangles", triangles)?;
+    let v = points("positions", &positions)?;
+    let f = index_rows::<3>("triangles", &triangles)?;
     if let Some(bad) = f.iter().flatten().find(|&&i| i >= v.len()) {
         return Err(pyo3::exceptions::PyValueError::new_err(format!(
             "triangles refer to vertex {bad}, but there are {} positions",

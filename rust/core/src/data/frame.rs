@@ -34,14 +34,6 @@ impl Frame {
     }
 }
 
-/// Axis-aligned bounding box (min, max); None for no points.
-pub fn bounds(points: &[[f64; 3]]) -> Option<([f64; 3], [f64; 3])> {
-    let first = *points.first()?;
-    Some(points.iter().fold((first, first), |(lo, hi), p| {
-        (std::array::from_fn(|k| lo[k].min(p[k])), std::array::from_fn(|k| hi[k].max(p[k])))
-    }))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -7,7 +7,8 @@
 //! turn it Z up with the front towards -Y (data/frame.rs). Catalog categories are rooms
 //! ("Living room"), so the furniture kinds are chosen by catalog name (see `Category`).
 
-use super::frame::{bounds, Frame};
+use super::frame::Frame;
+use crate::geometry::bounding_box;
 use super::manifest::{Manifest, Source};
 use super::properties;
 use super::writer::DatasetWriter;
@@ -232,7 +233,7 @@ pub fn to_dataset_frame(raw: &mut RawMesh, model: &CatalogModel) {
             *p = std::array::from_fn(|row| r[row][0] * p[0] + r[row][1] * p[1] + r[row][2] * p[2]);
         }
     }
-    let Some((lo, hi)) = bounds(&raw.positions) else { return };
+    let Some((lo, hi)) = bounding_box(&raw.positions) else { return };
     let target = [model.width, model.height, model.depth];
     // A model flat along an axis keeps that axis as it is.
     let scale: [f64; 3] = std::array::from_fn(|k| if hi[k] > lo[k] { target[k] / (hi[k] - lo[k]) } else { 1.0 });
@@ -413,7 +414,7 @@ mod tests {
         let mut m = model("Chair", "x");
         m.rotation = Some([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]]);
         to_dataset_frame(&mut raw, &m);
-        let (lo, hi) = bounds(&raw.positions).unwrap();
+        let (lo, hi) = bounding_box(&raw.positions).unwrap();
         assert_eq!(lo, [-20.0, -25.0, 0.0]);
         assert_eq!(hi, [20.0, 25.0, 90.0]);
         // x' = -z: the corners at the smaller z end at +X; z' = x: those at x = 2 are at the

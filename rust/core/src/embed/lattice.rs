@@ -63,7 +63,7 @@ impl Lattice {
                 control_vertices.len()
             )));
         }
-        let (lo, hi) = bounding_box(vertices);
+        let (lo, hi) = bounding_box(vertices).ok_or_else(|| Error::InvalidMesh("the mesh has no vertices".into()))?;
         let (grid, mut keep) = memory::cells(lo, hi, vertices, faces, resolution);
         let controls = control_vertices.len();
         let needed = memory::estimate(memory::node_count(&grid, &keep), controls);

@@ -71,7 +71,7 @@ pub fn check(needed: u64, resolution: usize, available: Option<u64>, estimate_at
     let advice =
         if fits >= 2 { format!("use {fits} or less") } else { "use fewer control points, or free memory".to_string() };
     Err(Error::OutOfMemory(format!(
-        "resolution {resolution} needs about {}; this machine has {} free; {advice}",
+        "lattice resolution {resolution} needs about {}; this machine has {} free; {advice}",
         limits::human(needed),
         limits::human(free)
     )))
@@ -114,7 +114,7 @@ mod tests {
         let text = e.to_string();
         let suggested: usize = text.split("use ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap();
         assert!(at(suggested) <= free && at(suggested + 1) > free && (40..64).contains(&suggested), "{text}");
-        assert!(text.starts_with("resolution 64 needs about "), "{text}");
+        assert!(text.starts_with("lattice resolution 64 needs about "), "{text}");
         assert!(check(at(32), 32, Some(free), at).is_ok());
         assert!(check(at(64), 64, None, at).is_ok());
         // Not even the coarsest lattice fits.

@@ -155,8 +155,7 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 pub fn diagonal(vertices: &[Vec3]) -> f64 {
-    let (lo, hi) = bounding_box(vertices);
-    norm(std::array::from_fn(|a| hi[a] - lo[a]))
+    bounding_box(vertices).map_or(0.0, |(lo, hi)| norm(std::array::from_fn(|a| hi[a] - lo[a])))
 }
 
 /// For each vertex, the vertex nearest its mirror image (-x, y, z).

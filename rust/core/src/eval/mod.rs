@@ -159,7 +159,7 @@ struct Source<'a> {
 
 /// A dataset shape as the networks take it.
 fn input(s: &Shape) -> ShapeInput<'_> {
-    ShapeInput { points: &s.points, point_weights: s.point_weights.view(), control_positions: &s.control_positions }
+    ShapeInput { points: &s.points, point_weights: s.point_weights.view(), control_positions: &s.control_positions, floor_weights: None }
 }
 
 /// Evaluates `model` with `train` shapes as sources of variants and `test` shapes held out.

@@ -44,7 +44,7 @@ pub fn global_handles(control_positions: &[Vec3], center: Vec3, floor: f64) -> G
 /// The middle of the bounding box of `points` in X and Y, and their lowest Z: the centre and
 /// floor the global handles stretch about.
 pub fn center_and_floor(points: &[Vec3]) -> (Vec3, f64) {
-    let (lo, hi) = crate::data::frame::bounds(points).unwrap_or_default();
+    let (lo, hi) = crate::geometry::bounding_box(points).unwrap_or_default();
     (std::array::from_fn(|d| 0.5 * (lo[d] + hi[d])), lo[2])
 }
 

@@ -53,7 +53,8 @@ impl Format {
                 path.display()
             )));
         }
-        Err(Error::UnknownFormat { path: path.display().to_string() })
+        let expected = format!("{} or .{MEDIT_EXTENSION}", Format::extensions());
+        Err(Error::UnknownFormat { path: path.display().to_string(), expected })
     }
 
     fn name(self) -> &'static str {

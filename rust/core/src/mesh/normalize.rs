@@ -4,13 +4,7 @@
 
 use super::Normalization;
 
-/// The (min, max) corners, or None for no points.
-pub(crate) fn bounding_box(points: &[[f64; 3]]) -> Option<([f64; 3], [f64; 3])> {
-    let first = *points.first()?;
-    Some(points.iter().fold((first, first), |(lo, hi), p| {
-        (std::array::from_fn(|k| lo[k].min(p[k])), std::array::from_fn(|k| hi[k].max(p[k])))
-    }))
-}
+pub(crate) use crate::geometry::bounding_box;
 
 /// The box diagonal's length (infinite if the extent overflows).
 pub(crate) fn diagonal((lo, hi): ([f64; 3], [f64; 3])) -> f64 {

@@ -11,8 +11,8 @@ pub mod infer;
 pub mod io;
 pub mod model;
 
-pub use infer::{FitResult, HandlesResult, Model, ShapeInput};
-pub use io::model_file::{ModelMetadata, FORMAT_VERSION};
+pub use infer::{FitResult, HandlesResult, ShapeInput};
+pub use io::model_file::{Model, ModelMetadata, FORMAT_VERSION};
 pub use model::generator::{Generator, GeneratorConfig, GeneratorOutput};
 pub use model::handle_layout::HandleLayout;
 pub use model::layers::Mode;

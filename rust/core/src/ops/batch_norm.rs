@@ -6,7 +6,6 @@
 
 use super::f32_op3::F32Op3;
 use super::simd::wide;
-use crate::nets::model::layers::BN_EPS;
 use crate::{Error, Result};
 use candle_core::{Shape, Tensor};
 use rayon::prelude::*;
@@ -17,10 +16,11 @@ const ROWS: usize = 256;
 /// Batch mean and biased variance of the last forward pass (for the running update).
 pub type Moments = Arc<Mutex<Option<(Vec<f32>, Vec<f32>)>>>;
 
-/// BatchNorm on batch statistics, followed by `activation`.
+/// BatchNorm on batch statistics (epsilon `eps` under the variance), followed by `activation`.
 pub struct BnTrainOp {
     pub moments: Moments,
     pub activation: Activation,
+    pub eps: f64,
 }
 
 /// What follows the normalization in the same op. Fusing it saves candle's passes in both
@@ -82,13 +82,13 @@ fn in_order(partials: Vec<Vec<f64>>, len: usize) -> Vec<f64> {
     })
 }
 
-pub(crate) fn inv_std(var: &[f32]) -> Vec<f32> {
-    var.iter().map(|&v| (1.0 / (v as f64 + BN_EPS).sqrt()) as f32).collect()
+pub(crate) fn inv_std(var: &[f32], eps: f64) -> Vec<f32> {
+    var.iter().map(|&v| (1.0 / (v as f64 + eps).sqrt()) as f32).collect()
 }
 
 /// The normalization as a per channel affine map, y = x * scale + shift.
-pub(crate) fn fold(gamma: &[f32], beta: &[f32], mean: &[f32], var: &[f32]) -> (Vec<f32>, Vec<f32>) {
-    let inv = inv_std(var);
+pub(crate) fn fold(gamma: &[f32], beta: &[f32], mean: &[f32], var: &[f32], eps: f64) -> (Vec<f32>, Vec<f32>) {
+    let inv = inv_std(var, eps);
     let scale: Vec<f32> = (0..gamma.len()).map(|j| gamma[j] * inv[j]).collect();
     let shift = (0..gamma.len()).map(|j| beta[j] - mean[j] * scale[j]).collect();
     (scale, shift)
@@ -117,25 +117,24 @@ pub(crate) fn normalize(
     gamma: &[f32],
     beta: &[f32],
     activation: Activation,
+    eps: f64,
 ) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
+    let bn = (x, c, gamma, beta, eps);
     // one monomorphic loop per activation, so that each vectorizes
     match activation {
-        Activation::Identity => normalize_then(x, c, gamma, beta, |v| v),
-        Activation::Relu => normalize_then(x, c, gamma, beta, |v| v.max(0.0)),
-        Activation::Leaky(slope) => normalize_then(x, c, gamma, beta, |v| if v >= 0.0 { v } else { slope * v }),
+        Activation::Identity => normalize_then(bn, |v| v),
+        Activation::Relu => normalize_then(bn, |v| v.max(0.0)),
+        Activation::Leaky(slope) => normalize_then(bn, |v| if v >= 0.0 { v } else { slope * v }),
     }
 }
 
 fn normalize_then(
-    x: &[f32],
-    c: usize,
-    gamma: &[f32],
-    beta: &[f32],
+    (x, c, gamma, beta, eps): (&[f32], usize, &[f32], &[f32], f64),
     act: impl Fn(f32) -> f32 + Sync,
 ) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
     let rows = x.len() / c;
     let (mean, var) = moments(x, c);
-    let (scale, shift) = fold(gamma, beta, &mean, &var);
+    let (scale, shift) = fold(gamma, beta, &mean, &var, eps);
     let mut y = vec![0.0f32; rows * c];
     y.par_chunks_mut(ROWS * c).zip(x.par_chunks(ROWS * c)).for_each(|(yc, xc)| {
         wide(|| {
@@ -163,8 +162,9 @@ pub(crate) fn normalize_backward(
     mean: &[f32],
     var: &[f32],
     activation: Activation,
+    eps: f64,
 ) -> BatchNormGrads {
-    let bn = (x, g, c, gamma, beta, mean, var);
+    let bn = (x, g, c, gamma, beta, mean, var, eps);
     match activation {
         Activation::Identity => backward_through(bn, |_, g| g),
         Activation::Relu => backward_through(bn, |v, g| if v >= 0.0 { g } else { 0.0 }),
@@ -172,17 +172,17 @@ pub(crate) fn normalize_backward(
     }
 }
 
-type BackwardInputs<'a> = (&'a [f32], &'a [f32], usize, &'a [f32], &'a [f32], &'a [f32], &'a [f32]);
+type BackwardInputs<'a> = (&'a [f32], &'a [f32], usize, &'a [f32], &'a [f32], &'a [f32], &'a [f32], f64);
 
 /// `normalize_backward` for the activation whose gradient, at pre-activation v for the
 /// output's gradient g, is `grad(v, g)`.
 fn backward_through(
-    (x, g, c, gamma, beta, mean, var): BackwardInputs,
+    (x, g, c, gamma, beta, mean, var, eps): BackwardInputs,
     grad: impl Fn(f32, f32) -> f32 + Sync,
 ) -> BatchNormGrads {
     let rows = x.len() / c;
-    let inv = inv_std(var);
-    let (scale, shift) = fold(gamma, beta, mean, var);
+    let inv = inv_std(var, eps);
+    let (scale, shift) = fold(gamma, beta, mean, var, eps);
     // Every per-channel slice is exactly c long, so the loops below index without bounds
     // checks and vectorize.
     let (mean, inv, gamma, scale, shift) = (&mean[..c], &inv[..c], &gamma[..c], &scale[..c], &shift[..c]);
@@ -263,14 +263,14 @@ impl F32Op3 for BnTrainOp {
                 beta.len()
             )));
         }
-        let (y, mean, var) = normalize(x, c, gamma, beta, self.activation);
+        let (y, mean, var) = normalize(x, c, gamma, beta, self.activation, self.eps);
         keep(&self.moments, mean, var)?;
         Ok((y, shape.clone()))
     }
 
     fn backward(&self, [x, gamma, beta]: [&[f32]; 3], [shape, _, _]: [&Shape; 3], g: &[f32]) -> Result<[Vec<f32>; 3]> {
         let (mean, var) = kept(&self.moments)?;
-        let grads = normalize_backward(x, g, shape.dims2()?.1, gamma, beta, &mean, &var, self.activation);
+        let grads = normalize_backward(x, g, shape.dims2()?.1, gamma, beta, &mean, &var, self.activation, self.eps);
         Ok([grads.dx, grads.dgamma, grads.dbeta])
     }
 }

@@ -60,7 +60,7 @@ pub fn bce_with_logits(logits: &Tensor, targets: &Tensor) -> Result<Tensor> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::train::losses::test_util::{finite_difference_check, noise};
+    use crate::test_util::{finite_difference_check, noise};
     use candle_core::{DType, Device, Var};
 
     #[test]

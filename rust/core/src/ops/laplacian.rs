@@ -7,7 +7,7 @@
 
 use super::row_norm::row_norm;
 use super::storage as cpu;
-use crate::train::losses::mesh_terms::{CotLaplacian, MeshTerms};
+use super::mesh_terms::{check_meshes, CotLaplacian, MeshTerms};
 use crate::Result;
 use candle_core::{CpuStorage, CustomOp1, Layout, Shape, Tensor};
 use std::sync::Arc;
@@ -50,7 +50,7 @@ pub fn laplacian_offsets(d: &Tensor, mesh: &MeshTerms) -> Result<Tensor> {
 
 /// Mean over meshes of mean_i |delta_i|: deformed vertices (n_i, 3) per mesh, same order as meshes.
 pub fn laplacian(deformed: &[Tensor], meshes: &[&MeshTerms]) -> Result<Tensor> {
-    crate::train::losses::check_meshes(deformed, meshes, "laplacian")?;
+    check_meshes(deformed, meshes, "laplacian")?;
     let per_mesh = deformed
         .iter()
         .zip(meshes)
@@ -65,7 +65,7 @@ pub fn laplacian(deformed: &[Tensor], meshes: &[&MeshTerms]) -> Result<Tensor> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::train::losses::test_util::{finite_difference_check, grid_mesh, noisy_grid};
+    use crate::test_util::{finite_difference_check, grid_mesh, noisy_grid};
     use crate::Error;
     use candle_core::{DType, Device, Var};
 

@@ -10,7 +10,7 @@
 
 use super::storage as cpu;
 use crate::geometry::{cross, dot};
-use crate::train::losses::mesh_terms::{MeshTerms, SourceFaces};
+use super::mesh_terms::{check_meshes, MeshTerms, SourceFaces};
 use crate::Result;
 use candle_core::{CpuStorage, CustomOp1, Layout, Shape, Tensor};
 use std::sync::Arc;
@@ -101,7 +101,7 @@ impl CustomOp1 for NormalLoss {
 
 /// Normal loss of deformed meshes (n_i, 3), one per source mesh.
 pub fn normal(deformed: &[Tensor], meshes: &[&MeshTerms]) -> Result<Tensor> {
-    crate::train::losses::check_meshes(deformed, meshes, "normal")?;
+    check_meshes(deformed, meshes, "normal")?;
     let mut offset = 0;
     let packed = meshes
         .iter()
@@ -116,7 +116,7 @@ pub fn normal(deformed: &[Tensor], meshes: &[&MeshTerms]) -> Result<Tensor> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::train::losses::test_util::{check_gradient, grid_mesh, noisy_grid, plain_normal_loss, rows};
+    use crate::test_util::{check_gradient, grid_mesh, noisy_grid, plain_normal_loss, rows};
     use candle_core::{DType, Device};
 
     fn tensor(v: &[[f64; 3]]) -> Tensor {

@@ -1,4 +1,5 @@
-//! MetaHandleNet's pair block, the memory and time hot spot of the networks: for every control
+//! The op of MetaHandleNet's pair block (its layer: `nets::model::pair_block`), the memory and
+//! time hot spot of the networks: for every control
 //! point k and surface point n, the authors concatenate [D_n (64), w_nk (1), c_k (3)] into a
 //! (B*K, 68, N) tensor, apply conv21 -> BN -> ReLU -> conv22 -> BN and max-pool over N.
 //!
@@ -17,122 +18,50 @@
 use super::f32_op3::{self, F32Op3};
 use super::gemm::{matmul, Mat};
 use super::simd::wide;
-use crate::nets::model::layers::{BatchNorm, Linear, Mode, BN_EPS};
-use crate::nets::model::param_store::ParamStore;
 use crate::{Error, Result};
 use candle_core::{Shape, Tensor};
 use rayon::prelude::*;
 use std::sync::{Arc, Mutex};
 
-/// Channels of the point features D and of both pair layers.
-pub const PAIR_FEATURES: usize = 64;
-
-pub struct PairBlock {
-    pub conv21: Linear,
-    pub bn21: BatchNorm,
-    pub conv22: Linear,
-    pub bn22: BatchNorm,
+/// Per-channel statistics of the block's two BatchNorms (BN21 after the first layer, BN22
+/// after the second): the running ones the op normalizes with in eval mode, or the batch
+/// moments it measured in train mode (biased variances).
+pub struct PairMoments {
+    pub mean1: Vec<f32>,
+    pub var1: Vec<f32>,
+    pub mean2: Vec<f32>,
+    pub var2: Vec<f32>,
 }
 
-impl PairBlock {
-    pub fn new(store: &mut ParamStore) -> Result<PairBlock> {
-        let f = PAIR_FEATURES;
-        Ok(PairBlock {
-            conv21: Linear::new(store, "conv21", f + 4, f, true)?,
-            bn21: BatchNorm::new(store, "bn21", f)?,
-            conv22: Linear::new(store, "conv22", f, f, true)?,
-            bn22: BatchNorm::new(store, "bn22", f)?,
-        })
+/// The fused pair block on the factored first layer: U (B, N, C), V (B, K, C), the packed
+/// parameters [w_w (C), gamma1, beta1, W2 (C x C, out x in), b2, gamma2, beta2] and the weights
+/// w (B, N, K) give per control point features (B, K, C). `running` statistics normalize in eval
+/// mode; without them (train mode) the batch's are used and returned. `graph` records the rows
+/// of the maxima, which the backward pass needs.
+pub fn pair_block(
+    u: &Tensor,
+    v: &Tensor,
+    packed: &Tensor,
+    w: &Tensor,
+    running: Option<PairMoments>,
+    graph: bool,
+    eps: f64,
+) -> Result<(Tensor, Option<PairMoments>)> {
+    let (b, n, k) = w.dims3()?;
+    let c = u.dim(2)?;
+    // The op walks w per (b, k): transpose it once so each walk is contiguous.
+    let wt = w.transpose(1, 2)?.contiguous()?.flatten_all()?.to_vec1::<f32>()?;
+    let train = running.is_none();
+    let saved = Arc::new(Mutex::new(None));
+    let op = PairOp { dims: Dims { b, n, k, c, eps }, wt, running, rows: graph, saved: saved.clone() };
+    let out = f32_op3::apply(op, u, v, packed)?;
+    if !train {
+        return Ok((out, None));
     }
-
-    pub fn set_momentum(&self, m: f64) {
-        self.bn21.set_momentum(m);
-        self.bn22.set_momentum(m);
-    }
-
-    /// The two factored terms of conv21: U = W_D D (B, N, 64), V = W_c c + b (B, K, 64).
-    fn factored(&self, d: &Tensor, key: &Tensor) -> Result<(Tensor, Tensor)> {
-        let f = PAIR_FEATURES;
-        let (b, n, _) = d.dims3()?;
-        let k = key.dim(1)?;
-        let u = d.reshape((b * n, f))?.matmul(&self.conv21.columns(0, f)?.t()?)?.reshape((b, n, f))?;
-        let mut v = key.reshape((b * k, 3))?.matmul(&self.conv21.columns(f + 1, 3)?.t()?)?;
-        if let Some(bias) = &self.conv21.bias {
-            v = v.broadcast_add(bias)?;
-        }
-        Ok((u, v.reshape((b, k, f))?))
-    }
-
-    /// D (B, N, 64), w (B, N, K), control points (B, K, 3) -> per control point features (B, K, 64).
-    pub fn forward(&self, d: &Tensor, w: &Tensor, key: &Tensor, mode: Mode) -> Result<Tensor> {
-        self.run(d, w, key, mode, true)
-    }
-
-    /// Eval mode outside the graph (inference): no gradient, so the forward pass need not
-    /// record which rows the maxima came from.
-    pub fn forward_detached(&self, d: &Tensor, w: &Tensor, key: &Tensor) -> Result<Tensor> {
-        self.run(d, w, key, Mode::Eval, false)
-    }
-
-    fn run(&self, d: &Tensor, w: &Tensor, key: &Tensor, mode: Mode, graph: bool) -> Result<Tensor> {
-        let (b, n, k) = w.dims3()?;
-        if d.dims3()? != (b, n, PAIR_FEATURES) || key.dims3()? != (b, k, 3) {
-            return Err(Error::Network(format!(
-                "pair block: D {:?}, w {:?}, control points {:?} do not agree",
-                d.dims(),
-                w.dims(),
-                key.dims()
-            )));
-        }
-        let (u, v) = self.factored(d, key)?;
-        let mut packed = Tensor::cat(
-            &[
-                &self.conv21.columns(PAIR_FEATURES, 1)?.flatten_all()?,
-                self.bn21.weight.as_tensor(),
-                self.bn21.bias.as_tensor(),
-                &self.conv22.weight.flatten_all()?,
-                self.conv22.bias.as_ref().ok_or_else(|| Error::Network("conv22 has no bias".into()))?.as_tensor(),
-                self.bn22.weight.as_tensor(),
-                self.bn22.bias.as_tensor(),
-            ],
-            0,
-        )?;
-        let (u, v) = if graph { (u, v) } else { (u.detach(), v.detach()) };
-        if !graph {
-            packed = packed.detach();
-        }
-        // The op walks w per (b, k): transpose it once so each walk is contiguous.
-        let wt = w.transpose(1, 2)?.contiguous()?.flatten_all()?.to_vec1::<f32>()?;
-        let running = match mode {
-            Mode::Train => None,
-            Mode::Eval => Some(Running {
-                mean1: self.bn21.running_mean.as_tensor().to_vec1()?,
-                var1: self.bn21.running_var.as_tensor().to_vec1()?,
-                mean2: self.bn22.running_mean.as_tensor().to_vec1()?,
-                var2: self.bn22.running_var.as_tensor().to_vec1()?,
-            }),
-        };
-        let saved = Arc::new(Mutex::new(None));
-        let op = PairOp { dims: Dims { b, n, k, c: PAIR_FEATURES }, wt, running, rows: graph, saved: saved.clone() };
-        let out = f32_op3::apply(op, &u, &v, &packed)?;
-        if mode == Mode::Train {
-            let guard = saved.lock().map_err(|_| Error::Network("pair block state poisoned".into()))?;
-            let s = guard.as_ref().ok_or_else(|| Error::Network("pair block ran no forward pass".into()))?;
-            let dev = out.device();
-            let count = b * k * n;
-            self.bn21.update_running(
-                &Tensor::new(s.mean1.as_slice(), dev)?,
-                &Tensor::new(s.var1.as_slice(), dev)?,
-                count,
-            )?;
-            self.bn22.update_running(
-                &Tensor::new(s.mean2.as_slice(), dev)?,
-                &Tensor::new(s.var2.as_slice(), dev)?,
-                count,
-            )?;
-        }
-        Ok(out)
-    }
+    let guard = saved.lock().map_err(|_| Error::Network("pair block state poisoned".into()))?;
+    let s = guard.as_ref().ok_or_else(|| Error::Network("pair block ran no forward pass".into()))?;
+    let moments = PairMoments { mean1: s.mean1.clone(), var1: s.var1.clone(), mean2: s.mean2.clone(), var2: s.var2.clone() };
+    Ok((out, Some(moments)))
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -141,20 +70,14 @@ struct Dims {
     n: usize,
     k: usize,
     c: usize,
+    /// BatchNorm's epsilon.
+    eps: f64,
 }
 
 impl Dims {
     fn count(&self) -> f64 {
         (self.b * self.k * self.n) as f64
     }
-}
-
-/// Eval mode: BN21 and BN22 running statistics.
-struct Running {
-    mean1: Vec<f32>,
-    var1: Vec<f32>,
-    mean2: Vec<f32>,
-    var2: Vec<f32>,
 }
 
 /// What the forward pass leaves for the backward pass and the running-statistics update.
@@ -174,7 +97,7 @@ struct PairOp {
     dims: Dims,
     /// w transposed, (B, K, N).
     wt: Vec<f32>,
-    running: Option<Running>,
+    running: Option<PairMoments>,
     /// Record the rows of the maxima (needed by the backward pass).
     rows: bool,
     saved: Arc<Mutex<Option<Saved>>>,
@@ -386,8 +309,8 @@ fn block_stats(h: &[f32], d: Dims, rows: bool, train: bool) -> BlockStats {
     st
 }
 
-fn inv_std(var: &[f32]) -> Vec<f32> {
-    var.iter().map(|&v| 1.0 / (v as f64 + BN_EPS).sqrt() as f32).collect()
+fn inv_std(var: &[f32], eps: f64) -> Vec<f32> {
+    var.iter().map(|&v| 1.0 / (v as f64 + eps).sqrt() as f32).collect()
 }
 
 impl PairOp {
@@ -417,7 +340,7 @@ impl PairOp {
                 (m.iter().map(|&x| x as f32).collect(), s.iter().map(|&x| x as f32).collect::<Vec<f32>>())
             }
         };
-        let folded = fold(&mean1, &var1, p);
+        let folded = fold(&mean1, &var1, p, d.eps);
         let stats: Vec<BlockStats> = (0..b * k)
             .into_par_iter()
             .map_init(
@@ -453,7 +376,7 @@ impl PairOp {
                 (mean.iter().map(|&x| x as f32).collect(), m2.iter().map(|&x| (x / d.count()) as f32).collect())
             }
         };
-        let inv2 = inv_std(&var2);
+        let inv2 = inv_std(&var2, d.eps);
         let mut out = vec![0.0f32; b * k * c];
         let mut rows = vec![0u32; b * k * c];
         let mut xhat2 = vec![0.0f32; b * k * c];
@@ -481,9 +404,9 @@ impl PairOp {
             return Err(Error::Network("pair block: backward through a detached forward pass".into()));
         }
         let m = d.count() as f32;
-        let folded = fold(&s.mean1, &s.var1, p);
-        let inv1 = inv_std(&s.var1);
-        let inv2 = inv_std(&s.var2);
+        let folded = fold(&s.mean1, &s.var1, p, d.eps);
+        let inv1 = inv_std(&s.var1, d.eps);
+        let inv2 = inv_std(&s.var2, d.eps);
         // BN22: the output's gradient lands on one row per (b, k, channel).
         let mut dg2 = vec![0.0f32; c];
         let mut db2n = vec![0.0f32; c];
@@ -648,8 +571,8 @@ impl PairOp {
     }
 }
 
-fn fold(mean1: &[f32], var1: &[f32], p: &Packed<'_>) -> Folded {
-    let inv = inv_std(var1);
+fn fold(mean1: &[f32], var1: &[f32], p: &Packed<'_>, eps: f64) -> Folded {
+    let inv = inv_std(var1, eps);
     let s1: Vec<f32> = (0..mean1.len()).map(|j| p.g1[j] * inv[j]).collect();
     let t1 = (0..mean1.len()).map(|j| p.beta1[j] - mean1[j] * s1[j]).collect();
     Folded { s1, t1 }

@@ -19,14 +19,16 @@ use std::sync::Mutex;
 pub struct UnitTrainOp {
     pub moments: Moments,
     pub activation: Activation,
+    /// BatchNorm's epsilon.
+    pub eps: f64,
     /// The conv's output x W^T + b of the forward pass: the BatchNorm's input, which its
     /// backward pass needs (and the ReLU's mask, where it clips).
     conv_out: Mutex<Option<Vec<f32>>>,
 }
 
 impl UnitTrainOp {
-    pub fn new(moments: Moments, activation: Activation) -> UnitTrainOp {
-        UnitTrainOp { moments, activation, conv_out: Mutex::new(None) }
+    pub fn new(moments: Moments, activation: Activation, eps: f64) -> UnitTrainOp {
+        UnitTrainOp { moments, activation, eps, conv_out: Mutex::new(None) }
     }
 }
 
@@ -45,7 +47,7 @@ impl F32Op3 for UnitTrainOp {
         }
         let (bias, gamma, beta) = (&p[..cout], &p[cout..2 * cout], &p[2 * cout..]);
         let v = conv(x, w, bias, rows, cin)?;
-        let (y, mean, var) = batch_norm::normalize(&v, cout, gamma, beta, self.activation);
+        let (y, mean, var) = batch_norm::normalize(&v, cout, gamma, beta, self.activation, self.eps);
         batch_norm::keep(&self.moments, mean, var)?;
         *self.conv_out.lock().map_err(|_| poisoned())? = Some(v);
         Ok((y, Shape::from((rows, cout))))
@@ -58,7 +60,7 @@ impl F32Op3 for UnitTrainOp {
         let v = saved.as_ref().ok_or_else(|| Error::Network("unit: backward before forward".into()))?;
         let (mean, var) = batch_norm::kept(&self.moments)?;
         let (gamma, beta) = (&p[cout..2 * cout], &p[2 * cout..]);
-        let bn = batch_norm::normalize_backward(v, g, cout, gamma, beta, &mean, &var, self.activation);
+        let bn = batch_norm::normalize_backward(v, g, cout, gamma, beta, &mean, &var, self.activation, self.eps);
         drop(saved);
         let dv = bn.dx;
         // dW = dv^T x (out x in), dx = dv W (rows x in)

@@ -34,6 +34,8 @@ use std::sync::Mutex;
 pub struct UnitMaxOp {
     pub moments: Moments,
     pub shapes: usize,
+    /// BatchNorm's epsilon.
+    pub eps: f64,
     saved: Mutex<Option<Saved>>,
 }
 
@@ -47,8 +49,8 @@ struct Saved {
 }
 
 impl UnitMaxOp {
-    pub fn new(moments: Moments, shapes: usize) -> UnitMaxOp {
-        UnitMaxOp { moments, shapes, saved: Mutex::new(None) }
+    pub fn new(moments: Moments, shapes: usize, eps: f64) -> UnitMaxOp {
+        UnitMaxOp { moments, shapes, eps, saved: Mutex::new(None) }
     }
 }
 
@@ -91,8 +93,8 @@ impl F32Op3 for UnitMaxOp {
         let pr = params(p, cout)?;
         let v = unit::conv(x, w, pr.bias, rows, cin)?;
         let (mean, var) = batch_norm::moments(&v, cout);
-        let inv = inv_std(&var);
-        let (scale, shift) = batch_norm::fold(pr.gamma, pr.beta, &mean, &var);
+        let inv = inv_std(&var, self.eps);
+        let (scale, shift) = batch_norm::fold(pr.gamma, pr.beta, &mean, &var, self.eps);
         // per shape: the first row of each channel's max (scale >= 0) or min (scale < 0)
         let per_shape = rows / b;
         let picked: Vec<Vec<usize>> = v
@@ -160,7 +162,7 @@ impl F32Op3 for UnitMaxOp {
         let saved = self.saved.lock().map_err(|_| poisoned())?;
         let s = saved.as_ref().ok_or_else(|| Error::Network("unit max: backward before forward".into()))?;
         let (mean, var) = batch_norm::kept(&self.moments)?;
-        let inv = inv_std(&var);
+        let inv = inv_std(&var, self.eps);
         let n = rows as f64;
         let (gg, gp) = g.split_at(self.shapes * cout);
         let k: Vec<f32> = (0..cout).map(|j| pr.gamma[j] * inv[j]).collect();

@@ -22,7 +22,7 @@ pub const VERSION: &str = "grid5-profile16-extent3-v1";
 /// The descriptor of points given in the models' frame (any position and scale).
 pub fn describe(points: &[Vec3]) -> Vec<f32> {
     let mut out = vec![0.0f32; LENGTH];
-    let Some((lo, hi)) = crate::data::frame::bounds(points) else { return out };
+    let Some((lo, hi)) = crate::geometry::bounding_box(points) else { return out };
     let half: [f64; 3] = std::array::from_fn(|k| (hi[k] - lo[k]) / 2.0);
     let largest = half.iter().copied().fold(0.0, f64::max);
     if !(largest > 0.0) {

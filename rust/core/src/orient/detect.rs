@@ -10,7 +10,7 @@
 use super::descriptor::describe;
 use super::frame::{Frame, FrameRequest};
 use super::prior::ShapePrior;
-use crate::data::frame::bounds;
+use crate::geometry::bounding_box;
 use crate::data::symmetry::asymmetry;
 use crate::geometry::Vec3;
 use crate::sampling::sample_surface;
@@ -70,7 +70,7 @@ pub fn samples(vertices: &[Vec3], faces: &[[usize; 3]]) -> Result<Vec<Vec3>> {
         return Err(Error::InvalidMesh("the mesh has a non-finite coordinate".into()));
     }
     let points = sample_surface(vertices, faces, SAMPLES, SEED)?.points;
-    let (lo, hi) = bounds(&points).ok_or_else(|| Error::InvalidMesh("no surface samples".into()))?;
+    let (lo, hi) = bounding_box(&points).ok_or_else(|| Error::InvalidMesh("no surface samples".into()))?;
     let center: Vec3 = std::array::from_fn(|k| lo[k] / 2.0 + hi[k] / 2.0);
     Ok(points.iter().map(|p| std::array::from_fn(|k| p[k] - center[k])).collect())
 }
@@ -167,7 +167,7 @@ pub fn heuristic(points: &[Vec3], candidates: &[Frame]) -> Frame {
 
 /// Heights in [0, 1] over the bounding box along model Z.
 fn heights(q: &[Vec3]) -> Vec<f64> {
-    let (lo, hi) = bounds(q).unwrap_or(([0.0; 3], [1.0; 3]));
+    let (lo, hi) = bounding_box(q).unwrap_or(([0.0; 3], [1.0; 3]));
     let span = (hi[2] - lo[2]).max(1e-12);
     q.iter().map(|p| (p[2] - lo[2]) / span).collect()
 }
@@ -186,7 +186,7 @@ fn standing(q: &[Vec3]) -> f64 {
 fn back_behind(q: &[Vec3]) -> f64 {
     let h = heights(q);
     let upper: Vec<f64> = q.iter().zip(&h).filter(|(_, &x)| x > 0.5).map(|(p, _)| p[1]).collect();
-    let (lo, hi) = bounds(q).unwrap_or(([0.0; 3], [1.0; 3]));
+    let (lo, hi) = bounding_box(q).unwrap_or(([0.0; 3], [1.0; 3]));
     let half = ((hi[1] - lo[1]) / 2.0).max(1e-12);
     upper.iter().sum::<f64>() / upper.len().max(1) as f64 / half
 }

@@ -9,9 +9,10 @@ pub mod image;
 mod pixel_box;
 pub mod plot;
 pub mod preview;
+pub mod silhouette;
 pub(crate) mod soft_raster;
 
-pub use crate::ops::silhouette::{discriminator_images, SoftRasterizer};
+pub use silhouette::SoftRasterizer;
 pub use camera::Camera;
 pub use contact_sheet::contact_sheet;
 pub use image::{write_png, Channels, Image};

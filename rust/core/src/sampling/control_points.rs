@@ -277,7 +277,7 @@ impl Parts {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::train::losses::test_util::grid_faces;
+    use crate::test_util::grid_faces;
 
     fn strip(n: usize, offset: f64) -> (Vec<Vec3>, Vec<[usize; 3]>) {
         let mut v = Vec::new();

@@ -123,7 +123,7 @@ pub fn import(kind: Kind, count: usize, seed: u64, out: &Path, command: &str) ->
         let entry = writer.add(name, &shape.mesh, &shape.parts, &comment, origin)?;
         entry.creator = Some("metahandles synth".into());
         entry.license = Some("CC0".into());
-        let bounds = crate::data::frame::bounds(&shape.mesh.positions);
+        let bounds = crate::geometry::bounding_box(&shape.mesh.positions);
         entry.size = bounds.map(|(lo, hi)| std::array::from_fn(|k| hi[k] - lo[k]));
         entry.params = shape.params;
     }

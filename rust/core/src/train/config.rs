@@ -2,7 +2,7 @@
 //! schedule, loss weights, checkpoint cadence, seed. Saved in every checkpoint as JSON, so a
 //! resumed run is the same run.
 
-use super::losses::LossWeights;
+use super::losses::{LossWeights, Term};
 use crate::nets::HandleLayout;
 use crate::{Error, Result};
 use serde::{Deserialize, Serialize};
@@ -174,6 +174,104 @@ impl TrainConfig {
         let strip = |c: &TrainConfig| TrainConfig { iterations: 0, checkpoint_every: 0, ..c.clone() };
         strip(self) == strip(saved)
     }
+}
+
+/// Changes to a preset: each field, when given, replaces the preset's value (`train`'s options).
+#[derive(Debug, Clone, Default, PartialEq)]
+#[cfg_attr(feature = "cli", derive(clap::Args))]
+pub struct TrainOverrides {
+    /// Iterations of the run.
+    #[cfg_attr(feature = "cli", arg(long))]
+    pub iterations: Option<usize>,
+    /// Iterations per epoch of the schedule, which halves the learning rate and the BatchNorm
+    /// momentum every 5 epochs (cpu: 80, a 30th of its 2400 iterations). A longer run from the
+    /// start sets it to stretch the schedule (4800 iterations: 160); extending a finished run
+    /// by resuming keeps the epoch it was trained with.
+    #[cfg_attr(feature = "cli", arg(long))]
+    pub epoch_iterations: Option<usize>,
+    #[cfg_attr(feature = "cli", arg(long))]
+    pub batch: Option<usize>,
+    /// Meta-handles the model learns (15, the authors' count). Fewer is fine for a category
+    /// whose artists need only a handful of distinct sliders.
+    #[cfg_attr(feature = "cli", arg(long))]
+    pub handles: Option<usize>,
+    #[cfg_attr(feature = "cli", arg(long))]
+    pub points: Option<usize>,
+    #[cfg_attr(feature = "cli", arg(long))]
+    pub lr: Option<f64>,
+    #[cfg_attr(feature = "cli", arg(long))]
+    pub checkpoint_every: Option<usize>,
+    /// Scale of the range head's output (the authors': 0.01).
+    #[cfg_attr(feature = "cli", arg(long))]
+    pub range_scale: Option<f64>,
+    /// Weight of our decorrelation loss on the ratios r of distinct handles (cpu preset 0.02, paper 0).
+    #[cfg_attr(feature = "cli", arg(long))]
+    pub decorrelation: Option<f64>,
+    #[cfg_attr(feature = "cli", arg(long = "weight", value_name = "TERM=VALUE", value_parser = parse_weight, help = weight_help()))]
+    pub weights: Vec<(Term, f64)>,
+    /// The share of the bounding-box diagonal the travel term asks each handle to move some
+    /// point by (0.1).
+    #[cfg_attr(feature = "cli", arg(long))]
+    pub travel_target: Option<f64>,
+    /// The share of the diagonal past which the travel term costs again, keeping each handle's
+    /// farther end between the target and this cap (none).
+    #[cfg_attr(feature = "cli", arg(long))]
+    pub travel_cap: Option<f64>,
+    /// Share of the shapes sampled for the plausibility terms that put every handle at one end
+    /// of its range, all L or all R (0).
+    #[cfg_attr(feature = "cli", arg(long))]
+    pub joint_extremes: Option<f64>,
+    /// Mirror-symmetric handles (cpu true, paper false): needs data preprocessed with --mirror-pairs.
+    #[cfg_attr(feature = "cli", arg(long))]
+    pub mirror_handles: Option<bool>,
+    /// Balanced ranges, the shorter end at least half the longer (cpu true, paper false).
+    #[cfg_attr(feature = "cli", arg(long))]
+    pub balanced_ranges: Option<bool>,
+}
+
+impl TrainConfig {
+    /// The preset with `o`'s values where it gives them.
+    pub fn apply(&mut self, o: &TrainOverrides) {
+        let set = |field: &mut usize, v: Option<usize>| *field = v.unwrap_or(*field);
+        set(&mut self.iterations, o.iterations);
+        set(&mut self.epoch_iterations, o.epoch_iterations);
+        set(&mut self.batch, o.batch);
+        set(&mut self.handles, o.handles);
+        set(&mut self.points, o.points);
+        set(&mut self.checkpoint_every, o.checkpoint_every);
+        self.lr = o.lr.unwrap_or(self.lr);
+        self.range_scale = o.range_scale.unwrap_or(self.range_scale);
+        if let Some(v) = o.decorrelation {
+            self.weights.set(Term::Decorrelation, v);
+        }
+        for &(term, v) in &o.weights {
+            self.weights.set(term, v);
+        }
+        self.weights.travel_target = o.travel_target.unwrap_or(self.weights.travel_target);
+        self.weights.travel_cap = o.travel_cap.or(self.weights.travel_cap);
+        self.joint_extremes = o.joint_extremes.unwrap_or(self.joint_extremes);
+        self.layout.mirror = o.mirror_handles.unwrap_or(self.layout.mirror);
+        self.layout.balanced_ranges = o.balanced_ranges.unwrap_or(self.layout.balanced_ranges);
+    }
+}
+
+/// The help of --weight, listing the terms.
+#[cfg(feature = "cli")]
+fn weight_help() -> String {
+    let names: Vec<&str> = Term::ALL.iter().map(|t| t.name()).collect();
+    format!("The weight of any loss term, as TERM=VALUE (repeatable): {}", names.join(", "))
+}
+
+/// A `--weight TERM=VALUE` option.
+#[cfg(feature = "cli")]
+fn parse_weight(s: &str) -> std::result::Result<(Term, f64), String> {
+    let (term, value) = s.split_once('=').ok_or_else(|| format!("{s:?} is not TERM=VALUE"))?;
+    let term: Term = term.parse().map_err(|e: crate::Error| e.to_string())?;
+    let value: f64 = value.parse().map_err(|_| format!("{value:?} is not a number"))?;
+    if !(value >= 0.0 && value.is_finite()) {
+        return Err(format!("the weight of {} must be a finite number >= 0", term.name()));
+    }
+    Ok((term, value))
 }
 
 #[cfg(test)]

@@ -21,7 +21,8 @@ use crate::nets::model::discriminator::Discriminator;
 use crate::nets::model::handle_layout::MIRROR_TOLERANCE;
 use crate::nets::model::metahandle_net::combine;
 use crate::nets::{GeneratorOutput, Mode, Model, ModelMetadata};
-use crate::render::{discriminator_images, Camera, SoftRasterizer};
+use crate::nets::model::discriminator::discriminator_images;
+use crate::render::{Camera, SoftRasterizer};
 use crate::{Error, Result};
 use candle_core::{Device, Tensor};
 use rand::{RngExt, SeedableRng};
@@ -102,7 +103,7 @@ impl Trainer {
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
         let gconfig = crate::nets::GeneratorConfig { control_points: config.control_points, handles: config.handles };
         let mut metadata = ModelMetadata { points: config.points, range_scale: config.range_scale, ..metadata };
-        config.layout.record(&mut metadata);
+        metadata.set_layout(config.layout);
         let model = Model::init(gconfig, config.seed, metadata)?;
         let discriminator = Discriminator::new(config.seed ^ DISCRIMINATOR_SEED, &device)?;
         let g_adam =
@@ -147,10 +148,6 @@ impl Trainer {
             g_adam: &mut self.g_adam,
             d_adam: &mut self.d_adam,
         }
-    }
-
-    pub fn shape_names(&self) -> Vec<String> {
-        self.shapes.iter().map(|s| s.name.clone()).collect()
     }
 
     pub fn done(&self) -> bool {

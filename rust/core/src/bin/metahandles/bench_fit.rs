@@ -59,7 +59,7 @@ fn half(s: &Shape, parity: usize) -> Half {
 }
 
 fn input<'a>(s: &'a Shape, h: &'a Half) -> ShapeInput<'a> {
-    ShapeInput { points: &h.points, point_weights: h.weights.view(), control_positions: &s.control_positions }
+    ShapeInput { points: &h.points, point_weights: h.weights.view(), control_positions: &s.control_positions, floor_weights: None }
 }
 
 /// The odd samples moved by a fit's control offsets.
@@ -68,7 +68,7 @@ fn moved(odd: &Half, fit: &FitResult) -> Result<Vec<Vec3>> {
 }
 
 fn bounds(points: &[Vec3]) -> (Vec3, Vec3) {
-    metahandles::data::frame::bounds(points).unwrap_or_default()
+    metahandles::geometry::bounding_box(points).unwrap_or_default()
 }
 
 /// The source's bounding box stretched onto the target's, per axis.
@@ -196,6 +196,7 @@ fn timing(model: &Model, args: &Args) -> Result<()> {
         points: &w.points,
         point_weights: w.point_weights.view(),
         control_positions: &w.control_positions,
+        floor_weights: None,
     };
     let mut best = f64::INFINITY;
     for _ in 0..args.runs.max(1) {

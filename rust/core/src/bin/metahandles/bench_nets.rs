@@ -51,7 +51,7 @@ pub fn run(args: Args) -> Result<()> {
         let w: Vec<f64> = w.flatten_all()?.to_vec1::<f32>()?.iter().map(|&x| x as f64).collect();
         let w = ndarray::Array2::from_shape_vec((args.sizes.points, args.sizes.control_points), w)
             .map_err(|e| metahandles::Error::Network(e.to_string()))?;
-        let shape = ShapeInput { points: &src, point_weights: w.view(), control_positions: &key };
+        let shape = ShapeInput { points: &src, point_weights: w.view(), control_positions: &key, floor_weights: None };
         let step = || -> Result<()> { model.predict_fit(shape, &tar).map(|_| ()) };
         report("infer_b1", 2, args.runs, step)?;
     }

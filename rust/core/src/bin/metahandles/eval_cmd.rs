@@ -6,13 +6,15 @@ use crate::load_split::load_shapes;
 use indicatif::ProgressBar;
 use metahandles::data::Split;
 use metahandles::eval::{self, EvalOptions};
+use metahandles::nets::io::shipped;
 use metahandles::nets::Model;
 use metahandles::{Error, Result};
 use std::path::PathBuf;
 
 #[derive(clap::Args)]
 pub struct Args {
-    model: PathBuf,
+    /// A shipped model by name (chair, table) or a model file (.safetensors).
+    model: String,
     /// Preprocessed dataset folders: their test splits are held out, their training splits
     /// give the sources of variants.
     #[arg(long = "data", required = true)]
@@ -40,17 +42,18 @@ pub struct Args {
     joint_shapes: usize,
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Write the metrics into the model file's metadata.
+    /// Write the metrics into the model file's metadata (a file, not a shipped model).
     #[arg(long)]
     record: bool,
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let mut model = Model::load(&args.model)?;
+    let mut model = Model::load_named(&args.model)?;
+    let record_into = args.record.then(|| shipped::writable_path(&args.model, "--record")).transpose()?;
     if let Some((done, planned)) = model.metadata.training_progress().filter(|(done, planned)| done < planned) {
         eprintln!(
             "note: {} is a snapshot at iteration {done} of {planned}; its run may still be training",
-            args.model.display()
+            args.model
         );
     }
     let (test, _) = load_shapes(&args.data, Split::Test)?;
@@ -64,7 +67,7 @@ pub fn run(args: Args) -> Result<()> {
         ..EvalOptions::default()
     };
     let bar = ProgressBar::new(1);
-    let name = args.model.display().to_string();
+    let name = args.model.clone();
     let report = eval::evaluate(&model, &name, &train, &test, &opts, &mut |stage, i, n| {
         bar.set_length(n as u64);
         bar.set_position(i as u64);
@@ -93,10 +96,10 @@ pub fn run(args: Args) -> Result<()> {
         eprintln!("wrote {}", path.display());
     }
     println!("{markdown}");
-    if args.record {
+    if let Some(path) = record_into {
         model.metadata.metrics = serde_json::to_string(&report).map_err(|e| Error::Network(e.to_string()))?;
-        metahandles::orient::prior::save_keeping_prior(&model, &args.model)?;
-        eprintln!("recorded the metrics in {}", args.model.display());
+        model.save(path)?;
+        eprintln!("recorded the metrics in {}", path.display());
     }
     Ok(())
 }

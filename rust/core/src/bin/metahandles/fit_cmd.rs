@@ -4,7 +4,7 @@
 //! its own frame into the models', and SOURCE's deformed vertices in its own units, frame and
 //! vertex order.
 
-use crate::handles_cmd::{add_handles, shape, Common};
+use crate::handles_cmd::{add_handles, floor_weights, shape, Common};
 use crate::npz::Npz;
 use metahandles::mesh;
 use metahandles::nets::infer::{deform, HandlesResult};
@@ -33,18 +33,18 @@ pub struct Args {
 pub fn run(args: Args) -> Result<()> {
     let start = Instant::now();
     let model = args.common.load_model()?;
-    let prior = args.common.load_prior()?;
     // Each mesh in its own frame (--up/--front apply to both; auto finds each).
-    let (source, frame) = args.common.load_turned(&args.source, &model, prior.as_ref())?;
+    let (source, frame) = args.common.load_turned(&args.source, &model)?;
     let target = mesh::load(&args.target)?;
     if target.mesh.faces.is_empty() {
         return Err(Error::InvalidMesh(format!("{}: the target has no faces to sample", args.target.display())));
     }
     let weights = args.common.weights(&model, &source, &args.source, FIT_POINTS)?;
     let mut target = target;
-    args.common.turn(&args.target, &mut target, &model, prior.as_ref())?;
+    args.common.turn(&args.target, &mut target, &model)?;
     let target_points = sample_surface(&target.mesh.vertices, &target.mesh.faces, FIT_POINTS, args.common.seed)?.points;
-    let fit = model.fit(shape(&weights), &target_points)?;
+    let floor = floor_weights(&source, &weights);
+    let fit = model.fit(shape(&weights).with_floor(floor.view()), &target_points)?;
     // V' = V + W (C - C0) in the normalized frame, then back to the file's frame and order.
     let mut moved = deform(&source.mesh.vertices, weights.weights.view(), &fit.offsets)?;
     if args.common.rigid_parts {

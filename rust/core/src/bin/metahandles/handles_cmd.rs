@@ -11,7 +11,7 @@ use metahandles::fit;
 use metahandles::mesh::{self, PreparedMesh};
 use metahandles::nets::infer::HandlesResult;
 use metahandles::nets::{Model, ShapeInput};
-use metahandles::orient::{apply, Frame, ShapePrior};
+use metahandles::orient::{apply, Frame};
 use metahandles::rigid_parts::RigidParts;
 use metahandles::weights::{compute_weights_with_progress, Method, WeightOptions, Weights};
 use metahandles::Result;
@@ -55,27 +55,17 @@ impl Common {
         Model::load_named(&self.model)
     }
 
-    /// The model's shape prior, for detecting frames (None in older model files).
-    pub fn load_prior(&self) -> Result<Option<ShapePrior>> {
-        ShapePrior::from_named(&self.model)
-    }
-
-    /// Loads a mesh, finds its frame (printed) and turns it into the models' frame.
-    pub fn load_turned(&self, path: &Path, model: &Model, prior: Option<&ShapePrior>) -> Result<(PreparedMesh, Frame)> {
+    /// Loads a mesh, finds its frame (printed; auto by the model's shape prior) and turns it
+    /// into the models' frame.
+    pub fn load_turned(&self, path: &Path, model: &Model) -> Result<(PreparedMesh, Frame)> {
         let mut prepared = mesh::load(path)?;
-        let frame = self.turn(path, &mut prepared, model, prior)?;
+        let frame = self.turn(path, &mut prepared, model)?;
         Ok((prepared, frame))
     }
 
     /// Finds a loaded mesh's frame (printed) and turns it into the models' frame.
-    pub fn turn(
-        &self,
-        path: &Path,
-        prepared: &mut PreparedMesh,
-        model: &Model,
-        prior: Option<&ShapePrior>,
-    ) -> Result<Frame> {
-        let judge = Judge { prior, category: &model.metadata.category };
+    pub fn turn(&self, path: &Path, prepared: &mut PreparedMesh, model: &Model) -> Result<Frame> {
+        let judge = Judge { prior: model.prior.as_ref(), category: &model.metadata.category };
         let frame = self.frame.resolve(path, &prepared.mesh, &judge)?;
         apply::mesh_to_model(&mut prepared.mesh, frame);
         Ok(frame)
@@ -97,8 +87,14 @@ impl Common {
     }
 }
 
+/// The weight rows of the mesh's floor contacts (`floor::floor_rows`; the mesh in the models'
+/// frame), which a model whose handles keep the floor keeps on it.
+pub fn floor_weights(prepared: &PreparedMesh, w: &Weights) -> ndarray::Array2<f64> {
+    w.weights.select(ndarray::Axis(0), &metahandles::floor::floor_rows(&prepared.mesh.vertices))
+}
+
 pub fn shape(w: &Weights) -> ShapeInput<'_> {
-    ShapeInput { points: &w.points, point_weights: w.point_weights.view(), control_positions: &w.control_positions }
+    ShapeInput { points: &w.points, point_weights: w.point_weights.view(), control_positions: &w.control_positions, floor_weights: None }
 }
 
 /// The learned handles and ranges, and the global handles (`fit::GLOBAL_NAMES`, in that order)
@@ -149,10 +145,10 @@ fn rigid_vertex_offsets(
 pub fn run(args: Args) -> Result<()> {
     let start = Instant::now();
     let model = args.common.load_model()?;
-    let prior = args.common.load_prior()?;
-    let (mut prepared, frame) = args.common.load_turned(&args.mesh, &model, prior.as_ref())?;
+    let (mut prepared, frame) = args.common.load_turned(&args.mesh, &model)?;
     let mut weights = args.common.weights(&model, &prepared, &args.mesh, model.metadata.points)?;
-    let handles = model.predict_handles(shape(&weights))?;
+    let floor = floor_weights(&prepared, &weights);
+    let handles = model.predict_handles(shape(&weights).with_floor(floor.view()))?;
     let mut npz = Npz::create(&args.output)?;
     add_handles(&mut npz, &handles, &weights, frame)?;
     if args.common.rigid_parts {

@@ -95,13 +95,7 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            // The core names the lattice resolution as the Python keyword does; here it is an option.
-            let text = e.to_string();
-            let text = match e {
-                metahandles::Error::OutOfMemory(_) if text.starts_with("resolution ") => format!("--{text}"),
-                _ => text,
-            };
-            eprintln!("error: {text}");
+            eprintln!("error: {e}");
             ExitCode::FAILURE
         }
     }

@@ -1,32 +1,37 @@
-//! `metahandles model FILE [--handle-names a,b,...] [--drop-unused -o OUT]`: what a model file
-//! is (category, sizes, training, metrics, handle names), naming its handles after looking at
+//! `metahandles model MODEL [--handle-names a,b,...] [--drop-unused] [-o OUT]`: what a model
+//! is (category, sizes, training, metrics, handle names, shape prior), naming its handles after looking at
 //! contact sheets (`metahandles eval`), and writing the model without the handles named
 //! "unused". The extension labels its sliders with these names and gives no slider to a handle
 //! named "unused".
 
-use metahandles::nets::io::keep_handles;
 use metahandles::nets::io::model_file::HANDLE_NAMES;
+use metahandles::nets::io::{keep_handles, shipped};
 use metahandles::nets::Model;
 use metahandles::{Error, Result};
 use std::path::{Path, PathBuf};
 
 #[derive(clap::Args)]
 pub struct Args {
-    model: PathBuf,
+    /// A shipped model by name (chair, table) or a model file (.safetensors).
+    model: String,
     /// One name per handle, comma-separated, in handle order ("unused" for empty ranges).
+    /// Written over MODEL's file, or to --output when given.
     #[arg(long)]
     handle_names: Option<String>,
     /// Write the model without its handles named "unused" to --output (after naming, when
     /// --handle-names is given too): the kept handles predict as before.
     #[arg(long, requires = "output")]
     drop_unused: bool,
-    /// Where --drop-unused writes the reduced model.
-    #[arg(short, long, requires = "drop_unused")]
+    /// Where --drop-unused or --handle-names write the model (MODEL itself is left as it was).
+    #[arg(short, long)]
     output: Option<PathBuf>,
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let mut model = Model::load(&args.model)?;
+    if args.output.is_some() && args.handle_names.is_none() && !args.drop_unused {
+        return Err(Error::InvalidArgument("--output is where --handle-names or --drop-unused write: give one".into()));
+    }
+    let mut model = Model::load_named(&args.model)?;
     if let Some(names) = &args.handle_names {
         let names: Vec<String> = names.split(',').map(|n| n.trim().to_string()).collect();
         if names.len() != model.metadata.handles || names.iter().any(String::is_empty) {
@@ -38,8 +43,14 @@ pub fn run(args: Args) -> Result<()> {
         }
         let json = serde_json::to_string(&names).map_err(|e| Error::Network(e.to_string()))?;
         model.metadata.extra.insert(HANDLE_NAMES.into(), json);
-        metahandles::orient::prior::save_keeping_prior(&model, &args.model)?;
-        eprintln!("named the {} handles of {}", names.len(), args.model.display());
+        if !args.drop_unused {
+            let out = match &args.output {
+                Some(out) => out.as_path(),
+                None => shipped::writable_path(&args.model, "--handle-names")?,
+            };
+            model.save(out)?;
+            eprintln!("named the {} handles of {}", names.len(), out.display());
+        }
     }
     if let Some(out) = args.output.as_deref().filter(|_| args.drop_unused) {
         model = drop_unused(&model, &args.model, out)?;
@@ -58,16 +69,25 @@ pub fn run(args: Args) -> Result<()> {
             println!("{k}: {v}");
         }
     }
+    match &model.prior {
+        Some(p) => println!(
+            "shape prior: {} shapes, {} of other categories, threshold {}, from {}",
+            p.descriptors.len(),
+            p.others.len(),
+            p.info.threshold.map_or("unset".into(), |t| format!("{t:.4}")),
+            p.info.source
+        ),
+        None => println!("shape prior: none (auto frames fall back to heuristics)"),
+    }
     println!("metrics: {}", m.metrics);
     Ok(())
 }
 
-/// Writes `model` less its "unused" handles to `out`, with the orientation prior of `source`.
-fn drop_unused(model: &Model, source: &Path, out: &Path) -> Result<Model> {
+/// Writes `model` less its "unused" handles to `out`, with its shape prior.
+fn drop_unused(model: &Model, source: &str, out: &Path) -> Result<Model> {
     if model.metadata.handle_names().is_none() {
         return Err(Error::InvalidArgument(format!(
-            "{} names no handles: name them first (--handle-names), \"unused\" for the ones to drop",
-            source.display()
+            "{source} names no handles: name them first (--handle-names), \"unused\" for the ones to drop"
         )));
     }
     let keep = keep_handles::slider_indices(&model.metadata);
@@ -75,12 +95,7 @@ fn drop_unused(model: &Model, source: &Path, out: &Path) -> Result<Model> {
         return Err(Error::InvalidArgument("every handle is named \"unused\": nothing would be left".into()));
     }
     let reduced = keep_handles::keep_handles(model, &keep)?;
-    // read before writing: OUT may be the source itself
-    let prior = metahandles::orient::prior::ShapePrior::from_model_file(source)?;
     reduced.save(out)?;
-    if let Some(prior) = prior {
-        prior.write_into_model_file(out)?;
-    }
     eprintln!(
         "wrote {} with {} of the {} handles (the ones not named \"unused\": {keep:?})",
         out.display(),

@@ -9,12 +9,13 @@
 //!   heuristics; the category distances against --other folders.
 
 use crate::frame_args::{report, FrameArgs, Judge};
+use clap::ValueEnum;
 use metahandles::data::{Dataset, Shape, Split};
 use metahandles::mesh;
 use metahandles::nets::Model;
 use metahandles::orient::evaluate::{calibrate, category_score, trials};
 use metahandles::orient::{descriptor, upright_descriptor, ShapePrior};
-use metahandles::{Error, Result};
+use metahandles::Result;
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 
@@ -57,8 +58,8 @@ enum Command {
         data: Vec<PathBuf>,
         /// Which shapes of each folder: test (held out), train, or all; a shape of the prior is
         /// judged without its own entry (leave one out).
-        #[arg(long, default_value = "test")]
-        split: String,
+        #[arg(long, value_enum, default_value_t = Which::Test)]
+        split: Which,
         /// Folders of other categories for the category check (the same --split of them).
         #[arg(long = "other")]
         other: Vec<PathBuf>,
@@ -69,17 +70,17 @@ pub fn run(args: Args) -> Result<()> {
     match args.command {
         Command::Detect { mesh, model, frame } => detect(&mesh, model.as_deref(), &frame),
         Command::Prior { model, data, other } => prior(&model, &data, &other),
-        Command::Bench { model, data, split, other } => bench(&model, &data, &split, &other),
+        Command::Bench { model, data, split, other } => bench(&model, &data, split, &other),
     }
 }
 
 fn detect(path: &Path, model: Option<&str>, frame: &FrameArgs) -> Result<()> {
     let prepared = mesh::load(path)?;
-    let (prior, category) = match model {
-        Some(m) => (ShapePrior::from_named(m)?, Model::load_named(m)?.metadata.category),
-        None => (None, String::new()),
+    let model = model.map(Model::load_named).transpose()?;
+    let judge = Judge {
+        prior: model.as_ref().and_then(|m| m.prior.as_ref()),
+        category: model.as_ref().map_or("", |m| &m.metadata.category),
     };
-    let judge = Judge { prior: prior.as_ref(), category: &category };
     let detection =
         metahandles::orient::detect(&prepared.mesh.vertices, &prepared.mesh.faces, frame.request()?, judge.prior)?;
     report(path, &detection, &judge);
@@ -87,13 +88,20 @@ fn detect(path: &Path, model: Option<&str>, frame: &FrameArgs) -> Result<()> {
     Ok(())
 }
 
-fn shapes(dir: &Path, split: &str) -> Result<Vec<Shape>> {
+/// Which shapes of a dataset folder.
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum Which {
+    Test,
+    Train,
+    All,
+}
+
+fn shapes(dir: &Path, which: Which) -> Result<Vec<Shape>> {
     let dataset = Dataset::open(dir)?;
-    let names = match split {
-        "test" => dataset.names(Split::Test),
-        "train" => dataset.names(Split::Train),
-        "all" => [dataset.names(Split::Train), dataset.names(Split::Test)].concat(),
-        other => return Err(Error::InvalidArgument(format!("--split is test, train or all, not {other:?}"))),
+    let names = match which {
+        Which::Test => dataset.names(Split::Test),
+        Which::Train => dataset.names(Split::Train),
+        Which::All => [dataset.names(Split::Train), dataset.names(Split::Test)].concat(),
     };
     names.iter().map(|n| dataset.load(n)).collect()
 }
@@ -106,29 +114,29 @@ fn descriptors(shapes: &[Shape]) -> Result<Vec<Vec<f32>>> {
     shapes.par_iter().map(|s| upright_descriptor(&s.vertices, &s.faces)).collect()
 }
 
-fn prior(model: &Path, data: &[PathBuf], other: &[PathBuf]) -> Result<()> {
-    Model::load(model)?;
+fn prior(path: &Path, data: &[PathBuf], other: &[PathBuf]) -> Result<()> {
+    let mut model = Model::load(path)?;
     // Descriptors of the training splits; the test splits are held out for the calibration.
     let (mut own, mut counter) = (Vec::new(), Vec::new());
     let mut sources = Vec::new();
     for dir in data {
-        let train = shapes(dir, "train")?;
+        let train = shapes(dir, Which::Train)?;
         own.extend(descriptors(&train)?);
         sources.push(format!("{} ({} Train shapes)", dir.display(), train.len()));
     }
     for dir in other {
-        let train = shapes(dir, "train")?;
+        let train = shapes(dir, Which::Train)?;
         counter.extend(descriptors(&train)?);
         sources.push(format!("{} ({} Train shapes, other category)", dir.display(), train.len()));
     }
     let mut prior = ShapePrior::new(own, counter, sources.join(", "))?;
     let mut held_out = Vec::new();
     for dir in data {
-        held_out.extend(scores(&shapes(dir, "test")?, &prior)?);
+        held_out.extend(scores(&shapes(dir, Which::Test)?, &prior)?);
     }
     let mut others = Vec::new();
     for dir in other {
-        others.extend(scores(&shapes(dir, "test")?, &prior)?);
+        others.extend(scores(&shapes(dir, Which::Test)?, &prior)?);
     }
     if !held_out.is_empty() && !others.is_empty() {
         let (threshold, calibration) = calibrate(&held_out, &others);
@@ -142,8 +150,10 @@ fn prior(model: &Path, data: &[PathBuf], other: &[PathBuf]) -> Result<()> {
     } else {
         eprintln!("no held-out shapes or no --other folder: the category threshold is left unset (no warning)");
     }
-    prior.write_into_model_file(model)?;
-    eprintln!("wrote a shape prior of {} shapes into {}", prior.descriptors.len(), model.display());
+    let shapes = prior.descriptors.len();
+    model.prior = Some(prior);
+    model.save(path)?;
+    eprintln!("wrote a shape prior of {shapes} shapes into {}", path.display());
     Ok(())
 }
 
@@ -157,10 +167,11 @@ fn percent(k: usize, n: usize) -> f64 {
     100.0 * k as f64 / n.max(1) as f64
 }
 
-fn bench(model: &str, data: &[PathBuf], split: &str, other: &[PathBuf]) -> Result<()> {
-    let category = Model::load_named(model)?.metadata.category;
-    let prior = ShapePrior::from_named(model)?;
-    println!("model {model} ({category}), {split} split");
+fn bench(model: &str, data: &[PathBuf], split: Which, other: &[PathBuf]) -> Result<()> {
+    let Model { metadata, prior, .. } = Model::load_named(model)?;
+    let category = metadata.category;
+    let split_name = split.to_possible_value().map_or(String::new(), |v| v.get_name().to_string());
+    println!("model {model} ({category}), {split_name} split");
     println!("| folder | shapes | trials | prior exact | prior up to symmetry | heuristics exact | heuristics up to symmetry |");
     println!("|---|---|---|---|---|---|---|");
     for dir in data {
@@ -171,7 +182,7 @@ fn bench(model: &str, data: &[PathBuf], split: &str, other: &[PathBuf]) -> Resul
                 .map(|s| {
                     // A training shape is judged by the prior without itself (leave one out).
                     let own = match p {
-                        Some(p) if split != "test" => Some(without(p, &upright_descriptor(&s.vertices, &s.faces)?)),
+                        Some(p) if split != Which::Test => Some(without(p, &upright_descriptor(&s.vertices, &s.faces)?)),
                         _ => None,
                     };
                     trials(&s.vertices, &s.faces, own.as_ref().or(p)).map(|t| (s.name.clone(), t))

@@ -7,6 +7,7 @@ use metahandles::data::Split;
 use metahandles::nets::ModelMetadata;
 use metahandles::train::losses::Term;
 use metahandles::train::trainer::{CHECKPOINT_FILE, LOG_FILE, MODEL_FILE, PLOT_FILE};
+use metahandles::train::config::TrainOverrides;
 use metahandles::train::{TrainConfig, Trainer};
 use metahandles::Result;
 use std::path::PathBuf;
@@ -25,53 +26,8 @@ pub struct Args {
     /// "cpu" (about 90 minutes on 2 cores) or "paper" (the authors' schedule).
     #[arg(long, default_value = "cpu")]
     preset: String,
-    /// Overrides of the preset.
-    #[arg(long)]
-    iterations: Option<usize>,
-    /// Iterations per epoch of the schedule, which halves the learning rate and the BatchNorm
-    /// momentum every 5 epochs (cpu: 80, a 30th of its 2400 iterations). A longer run from the
-    /// start sets it to stretch the schedule (4800 iterations: 160); extending a finished run
-    /// by resuming keeps the epoch it was trained with.
-    #[arg(long)]
-    epoch_iterations: Option<usize>,
-    #[arg(long)]
-    batch: Option<usize>,
-    /// Meta-handles the model learns (15, the authors' count). Fewer is fine for a category
-    /// whose artists need only a handful of distinct sliders.
-    #[arg(long)]
-    handles: Option<usize>,
-    #[arg(long)]
-    points: Option<usize>,
-    #[arg(long)]
-    lr: Option<f64>,
-    #[arg(long)]
-    checkpoint_every: Option<usize>,
-    /// Scale of the range head's output (the authors': 0.01).
-    #[arg(long)]
-    range_scale: Option<f64>,
-    /// Weight of our decorrelation loss on the ratios r of distinct handles (cpu preset 0.02, paper 0).
-    #[arg(long)]
-    decorrelation: Option<f64>,
-    #[arg(long = "weight", value_name = "TERM=VALUE", value_parser = parse_weight, help = weight_help())]
-    weights: Vec<(Term, f64)>,
-    /// The share of the bounding-box diagonal the travel term asks each handle to move some
-    /// point by (0.1).
-    #[arg(long)]
-    travel_target: Option<f64>,
-    /// The share of the diagonal past which the travel term costs again, keeping each handle's
-    /// farther end between the target and this cap (none).
-    #[arg(long)]
-    travel_cap: Option<f64>,
-    /// Share of the shapes sampled for the plausibility terms that put every handle at one end
-    /// of its range, all L or all R (0).
-    #[arg(long)]
-    joint_extremes: Option<f64>,
-    /// Mirror-symmetric handles (cpu true, paper false): needs data preprocessed with --mirror-pairs.
-    #[arg(long)]
-    mirror_handles: Option<bool>,
-    /// Balanced ranges, the shorter end at least half the longer (cpu true, paper false).
-    #[arg(long)]
-    balanced_ranges: Option<bool>,
+    #[command(flatten)]
+    overrides: TrainOverrides,
     #[arg(long, default_value_t = 0)]
     seed: u64,
 }
@@ -85,51 +41,7 @@ pub fn run(args: Args) -> Result<()> {
     let (shapes, sources) = load_shapes(&args.data, Split::Train)?;
     let mut config = TrainConfig::preset(&args.preset, shapes.len())?;
     config.seed = args.seed;
-    if let Some(v) = args.iterations {
-        config.iterations = v;
-    }
-    if let Some(v) = args.epoch_iterations {
-        config.epoch_iterations = v;
-    }
-    if let Some(v) = args.batch {
-        config.batch = v;
-    }
-    if let Some(v) = args.handles {
-        config.handles = v;
-    }
-    if let Some(v) = args.points {
-        config.points = v;
-    }
-    if let Some(v) = args.lr {
-        config.lr = v;
-    }
-    if let Some(v) = args.range_scale {
-        config.range_scale = v;
-    }
-    if let Some(v) = args.decorrelation {
-        config.weights.set(Term::Decorrelation, v);
-    }
-    for &(term, v) in &args.weights {
-        config.weights.set(term, v);
-    }
-    if let Some(v) = args.travel_target {
-        config.weights.travel_target = v;
-    }
-    if args.travel_cap.is_some() {
-        config.weights.travel_cap = args.travel_cap;
-    }
-    if let Some(v) = args.joint_extremes {
-        config.joint_extremes = v;
-    }
-    if let Some(v) = args.mirror_handles {
-        config.layout.mirror = v;
-    }
-    if let Some(v) = args.balanced_ranges {
-        config.layout.balanced_ranges = v;
-    }
-    if let Some(v) = args.checkpoint_every {
-        config.checkpoint_every = v;
-    }
+    config.apply(&args.overrides);
     let metadata = ModelMetadata {
         category: args.category.clone(),
         training_data: sources,
@@ -188,20 +100,4 @@ pub fn run(args: Args) -> Result<()> {
         eprintln!("wrote {}", args.out.join(f).display());
     }
     Ok(())
-}
-
-/// The help of --weight, listing the terms.
-fn weight_help() -> String {
-    let names: Vec<&str> = Term::ALL.iter().map(|t| t.name()).collect();
-    format!("The weight of any loss term, as TERM=VALUE (repeatable): {}", names.join(", "))
-}
-
-fn parse_weight(s: &str) -> std::result::Result<(Term, f64), String> {
-    let (term, value) = s.split_once('=').ok_or_else(|| format!("{s:?} is not TERM=VALUE"))?;
-    let term: Term = term.parse().map_err(|e: metahandles::Error| e.to_string())?;
-    let value: f64 = value.parse().map_err(|_| format!("{value:?} is not a number"))?;
-    if !(value >= 0.0 && value.is_finite()) {
-        return Err(format!("the weight of {} must be a finite number >= 0", term.name()));
-    }
-    Ok((term, value))
 }

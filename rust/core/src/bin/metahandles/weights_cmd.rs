@@ -7,7 +7,7 @@ use clap::ValueEnum;
 use metahandles::embed::lattice::DEFAULT_RESOLUTION;
 use metahandles::mesh::{self, PreparedMesh, TetMesh};
 use metahandles::nets::Model;
-use metahandles::orient::{apply, Frame, ShapePrior};
+use metahandles::orient::{apply, Frame};
 use metahandles::weights::{
     compute_weights_with_progress, ControlPoints, Method, WeightOptions, Weights, DEFAULT_CONTROL_POINTS,
     DEFAULT_SAMPLE_POINTS,
@@ -65,13 +65,10 @@ pub struct Args {
 pub fn run(args: Args) -> Result<()> {
     let start = Instant::now();
     let mut prepared = mesh::load(&args.mesh)?;
-    let prior = match &args.model {
-        Some(m) => Some((ShapePrior::from_named(m)?, Model::load_named(m)?.metadata.category)),
-        None => None,
-    };
-    let judge = match &prior {
-        Some((p, category)) => Judge { prior: p.as_ref(), category },
-        None => Judge { prior: None, category: "" },
+    let model = args.model.as_deref().map(Model::load_named).transpose()?;
+    let judge = Judge {
+        prior: model.as_ref().and_then(|m| m.prior.as_ref()),
+        category: model.as_ref().map_or("", |m| &m.metadata.category),
     };
     let frame = args.frame.resolve(&args.mesh, &prepared.mesh, &judge)?;
     apply::mesh_to_model(&mut prepared.mesh, frame);

@@ -3,27 +3,37 @@
 
 mod encoder;
 
-use super::io::model_file::{self, ModelMetadata};
-use super::model::generator::{Generator, GeneratorConfig};
+use super::io::model_file::Model;
+use super::model::handle_layout::{floor_operator, floor_operator_of_rows};
 use super::model::layers::Mode;
 use super::model::metahandle_net::MetaHandles;
 use super::model::pointnet::GLOBAL_FEATURES;
 use crate::fit::{self, FitOptions, FitSource};
 use crate::geometry::{add, Vec3};
-use crate::ops::pair::PAIR_FEATURES;
+use super::model::pair_block::PAIR_FEATURES;
 use crate::{Error, Result};
 use candle_core::{Device, Tensor};
 use encoder::FastEncoder;
 use ndarray::{Array1, Array2, Array3, ArrayView2};
-use std::path::Path;
 
 /// A shape as the networks see it: surface samples P (p x 3), their weights W_pc (p x c) and
-/// the control positions C0 (c x 3), in the normalized frame.
+/// the control positions C0 (c x 3), in the normalized frame; for a model whose handles keep the
+/// floor, optionally the weight rows (f x c) of the shape's floor contacts among its vertices
+/// (`floor::floor_rows`), which keep the mesh's own contacts exactly (without them the floor
+/// contacts among the samples are kept).
 #[derive(Clone, Copy)]
 pub struct ShapeInput<'a> {
     pub points: &'a [Vec3],
     pub point_weights: ArrayView2<'a, f64>,
     pub control_positions: &'a [Vec3],
+    pub floor_weights: Option<ArrayView2<'a, f64>>,
+}
+
+impl<'a> ShapeInput<'a> {
+    /// With the floor contacts' weight rows.
+    pub fn with_floor(self, floor_weights: ArrayView2<'a, f64>) -> Self {
+        ShapeInput { floor_weights: Some(floor_weights), ..self }
+    }
 }
 
 pub struct HandlesResult {
@@ -52,35 +62,11 @@ pub struct FitResult {
     pub deformed_points: Vec<Vec3>,
 }
 
-pub struct Model {
-    pub generator: Generator,
-    pub metadata: ModelMetadata,
-}
-
 impl Model {
-    /// Fresh (untrained) weights, seeded: for tests and as the start of training.
-    pub fn init(config: GeneratorConfig, seed: u64, metadata: ModelMetadata) -> Result<Model> {
-        let metadata = ModelMetadata { handles: config.handles, control_points: config.control_points, ..metadata };
-        crate::limits::check_count("points", metadata.points, crate::limits::MAX_POINTS)?;
-        let generator = Generator::new(config, seed, &Device::Cpu)?;
-        generator.meta.set_range_scale(metadata.range_scale);
-        generator.meta.set_layout(crate::nets::HandleLayout::of(&metadata)?);
-        Ok(Model { generator, metadata })
-    }
-
-    pub fn load(path: &Path) -> Result<Model> {
-        let (generator, metadata) = model_file::load(path, &Device::Cpu)?;
-        Ok(Model { generator, metadata })
-    }
-
     /// How a shape's control points must be placed for this model: in mirror pairs when its
     /// handles are mirror-symmetric, otherwise by plain farthest point sampling.
     pub fn control_point_placement(&self) -> crate::weights::ControlPoints {
         crate::weights::ControlPoints::sampled(self.metadata.control_points, self.generator.meta.layout().mirror)
-    }
-
-    pub fn save(&self, path: &Path) -> Result<()> {
-        model_file::save(path, &self.generator, &self.metadata)
     }
 
     fn tensors(&self, s: &ShapeInput<'_>) -> Result<(Tensor, Tensor, Tensor)> {
@@ -118,12 +104,19 @@ impl Model {
         points: &Tensor,
         w: &Tensor,
         key: &Tensor,
+        floor_weights: Option<ArrayView2<'_, f64>>,
     ) -> Result<(MetaHandles, Tensor)> {
         let n = points.dim(1)?;
         let (d, global) = encoder.point_features(&points.flatten_all()?.to_vec1::<f32>()?)?;
         let d = Tensor::from_vec(d, (1, n, PAIR_FEATURES), &Device::Cpu)?;
         let features = self.generator.meta.pair.forward_detached(&d, w, key)?;
-        let mh = self.generator.meta.heads(&features, key, Mode::Eval)?;
+        let layout = self.generator.meta.layout();
+        let floor = match (layout.floor, floor_weights) {
+            (false, _) => None,
+            (true, Some(rows)) => Some(floor_operator_of_rows(rows, key, layout.mirror)?),
+            (true, None) => Some(floor_operator(points, w, key, layout.mirror)?),
+        };
+        let mh = self.generator.meta.heads(&features, key, floor.as_ref(), Mode::Eval)?;
         Ok((mh, Tensor::from_vec(global, (1, GLOBAL_FEATURES), &Device::Cpu)?))
     }
 
@@ -134,7 +127,7 @@ impl Model {
     /// Meta-handles and ranges of one shape.
     pub fn predict_handles(&self, shape: ShapeInput<'_>) -> Result<HandlesResult> {
         let (points, w, key) = self.tensors(&shape)?;
-        let (mh, _) = self.meta_handles(&self.encoder()?, &points, &w, &key)?;
+        let (mh, _) = self.meta_handles(&self.encoder()?, &points, &w, &key, shape.floor_weights)?;
         Ok(HandlesResult { handles: handles_array(&mh.handles)?, ranges: ranges_array(&mh.ranges)? })
     }
 
@@ -211,7 +204,7 @@ impl Model {
         let seen = ShapeInput {
             points: &source.points[..source.points.len().min(p)],
             point_weights: source.point_weights.slice_move(ndarray::s![..source.point_weights.nrows().min(p), ..]),
-            control_positions: source.control_positions,
+            ..*source
         };
         let (points, w, key) = self.tensors(&seen)?;
         if target_points.is_empty() || !target_points.iter().flatten().all(|x| x.is_finite()) {
@@ -219,7 +212,7 @@ impl Model {
         }
         let target_seen = &target_points[..target_points.len().min(p)];
         let encoder = self.encoder()?;
-        let (meta, global_src) = self.meta_handles(&encoder, &points, &w, &key)?;
+        let (meta, global_src) = self.meta_handles(&encoder, &points, &w, &key, source.floor_weights)?;
         let global_tar = Tensor::from_vec(encoder.global(&flat(target_seen))?, (1, GLOBAL_FEATURES), &Device::Cpu)?;
         let (_, a) = self.generator.deform.forward(&meta, &global_src, &global_tar, &key, Mode::Eval)?;
         let coefficients =

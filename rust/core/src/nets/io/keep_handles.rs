@@ -5,9 +5,8 @@
 //! from the file, not only hidden: random variants, fits and the extension all see the same
 //! handles.
 
-use super::model_file::{ModelMetadata, BASIS_TENSOR, HANDLE_NAMES};
+use super::model_file::{Model, ModelMetadata, BASIS_TENSOR, HANDLE_NAMES};
 use crate::nets::model::generator::{Generator, GeneratorConfig};
-use crate::nets::Model;
 use crate::{Error, Result};
 use candle_core::Tensor;
 
@@ -49,7 +48,7 @@ pub fn keep_handles(model: &Model, keep: &[usize]) -> Result<Model> {
         };
         e.var.set(&value)?;
     }
-    Ok(Model { generator, metadata: reduced_metadata(&model.metadata, keep) })
+    Ok(Model { generator, metadata: reduced_metadata(&model.metadata, keep), prior: model.prior.clone() })
 }
 
 /// The handles of `model` that get a slider (`ModelMetadata::sliders`).

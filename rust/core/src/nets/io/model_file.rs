@@ -1,9 +1,14 @@
 //! Model files: safetensors holding the generator's tensors under the authors' names (conv
-//! weights as (out, in)), with metadata that says what the model is and how it was made.
-//! Loading validates everything before a network is built from it: a wrong, truncated or
-//! foreign file is an error that says which, never a panic.
+//! weights as (out, in)), with metadata that says what the model is and how it was made, and
+//! the model's shape prior for orientation (`prior_tensors`). `Model` is what a file holds, all
+//! of it: a model read and saved again keeps every part. Loading validates everything before a
+//! network is built from it: a wrong, truncated or foreign file is an error that says which,
+//! never a panic.
 
+use super::prior_tensors;
 use crate::nets::model::generator::{Generator, GeneratorConfig};
+use crate::nets::model::handle_layout::{self, HandleLayout};
+use crate::orient::ShapePrior;
 use crate::{limits, Error, Result};
 use candle_core::safetensors::Load;
 use candle_core::{DType, Device, Tensor};
@@ -102,6 +107,20 @@ impl ModelMetadata {
         GeneratorConfig { control_points: self.control_points, handles: self.handles }
     }
 
+    /// The handle layout the file records; the authors' (both off) when it records none.
+    pub fn layout(&self) -> Result<HandleLayout> {
+        let json = self.extra.get(handle_layout::METADATA_KEY).map(String::as_str);
+        HandleLayout::from_json(json).map_err(|message| Error::Model { path: String::new(), message })
+    }
+
+    /// Records `layout` (nothing for the authors' layout, so such files stay as before).
+    pub fn set_layout(&mut self, layout: HandleLayout) {
+        match layout.to_json() {
+            Some(json) => self.extra.insert(handle_layout::METADATA_KEY.into(), json),
+            None => self.extra.remove(handle_layout::METADATA_KEY),
+        };
+    }
+
     pub fn to_map(&self) -> HashMap<String, String> {
         let mut m: HashMap<String, String> = self.extra.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
         for (k, v) in [
@@ -183,73 +202,114 @@ impl ModelMetadata {
     }
 }
 
-/// Writes the generator's tensors and the metadata (whose handle count must match).
-pub fn save(path: &Path, generator: &Generator, meta: &ModelMetadata) -> Result<()> {
+/// A model as its file holds it: the generator (MetaHandleNet + DeformNet), the metadata, and
+/// the shape prior when it has one.
+pub struct Model {
+    pub generator: Generator,
+    pub metadata: ModelMetadata,
+    pub prior: Option<ShapePrior>,
+}
+
+/// The last layer of the basis head: 3 x handles output channels.
+pub(crate) const BASIS_TENSOR: &str = "conv33.weight";
+
+impl Model {
+    /// Fresh (untrained) weights, seeded, without a prior: for tests and as the start of
+    /// training. The handle layout is the one `metadata` records.
+    pub fn init(config: GeneratorConfig, seed: u64, metadata: ModelMetadata) -> Result<Model> {
+        let metadata = ModelMetadata { handles: config.handles, control_points: config.control_points, ..metadata };
+        limits::check_count("points", metadata.points, limits::MAX_POINTS)?;
+        let generator = Generator::new(config, seed, &Device::Cpu)?;
+        generator.meta.set_range_scale(metadata.range_scale);
+        generator.meta.set_layout(metadata.layout()?);
+        Ok(Model { generator, metadata, prior: None })
+    }
+
+    /// Reads and validates a model file.
+    pub fn load(path: &Path) -> Result<Model> {
+        let bytes = crate::files::read(path)?;
+        Model::load_bytes(&bytes, path)
+    }
+
+    /// A model file's bytes; `path` is for messages.
+    pub fn load_bytes(bytes: &[u8], path: &Path) -> Result<Model> {
+        let bad = |message: String| Error::Model { path: path.display().to_string(), message };
+        let (_, header) =
+            SafeTensors::read_metadata(bytes).map_err(|e| bad(format!("not a safetensors file ({e})")))?;
+        let map = header.metadata().clone().unwrap_or_default();
+        let meta = ModelMetadata::from_map(&map, path)?;
+        let st = SafeTensors::deserialize(bytes).map_err(|e| bad(format!("damaged or truncated ({e})")))?;
+        // The handle count sizes the network: it must be the one the tensors hold.
+        let basis = st.tensor(BASIS_TENSOR).map_err(|_| bad(format!("tensor {BASIS_TENSOR} is missing")))?;
+        if basis.shape().first() != Some(&(3 * meta.handles)) {
+            return Err(bad(format!(
+                "metadata says {} handles, but tensor {BASIS_TENSOR} has shape {:?} (3 x handles rows)",
+                meta.handles,
+                basis.shape()
+            )));
+        }
+        let device = &Device::Cpu;
+        let generator = Generator::new(meta.config(), 0, device)?;
+        generator.meta.set_range_scale(meta.range_scale);
+        generator.meta.set_layout(meta.layout().map_err(|e| match e {
+            Error::Model { message, .. } => bad(message),
+            other => other,
+        })?);
+        let mut expected = std::collections::HashSet::new();
+        for e in generator.store.entries() {
+            expected.insert(e.name.as_str());
+            let view = st.tensor(&e.name).map_err(|_| bad(format!("tensor {} is missing", e.name)))?;
+            let t = view.load(device).map_err(|err| bad(format!("tensor {}: {err}", e.name)))?;
+            check_tensor(&e.name, &t, e.var.dims()).map_err(bad)?;
+            if e.name.ends_with("running_var") && t.flatten_all()?.to_vec1::<f32>()?.iter().any(|&v| v < 0.0) {
+                return Err(bad(format!("tensor {} holds a negative variance", e.name)));
+            }
+            e.var.set(&t)?;
+        }
+        let ours = |n: &str| expected.contains(n) || prior_tensors::is_prior_tensor(n);
+        if let Some(extra) = st.names().into_iter().find(|n| !ours(n)) {
+            return Err(bad(format!("unexpected tensor {extra} (a different network?)")));
+        }
+        super::self_test::check(&generator).map_err(bad)?;
+        let prior = prior_tensors::read(&st, &map, bad)?;
+        // The prior's own key is the prior's, not free-form metadata kept beside it.
+        let meta = ModelMetadata {
+            extra: meta.extra.into_iter().filter(|(k, _)| k != prior_tensors::METADATA_KEY).collect(),
+            ..meta
+        };
+        Ok(Model { generator, metadata: meta, prior })
+    }
+
+    /// The whole model as a file's bytes (`encode`).
+    pub fn to_bytes(&self) -> Result<Vec<u8>> {
+        encode(&self.generator, &self.metadata, self.prior.as_ref())
+    }
+
+    /// Writes the whole model to `path` in one atomic replace.
+    pub fn save(&self, path: &Path) -> Result<()> {
+        crate::files::write(path, &self.to_bytes()?)
+    }
+}
+
+/// A model file's bytes: the networks, the metadata (whose counts must be the network's) and
+/// the prior, the header's keys sorted, so the same model gives the same bytes.
+pub fn encode(generator: &Generator, meta: &ModelMetadata, prior: Option<&ShapePrior>) -> Result<Vec<u8>> {
     if meta.handles != generator.config.handles || meta.control_points != generator.config.control_points {
         return Err(Error::InvalidArgument(format!(
             "metadata says {} handles and {} control points, the network has {} and {}",
             meta.handles, meta.control_points, generator.config.handles, generator.config.control_points
         )));
     }
-    let tensors: Vec<(String, Tensor)> =
+    let mut tensors: Vec<(String, Tensor)> =
         generator.store.entries().iter().map(|e| (e.name.clone(), e.var.as_tensor().clone())).collect();
-    // A shape prior's descriptors are not the network's: a file written from a model has none,
-    // so it names none (orient::prior::ShapePrior::write_into_model_file adds one).
     let mut map = meta.to_map();
-    map.remove(crate::orient::prior::METADATA_KEY);
-    let bytes = super::canonical::encode(tensors, map)
-        .map_err(|e| Error::Network(format!("cannot encode the model {}: {e}", path.display())))?;
-    crate::files::write(path, &bytes)
-}
-
-/// The last layer of the basis head: 3 x handles output channels.
-pub(crate) const BASIS_TENSOR: &str = "conv33.weight";
-
-/// Reads and validates a model file.
-pub fn load(path: &Path, device: &Device) -> Result<(Generator, ModelMetadata)> {
-    let bytes = crate::files::read(path)?;
-    load_bytes(&bytes, path, device)
-}
-
-pub fn load_bytes(bytes: &[u8], path: &Path, device: &Device) -> Result<(Generator, ModelMetadata)> {
-    let bad = |message: String| Error::Model { path: path.display().to_string(), message };
-    let (_, header) = SafeTensors::read_metadata(bytes).map_err(|e| bad(format!("not a safetensors file ({e})")))?;
-    let map = header.metadata().clone().unwrap_or_default();
-    let meta = ModelMetadata::from_map(&map, path)?;
-    let st = SafeTensors::deserialize(bytes).map_err(|e| bad(format!("damaged or truncated ({e})")))?;
-    // The handle count sizes the network: it must be the one the tensors hold.
-    let basis = st.tensor(BASIS_TENSOR).map_err(|_| bad(format!("tensor {BASIS_TENSOR} is missing")))?;
-    if basis.shape().first() != Some(&(3 * meta.handles)) {
-        return Err(bad(format!(
-            "metadata says {} handles, but tensor {BASIS_TENSOR} has shape {:?} (3 x handles rows)",
-            meta.handles,
-            basis.shape()
-        )));
+    map.remove(prior_tensors::METADATA_KEY);
+    if let Some(prior) = prior {
+        let (prior_tensors, (key, info)) = prior_tensors::write(prior)?;
+        tensors.extend(prior_tensors);
+        map.insert(key, info);
     }
-    let generator = Generator::new(meta.config(), 0, device)?;
-    generator.meta.set_range_scale(meta.range_scale);
-    generator.meta.set_layout(crate::nets::HandleLayout::of(&meta).map_err(|e| match e {
-        Error::Model { message, .. } => bad(message),
-        other => other,
-    })?);
-    let mut expected = std::collections::HashSet::new();
-    for e in generator.store.entries() {
-        expected.insert(e.name.as_str());
-        let view = st.tensor(&e.name).map_err(|_| bad(format!("tensor {} is missing", e.name)))?;
-        let t = view.load(device).map_err(|err| bad(format!("tensor {}: {err}", e.name)))?;
-        check_tensor(&e.name, &t, e.var.dims()).map_err(bad)?;
-        if e.name.ends_with("running_var") && t.flatten_all()?.to_vec1::<f32>()?.iter().any(|&v| v < 0.0) {
-            return Err(bad(format!("tensor {} holds a negative variance", e.name)));
-        }
-        e.var.set(&t)?;
-    }
-    // The shape prior (orient/prior.rs) rides along in the same file; it is not the network's.
-    let ours = |n: &str| expected.contains(n) || n == crate::orient::prior::TENSOR || n == crate::orient::prior::OTHERS;
-    if let Some(extra) = st.names().into_iter().find(|n| !ours(n)) {
-        return Err(bad(format!("unexpected tensor {extra} (a different network?)")));
-    }
-    super::self_test::check(&generator, &meta).map_err(bad)?;
-    Ok((generator, meta))
+    super::canonical::encode(tensors, map).map_err(|e| Error::Network(format!("cannot encode the model: {e}")))
 }
 
 /// dtype f32, the network's shape, finite values.

@@ -2,15 +2,14 @@
 //! still overflow on the way (weights of 3e38, a range scale of 1e308): such a model gives NaN
 //! or infinite handles, ranges and deformations for every shape, so it is refused at load.
 
-use super::model_file::ModelMetadata;
 use crate::nets::model::generator::Generator;
 use crate::nets::model::layers::Mode;
 use candle_core::{Device, Tensor};
 
 /// Ok when the meta-handles, ranges, coefficients and deformed points of the test shape are
 /// all finite; else what is not.
-pub fn check(generator: &Generator, meta: &ModelMetadata) -> std::result::Result<(), String> {
-    run(generator, meta.control_points).map_err(|e| format!("it fails on a test shape: {e}"))?.map_or(Ok(()), |what| {
+pub fn check(generator: &Generator) -> std::result::Result<(), String> {
+    run(generator, generator.config.control_points).map_err(|e| format!("it fails on a test shape: {e}"))?.map_or(Ok(()), |what| {
         Err(format!("its {what} on a test shape are not finite (NaN or infinite): the weights or range_scale overflow"))
     })
 }

@@ -1,10 +1,8 @@
 //! The trained models that ship with metahandles, built into the library, so the CLI and the
 //! Python module find them by name wherever they run, with no path to the repository.
 
-use super::super::infer::Model;
-use super::model_file;
+use super::model_file::Model;
 use crate::{Error, Result};
-use candle_core::Device;
 use std::path::Path;
 
 /// Each shipped model's name (its category) and file.
@@ -23,14 +21,24 @@ pub fn bytes(name: &str) -> Option<&'static [u8]> {
     SHIPPED.iter().find(|(n, _)| *n == name).map(|(_, b)| *b)
 }
 
+/// The file behind `name_or_path` to write a changed model over: an error for a shipped model,
+/// which is built in (`what` says what the user asked for, e.g. "--record").
+pub fn writable_path<'a>(name_or_path: &'a str, what: &str) -> Result<&'a Path> {
+    match bytes(name_or_path) {
+        Some(_) => Err(Error::InvalidArgument(format!(
+            "{name_or_path} is a shipped model, built in: {what} cannot change it (write a copy with -o, or give \
+             ./{name_or_path} for a file of that name)"
+        ))),
+        None => Ok(Path::new(name_or_path)),
+    }
+}
+
 impl Model {
     /// A shipped model by name (`chair`, `table`) or a model file by path. A name wins over a
     /// file of the same name in the current folder; write `./chair` for that file.
     pub fn load_named(name_or_path: &str) -> Result<Model> {
         if let Some(b) = bytes(name_or_path) {
-            let (generator, metadata) =
-                model_file::load_bytes(b, Path::new(&format!("<shipped {name_or_path} model>")), &Device::Cpu)?;
-            return Ok(Model { generator, metadata });
+            return Model::load_bytes(b, Path::new(&format!("<shipped {name_or_path} model>")));
         }
         let path = Path::new(name_or_path);
         if !path.exists() {

@@ -4,8 +4,7 @@
 //! Conv1d weights (out, in, 1) become our (out, in); the unused T-nets (pointnet.stn, .fstn)
 //! and BatchNorm's num_batches_tracked are skipped.
 
-use super::model_file::{check_tensor, ModelMetadata};
-use crate::nets::infer::Model;
+use super::model_file::{check_tensor, Model, ModelMetadata};
 use crate::nets::model::generator::{Generator, GeneratorConfig};
 use crate::{Error, Result};
 use candle_core::pickle::PthTensors;
@@ -47,6 +46,6 @@ pub fn import_checkpoint(path: &Path, metadata: ModelMetadata) -> Result<Model> 
         },
         ..metadata
     };
-    super::self_test::check(&generator, &metadata).map_err(bad)?;
-    Ok(Model { generator, metadata })
+    super::self_test::check(&generator).map_err(bad)?;
+    Ok(Model { generator, metadata, prior: None })
 }

@@ -6,7 +6,7 @@ use super::metahandle_net::{over_handles, MetaHandles};
 use super::param_store::ParamStore;
 use super::pointnet::GLOBAL_FEATURES;
 use crate::ops::max_pool::max_middle;
-use crate::ops::pair::PAIR_FEATURES;
+use super::pair_block::PAIR_FEATURES;
 use crate::Result;
 use candle_core::Tensor;
 

@@ -9,9 +9,10 @@ use super::param_store::ParamStore;
 use crate::ops::batch_norm::Activation;
 use crate::ops::im2col::{conv2d_rows, Window};
 use crate::{Error, Result};
-use candle_core::{Device, Tensor, Var};
+use candle_core::{DType, Device, Tensor, Var};
 
-pub const IMAGE_SIZE: usize = 128;
+/// The renderer's silhouettes, as they come.
+pub const IMAGE_SIZE: usize = crate::render::silhouette::SIZE;
 pub const IMAGE_CHANNELS: usize = 4;
 const WIDTH: usize = 32;
 const LEAKY_SLOPE: f32 = 0.2;
@@ -77,4 +78,20 @@ impl Discriminator {
     pub fn forward(&self, images: &Tensor, mode: Mode) -> Result<Tensor> {
         Ok(candle_nn::ops::sigmoid(&self.logits(images, mode)?)?)
     }
+}
+
+/// The discriminator's input (B, S, S, 4): channels [1, 1, 1, alpha], as the authors' RGBA
+/// silhouette renders are (the shader's colour is constant white).
+pub fn discriminator_images(silhouettes: &[Tensor]) -> Result<Tensor> {
+    let first = silhouettes.first().ok_or_else(|| Error::InvalidArgument("no silhouettes to stack".into()))?;
+    if first.dims() != [IMAGE_SIZE, IMAGE_SIZE] || silhouettes.iter().any(|s| s.dims() != first.dims()) {
+        return Err(Error::InvalidArgument(format!(
+            "the discriminator takes {IMAGE_SIZE}x{IMAGE_SIZE} silhouettes, got {:?}",
+            silhouettes.iter().map(|s| s.dims().to_vec()).collect::<Vec<_>>()
+        )));
+    }
+    let alpha = Tensor::stack(silhouettes, 0)?.unsqueeze(3)?;
+    let (b, s) = (silhouettes.len(), IMAGE_SIZE);
+    let white = Tensor::ones((b, s, s, IMAGE_CHANNELS - 1), DType::F32, first.device())?;
+    Ok(Tensor::cat(&[&white, &alpha.to_dtype(DType::F32)?], 3)?)
 }

@@ -1,6 +1,7 @@
 //! The authors' generator module: one PointNet encoder (run on the source and, separately, on
 //! the target), MetaHandleNet and DeformNet, with the deformation they drive.
 
+use super::handle_layout::floor_operator;
 use super::deform_net::DeformNet;
 use super::layers::Mode;
 use super::metahandle_net::{combine, MetaHandleNet, MetaHandles};
@@ -69,7 +70,9 @@ impl Generator {
     pub fn meta_handles(&self, points: &Tensor, w: &Tensor, key: &Tensor, mode: Mode) -> Result<(MetaHandles, Tensor)> {
         check_inputs(points, w, key)?;
         let feats = self.encoder.forward(points, &self.meta.last_layer_columns()?, mode)?;
-        let mh = self.meta.forward(&feats, w, key, mode)?;
+        let layout = self.meta.layout();
+        let floor = layout.floor.then(|| floor_operator(points, w, key, layout.mirror)).transpose()?;
+        let mh = self.meta.forward(&feats, w, key, floor.as_ref(), mode)?;
         Ok((mh, feats.global))
     }
 

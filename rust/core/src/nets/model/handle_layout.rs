@@ -10,10 +10,10 @@
 //!   L = -(2|r0| + |r1|) / 3, R = (2|r1| + |r0|) / 3, so every range holds 0 and its shorter end
 //!   is at least half its longer one: both ends of every slider move the shape.
 
-use crate::nets::io::model_file::ModelMetadata;
 use crate::sampling::mirror_partners;
 use crate::{Error, Result};
 use candle_core::{Device, Tensor};
+use ndarray::ArrayView2;
 use serde::{Deserialize, Serialize};
 
 /// Metadata key of the layout.
@@ -28,32 +28,32 @@ pub struct HandleLayout {
     pub mirror: bool,
     #[serde(default)]
     pub balanced_ranges: bool,
+    /// Handles keep the floor contacts on the floor (`crate::floor`): each handle's vertical
+    /// offsets are projected before it is normalized. Left out of the JSON when off, so files
+    /// written before it read and write as they did.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub floor: bool,
 }
 
 impl HandleLayout {
     /// Ours: both on.
     pub fn symmetric_balanced() -> HandleLayout {
-        HandleLayout { mirror: true, balanced_ranges: true }
+        HandleLayout { mirror: true, balanced_ranges: true, floor: false }
     }
 
-    /// The layout a model file records; the authors' (both off) when it records none.
-    pub fn of(meta: &ModelMetadata) -> Result<HandleLayout> {
-        match meta.extra.get(METADATA_KEY) {
+    /// The layout recorded as `json` (a model file's `handle_layout`); the authors' (both
+    /// off) when none is recorded.
+    pub fn from_json(json: Option<&str>) -> std::result::Result<HandleLayout, String> {
+        match json {
             None => Ok(HandleLayout::default()),
-            Some(json) => serde_json::from_str(json).map_err(|e| Error::Model {
-                path: String::new(),
-                message: format!("metadata {METADATA_KEY:?} is {json:?}, not a handle layout ({e})"),
-            }),
+            Some(json) => serde_json::from_str(json)
+                .map_err(|e| format!("metadata {METADATA_KEY:?} is {json:?}, not a handle layout ({e})")),
         }
     }
 
-    /// Records the layout in `meta` (nothing for the authors' layout, so such files stay as before).
-    pub fn record(&self, meta: &mut ModelMetadata) {
-        if *self == HandleLayout::default() {
-            meta.extra.remove(METADATA_KEY);
-        } else if let Ok(json) = serde_json::to_string(self) {
-            meta.extra.insert(METADATA_KEY.into(), json);
-        }
+    /// The JSON to record; None for the authors' layout, so such files stay as before.
+    pub fn to_json(&self) -> Option<String> {
+        (*self != HandleLayout::default()).then(|| serde_json::to_string(self).ok()).flatten()
     }
 }
 
@@ -95,6 +95,56 @@ pub fn symmetrize(raw: &Tensor, key: &Tensor) -> Result<Tensor> {
     Ok((raw.broadcast_mul(&(1.0 - &half)?)? + mirrored.broadcast_mul(&half)?)?)
 }
 
+/// Q^T (B, K, K) per shape, Q its `FloorProjector` from the floor contacts among its surface
+/// samples `points` (B, N, 3) and their weights `w` (B, N, K), with the mirror pairing of `key`
+/// (B, K, 3) when `mirror`. Computed in f64 outside the graph: data, not parameters.
+pub fn floor_operator(points: &Tensor, w: &Tensor, key: &Tensor, mirror: bool) -> Result<Tensor> {
+    let (b, _, k) = w.dims3()?;
+    let pts = points.to_dtype(candle_core::DType::F64)?.to_vec3::<f64>()?;
+    let weights = w.to_dtype(candle_core::DType::F64)?.to_vec3::<f64>()?;
+    let controls = key.to_dtype(candle_core::DType::F64)?.to_vec3::<f64>()?;
+    let mut out = Vec::with_capacity(b * k * k);
+    for i in 0..b {
+        let rows = crate::floor::floor_rows(&triples(&pts[i]));
+        let floor = ndarray::Array2::from_shape_fn((rows.len(), k), |(r, c)| weights[i][rows[r]][c]);
+        out.extend(projector_t(floor.view(), &triples(&controls[i]), mirror)?);
+    }
+    Ok(Tensor::from_vec(out, (b, k, k), w.device())?.to_dtype(w.dtype())?)
+}
+
+/// Q^T (1, K, K) of one shape from its floor contacts' weight rows (f x K), e.g. of its vertices
+/// rather than of its surface samples, with the mirror pairing of `key` (1, K, 3) when `mirror`.
+pub fn floor_operator_of_rows(floor_weights: ArrayView2<'_, f64>, key: &Tensor, mirror: bool) -> Result<Tensor> {
+    let (b, k, _) = key.dims3()?;
+    if b != 1 || floor_weights.ncols() != k {
+        return Err(Error::Network(format!("floor: weights {:?} for control points {:?}", floor_weights.dim(), key.dims())));
+    }
+    let controls = key.to_dtype(candle_core::DType::F64)?.to_vec3::<f64>()?;
+    let q = projector_t(floor_weights, &triples(&controls[0]), mirror)?;
+    Ok(Tensor::from_vec(q, (1, k, k), key.device())?.to_dtype(key.dtype())?)
+}
+
+fn triples(rows: &[Vec<f64>]) -> Vec<[f64; 3]> {
+    rows.iter().map(|p| [p[0], p[1], p[2]]).collect()
+}
+
+/// Q^T flattened, row-major, in f32.
+fn projector_t(floor: ArrayView2<'_, f64>, controls: &[[f64; 3]], mirror: bool) -> Result<Vec<f32>> {
+    let partners = if mirror { mirror_partners(controls, MIRROR_TOLERANCE) } else { Vec::new() };
+    let q = crate::floor::FloorProjector::new(floor, &partners)?.matrix;
+    Ok(q.t().iter().map(|&x| x as f32).collect())
+}
+
+/// raw (B, m, K, 3) with each handle's vertical offsets z mapped to Q z through `q_t` (Q^T, B x K x K).
+pub fn keep_floor(raw: &Tensor, q_t: &Tensor) -> Result<Tensor> {
+    let (b, m, k, _) = raw.dims4()?;
+    if q_t.dims3()? != (b, k, k) {
+        return Err(Error::Network(format!("floor: handles {:?} for projectors {:?}", raw.dims(), q_t.dims())));
+    }
+    let z = raw.narrow(3, 2, 1)?.contiguous()?.reshape((b, m, k))?.matmul(q_t)?;
+    Ok(Tensor::cat(&[&raw.narrow(3, 0, 2)?, &z.unsqueeze(3)?], 3)?)
+}
+
 /// The range head's (B, m, 2) outputs -> balanced ranges [L, R] (B, m, 2).
 pub fn balanced_ranges(r: &Tensor) -> Result<Tensor> {
     // |x| with gradient sign(x)
@@ -109,7 +159,7 @@ pub fn balanced_ranges(r: &Tensor) -> Result<Tensor> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::train::losses::test_util::tensor as t;
+    use crate::test_util::tensor as t;
 
     #[test]
     fn symmetrized_handles_are_mirror_images_across_pairs() {
@@ -144,15 +194,12 @@ mod tests {
     }
 
     #[test]
-    fn the_layout_round_trips_through_metadata_and_old_files_read_as_the_authors() {
-        let mut meta = ModelMetadata::default();
-        assert_eq!(HandleLayout::of(&meta).unwrap(), HandleLayout::default());
-        HandleLayout::symmetric_balanced().record(&mut meta);
-        assert_eq!(HandleLayout::of(&meta).unwrap(), HandleLayout::symmetric_balanced());
-        HandleLayout::default().record(&mut meta);
-        assert!(!meta.extra.contains_key(METADATA_KEY));
-        meta.extra.insert(METADATA_KEY.into(), "nonsense".into());
-        assert!(HandleLayout::of(&meta).is_err());
+    fn the_layout_round_trips_through_json_and_old_files_read_as_the_authors() {
+        assert_eq!(HandleLayout::from_json(None).unwrap(), HandleLayout::default());
+        let ours = HandleLayout::symmetric_balanced();
+        assert_eq!(HandleLayout::from_json(ours.to_json().as_deref()).unwrap(), ours);
+        assert_eq!(HandleLayout::default().to_json(), None);
+        assert!(HandleLayout::from_json(Some("nonsense")).is_err());
     }
 
     #[test]

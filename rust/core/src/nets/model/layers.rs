@@ -95,7 +95,7 @@ impl BatchNorm {
             }
             Mode::Train => {
                 let moments: Moments = Default::default();
-                let op = BnTrainOp { moments: moments.clone(), activation };
+                let op = BnTrainOp { moments: moments.clone(), activation, eps: BN_EPS };
                 let y = f32_op3::apply(op, x, self.weight.as_tensor(), self.bias.as_tensor())?;
                 self.update_from(&moments, x.dim(0)?, x.device())?;
                 Ok(y)
@@ -167,7 +167,7 @@ impl Unit {
             // the whole unit as one op (ops/unit.rs)
             (Some(bn), Some(bias), Mode::Train) => {
                 let moments: Moments = Default::default();
-                let op = UnitTrainOp::new(moments.clone(), Activation::relu_if(self.relu));
+                let op = UnitTrainOp::new(moments.clone(), Activation::relu_if(self.relu), BN_EPS);
                 let packed = Tensor::cat(&[bias.as_tensor(), bn.weight.as_tensor(), bn.bias.as_tensor()], 0)?;
                 let y = f32_op3::apply(op, x, self.conv.weight.as_tensor(), &packed)?;
                 bn.update_from(&moments, x.dim(0)?, x.device())?;
@@ -191,7 +191,7 @@ impl Unit {
         match (&self.bn, &self.conv.bias, mode, self.relu) {
             (Some(bn), Some(bias), Mode::Train, false) => {
                 let moments: Moments = Default::default();
-                let op = UnitMaxOp::new(moments.clone(), shapes);
+                let op = UnitMaxOp::new(moments.clone(), shapes, BN_EPS);
                 let mut parts =
                     vec![bias.as_tensor().clone(), bn.weight.as_tensor().clone(), bn.bias.as_tensor().clone()];
                 parts.extend(projection.map(|p| p.flatten_all()).transpose()?);

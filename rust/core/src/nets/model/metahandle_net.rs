@@ -6,8 +6,8 @@ use super::layers::{l2_normalize_last, LastUnit, Mlp, Mode};
 use super::param_store::ParamStore;
 use super::pointnet::{PointFeatures, GLOBAL_FEATURES, POINT_FEATURES};
 use crate::ops::max_pool::max_middle;
-use crate::ops::pair::{PairBlock, PAIR_FEATURES};
-use crate::Result;
+use super::pair_block::{PairBlock, PAIR_FEATURES};
+use crate::{Error, Result};
 use candle_core::Tensor;
 
 /// The authors scale the range head's output by 0.01; a model may record another scale
@@ -18,9 +18,11 @@ pub struct MetaHandleNet {
     pub handles: usize,
     /// f64 bits of the range scale; atomic so that a network can be shared across threads.
     range_scale: std::sync::atomic::AtomicU64,
-    /// handle_layout.rs: mirror-symmetric handles, balanced ranges (both off: the authors').
+    /// handle_layout.rs: mirror-symmetric handles, balanced ranges, floor contacts kept (all off:
+    /// the authors').
     mirror: std::sync::atomic::AtomicBool,
     balanced_ranges: std::sync::atomic::AtomicBool,
+    floor: std::sync::atomic::AtomicBool,
     pub point_mlp: Mlp,
     pub pair: PairBlock,
     pub basis_mlp: Mlp,
@@ -44,6 +46,7 @@ impl MetaHandleNet {
             range_scale: std::sync::atomic::AtomicU64::new(RANGE_SCALE.to_bits()),
             mirror: std::sync::atomic::AtomicBool::new(false),
             balanced_ranges: std::sync::atomic::AtomicBool::new(false),
+            floor: std::sync::atomic::AtomicBool::new(false),
             point_mlp: Mlp::new(store, 1, &[POINT_FEATURES, 128, 64, f], LastUnit::BatchNormRelu)?,
             pair: PairBlock::new(store)?,
             basis_mlp: Mlp::new(store, 3, &[f + 3, 256, 512, 3 * handles], LastUnit::Linear)?,
@@ -87,11 +90,19 @@ impl MetaHandleNet {
         Ok(self.point_mlp.forward_from_first_conv(&y, mode)?.reshape((b, n, PAIR_FEATURES))?)
     }
 
-    /// w (B, N, K), control points (B, K, 3).
-    pub fn forward(&self, feats: &PointFeatures, w: &Tensor, key: &Tensor, mode: Mode) -> Result<MetaHandles> {
+    /// w (B, N, K), control points (B, K, 3), the floor projectors when the layout keeps the
+    /// floor (`handle_layout::floor_operator`).
+    pub fn forward(
+        &self,
+        feats: &PointFeatures,
+        w: &Tensor,
+        key: &Tensor,
+        floor: Option<&Tensor>,
+        mode: Mode,
+    ) -> Result<MetaHandles> {
         let d = self.point_features(feats, mode)?;
         let features = self.pair.forward(&d, w, key, mode)?;
-        self.heads(&features, key, mode)
+        self.heads(&features, key, floor, mode)
     }
 
     /// The basis and range heads on the per control point features (B, K, 64).
@@ -105,16 +116,22 @@ impl MetaHandleNet {
 
     pub fn layout(&self) -> HandleLayout {
         use std::sync::atomic::Ordering::Relaxed;
-        HandleLayout { mirror: self.mirror.load(Relaxed), balanced_ranges: self.balanced_ranges.load(Relaxed) }
+        HandleLayout {
+            mirror: self.mirror.load(Relaxed),
+            balanced_ranges: self.balanced_ranges.load(Relaxed),
+            floor: self.floor.load(Relaxed),
+        }
     }
 
     pub fn set_layout(&self, layout: HandleLayout) {
         use std::sync::atomic::Ordering::Relaxed;
         self.mirror.store(layout.mirror, Relaxed);
         self.balanced_ranges.store(layout.balanced_ranges, Relaxed);
+        self.floor.store(layout.floor, Relaxed);
     }
 
-    pub fn heads(&self, features: &Tensor, key: &Tensor, mode: Mode) -> Result<MetaHandles> {
+    /// `floor`: Q^T per shape, applied when the layout keeps the floor (required then).
+    pub fn heads(&self, features: &Tensor, key: &Tensor, floor: Option<&Tensor>, mode: Mode) -> Result<MetaHandles> {
         let (b, k, f) = features.dims3()?;
         let m = self.handles;
         let x = Tensor::cat(&[features, key], 2)?.reshape((b * k, f + 3))?;
@@ -123,6 +140,11 @@ impl MetaHandleNet {
         let raw = self.basis_mlp.forward(&x, mode)?.reshape((b, k, 3, m))?.permute((0, 3, 1, 2))?;
         let layout = self.layout();
         let raw = if layout.mirror { handle_layout::symmetrize(&raw, key)? } else { raw };
+        let raw = match (layout.floor, floor) {
+            (false, _) => raw,
+            (true, Some(q_t)) => handle_layout::keep_floor(&raw, q_t)?,
+            (true, None) => return Err(Error::Network("the handles keep the floor: give the floor projectors".into())),
+        };
         let handles = l2_normalize_last(&raw.reshape((b, m, k * 3))?)?.reshape((b, m, k, 3))?;
         let r_in = Tensor::cat(&[&over_handles(features, m)?, &over_handles(key, m)?, &handles], 3)?
             .reshape((b * m * k, f + 6))?;

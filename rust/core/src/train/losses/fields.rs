@@ -84,7 +84,7 @@ pub fn travel(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::train::losses::test_util::{finite_difference_check, noise, tensor as t};
+    use crate::test_util::{finite_difference_check, noise, tensor as t};
     use candle_core::Device;
 
     /// Identity point weights: the fields are the handles themselves (N = K).

@@ -89,7 +89,7 @@ pub fn orthogonality(handles: &Tensor) -> Result<Tensor> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::train::losses::test_util::{finite_difference_check, noise, tensor as t};
+    use crate::test_util::{finite_difference_check, noise, tensor as t};
     use candle_core::Var;
 
     #[test]

@@ -16,14 +16,11 @@
 pub mod chamfer;
 mod fields;
 mod handles;
-pub(crate) mod mesh_terms;
 mod points;
 #[cfg(test)]
 mod real_meshes;
 mod svd;
 mod term;
-#[cfg(test)]
-pub(crate) mod test_util;
 
 pub use crate::ops::bce::bce_with_logits;
 pub use crate::ops::laplacian::{laplacian, laplacian_offsets};
@@ -32,7 +29,7 @@ pub use crate::ops::row_norm::row_norm;
 pub use chamfer::chamfer;
 pub use fields::{distinctness, travel};
 pub use handles::{covariance, decorrelation, orthogonality, sparsity};
-pub use mesh_terms::{face_cotangents, CotLaplacian, MeshTerms};
+pub use crate::ops::mesh_terms::{face_cotangents, CotLaplacian, MeshTerms};
 pub use points::{fitting, symmetry};
 pub use svd::{smallest_eigen, svd};
 pub use term::{LossWeights, Term};
@@ -64,28 +61,6 @@ pub fn deform_meshes(weights: &[Tensor], controls: &Tensor) -> Result<Vec<Tensor
         .collect()
 }
 
-/// Deformed meshes must pair one to one with their source terms, (n_i, 3) each, one dtype.
-pub(crate) fn check_meshes(deformed: &[Tensor], meshes: &[&MeshTerms], what: &str) -> Result<()> {
-    if deformed.is_empty() || deformed.len() != meshes.len() {
-        return Err(Error::InvalidArgument(format!(
-            "{what}: {} deformed meshes for {} sources",
-            deformed.len(),
-            meshes.len()
-        )));
-    }
-    for (i, (v, m)) in deformed.iter().zip(meshes).enumerate() {
-        if v.dims() != [m.vertex_count(), 3] || v.dtype() != deformed[0].dtype() {
-            return Err(Error::InvalidArgument(format!(
-                "{what}: mesh {i} deformed as {:?} {:?}, its source has {} vertices",
-                v.dims(),
-                v.dtype(),
-                m.vertex_count()
-            )));
-        }
-    }
-    Ok(())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -108,7 +83,7 @@ mod tests {
     fn every_loss_on_the_generator_outputs_backpropagates_to_its_parameters() {
         use crate::nets::model::metahandle_net::combine;
         use crate::nets::{Generator, GeneratorConfig, Mode};
-        use test_util::{grid_mesh, noise};
+        use crate::test_util::{grid_mesh, noise};
         let d = Device::Cpu;
         let (b, n, k, m) = (2, 64, 8, 3);
         let g = Generator::new(GeneratorConfig { control_points: k, handles: m }, 0, &d).unwrap();

@@ -2,7 +2,7 @@
 //! of the authors' formulas (laplacian.py with L += L^T on a dense matrix, losses.py
 //! normal_loss with the packed batch), f32 against f64, and gradients by finite differences.
 
-use super::test_util::{cross, finite_difference_sample, noise, norm, plain_normal_loss, real_mesh, rows, sub, F, V};
+use crate::test_util::{cross, finite_difference_sample, noise, norm, plain_normal_loss, real_mesh, rows, sub, F, V};
 use super::{laplacian, normal, MeshTerms};
 use candle_core::{DType, Device, Tensor};
 
@@ -103,5 +103,5 @@ fn gradients_on_a_real_mesh_match_finite_differences() {
     let frozen = |xs: &[Tensor]| -> crate::Result<Tensor> {
         Ok(Tensor::new(plain_normal_loss(&[(&v, &f)], &[rows(&xs[0])], &at), &d)?)
     };
-    super::test_util::check_gradient_sample(std::slice::from_ref(&x), |xs| normal(xs, &[&m]), frozen, 1e-6, 60);
+    crate::test_util::check_gradient_sample(std::slice::from_ref(&x), |xs| normal(xs, &[&m]), frozen, 1e-6, 60);
 }

@@ -99,7 +99,7 @@ pub fn svd(handles: &Tensor) -> Result<Tensor> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::train::losses::test_util::{finite_difference_check, noise};
+    use crate::test_util::{finite_difference_check, noise};
     use candle_core::{Device, Var};
     use faer::{Mat, Side};
 

@@ -2,14 +2,16 @@
 //! (render/soft_raster.rs) and keeps the fragments; backward is hand-written from them, through the
 //! perspective projection to the vertex positions.
 
-use super::storage;
-use crate::nets::model::discriminator::{IMAGE_CHANNELS, IMAGE_SIZE};
-use crate::render::camera::Camera;
-use crate::render::soft_raster::{pixel_ndc, rasterize, signed_distance_gradient, Fragments, RasterSettings};
+use super::camera::Camera;
+use super::soft_raster::{pixel_ndc, rasterize, signed_distance_gradient, Fragments, RasterSettings};
+use crate::ops::storage;
 use crate::{Error, Result};
 use candle_core::{CpuStorage, CustomOp1, DType, Layout, Shape, Tensor};
 use rayon::prelude::*;
 use std::sync::{Arc, OnceLock};
+
+/// The authors' silhouettes' side in pixels, which the discriminator takes.
+pub const SIZE: usize = 128;
 
 /// The sigmoid probability at the blur radius: the authors' blur_radius = ln(1/p - 1) sigma.
 const EDGE_PROBABILITY: f64 = 1e-4;
@@ -27,7 +29,7 @@ pub struct SoftRasterizer {
 
 impl Default for SoftRasterizer {
     fn default() -> Self {
-        SoftRasterizer { size: IMAGE_SIZE, sigma: 1e-4, faces_per_pixel: 40 }
+        SoftRasterizer { size: SIZE, sigma: 1e-4, faces_per_pixel: 40 }
     }
 }
 
@@ -72,22 +74,6 @@ impl SoftRasterizer {
             faces_per_pixel: self.faces_per_pixel,
         })
     }
-}
-
-/// The discriminator's input (B, S, S, 4): channels [1, 1, 1, alpha], as the authors' RGBA
-/// silhouette renders are (the shader's colour is constant white).
-pub fn discriminator_images(silhouettes: &[Tensor]) -> Result<Tensor> {
-    let first = silhouettes.first().ok_or_else(|| Error::InvalidArgument("no silhouettes to stack".into()))?;
-    if first.dims() != [IMAGE_SIZE, IMAGE_SIZE] || silhouettes.iter().any(|s| s.dims() != first.dims()) {
-        return Err(Error::InvalidArgument(format!(
-            "the discriminator takes {IMAGE_SIZE}x{IMAGE_SIZE} silhouettes, got {:?}",
-            silhouettes.iter().map(|s| s.dims().to_vec()).collect::<Vec<_>>()
-        )));
-    }
-    let alpha = Tensor::stack(silhouettes, 0)?.unsqueeze(3)?;
-    let (b, s) = (silhouettes.len(), IMAGE_SIZE);
-    let white = Tensor::ones((b, s, s, IMAGE_CHANNELS - 1), DType::F32, first.device())?;
-    Ok(Tensor::cat(&[&white, &alpha.to_dtype(DType::F32)?], 3)?)
 }
 
 struct SilhouetteOp {

@@ -156,6 +156,28 @@ impl MeshTerms {
     }
 }
 
+/// Deformed meshes must pair one to one with their source terms, (n_i, 3) each, one dtype.
+pub(crate) fn check_meshes(deformed: &[Tensor], meshes: &[&MeshTerms], what: &str) -> Result<()> {
+    if deformed.is_empty() || deformed.len() != meshes.len() {
+        return Err(Error::InvalidArgument(format!(
+            "{what}: {} deformed meshes for {} sources",
+            deformed.len(),
+            meshes.len()
+        )));
+    }
+    for (i, (v, m)) in deformed.iter().zip(meshes).enumerate() {
+        if v.dims() != [m.vertex_count(), 3] || v.dtype() != deformed[0].dtype() {
+            return Err(Error::InvalidArgument(format!(
+                "{what}: mesh {i} deformed as {:?} {:?}, its source has {} vertices",
+                v.dims(),
+                v.dtype(),
+                m.vertex_count()
+            )));
+        }
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

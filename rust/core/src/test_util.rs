@@ -1,4 +1,4 @@
-//! Shared pieces of the losses' tests: small meshes, seeded noise, gradient checks.
+//! Shared pieces of the crate's unit tests: small meshes, seeded noise, gradient checks.
 
 pub use crate::geometry::{cross, norm, sub};
 use crate::Result;
@@ -35,9 +35,9 @@ pub fn grid_faces(nx: usize, ny: usize) -> Vec<[usize; 3]> {
 
 /// A grid_mesh(nx, ny), its mesh terms on the CPU, and its vertices moved by noise(scale, seed):
 /// a deformed shape to check a mesh loss's gradient at.
-pub fn noisy_grid(nx: usize, ny: usize, scale: f64, seed: u64) -> (V, F, super::MeshTerms, Tensor) {
+pub fn noisy_grid(nx: usize, ny: usize, scale: f64, seed: u64) -> (V, F, crate::ops::mesh_terms::MeshTerms, Tensor) {
     let (v, f) = grid_mesh(nx, ny);
-    let m = super::MeshTerms::new(&v, &f, &Device::Cpu).unwrap();
+    let m = crate::ops::mesh_terms::MeshTerms::new(&v, &f, &Device::Cpu).unwrap();
     let x = (m.vertices.clone() + noise(m.vertices.dims(), scale, seed)).unwrap();
     (v, f, m, x)
 }
