@@ -47,7 +47,7 @@ def test_predict_fit(model):
     assert f["coefficients"].shape == (M,)
     lo, hi = np.minimum(*f["ranges"].T), np.maximum(*f["ranges"].T)
     assert np.all(f["coefficients"] >= lo - 1e-6) and np.all(f["coefficients"] <= hi + 1e-6)
-    assert np.array_equal(f["global_coefficients"], np.zeros(4))
+    assert np.array_equal(f["global_coefficients"], np.zeros(3))
     offsets = np.einsum("j,jkd->kd", f["coefficients"], f["handles"])
     np.testing.assert_allclose(f["deformed_controls"], c0 + offsets, atol=1e-12)
     np.testing.assert_allclose(f["deformed_points"], pts + w @ offsets, atol=1e-12)
@@ -57,10 +57,10 @@ def test_fit_optimizes_with_learned_and_global_handles(model):
     pts, w, c0 = inputs()
     target, _, _ = inputs(seed=2)
     f = model.fit(pts, w, c0, target)
-    assert f["coefficients"].shape == (M,) and f["global_coefficients"].shape == (4,)
+    assert f["coefficients"].shape == (M,) and f["global_coefficients"].shape == (3,)
     assert 0 <= f["distance_after"] <= f["distance_before"]
     g = mh.global_handles(pts, c0)
-    assert g["names"] == ["wider", "deeper", "taller", "lift"] and g["handles"].shape == (4, C, 3)
+    assert g["names"] == ["wider", "deeper", "taller"] and g["handles"].shape == (3, C, 3)
     offsets = np.einsum("j,jkd->kd", f["coefficients"], f["handles"]) + np.einsum(
         "j,jkd->kd", f["global_coefficients"], g["handles"]
     )

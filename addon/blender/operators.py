@@ -148,7 +148,7 @@ class METAHANDLES_OT_generate(GenerateOptions, _Operator):
     control_points: IntProperty(name="Control points", default=0, min=0, max=100000,
                                 description="Control points placed automatically: the model's own count (0: that count)")
     global_handles: BoolProperty(name="Size sliders", default=False,
-                                 description="Four more sliders: wider, deeper, taller, and lift (feet stay on the floor)")
+                                 description="Three more sliders: wider, deeper and taller (feet stay on the floor)")
     seed: IntProperty(name="Seed", default=0, min=0, description="Seed of the surface sample")
 
     def run(self, context):

@@ -82,7 +82,7 @@ class MetaHandlesSettings(GenerateOptions, bpy.types.PropertyGroup):
     control_points: EnumProperty(name="Control points", items=control_point_items,
                                  description="Number of control points: the counts the chosen model works with")
     global_handles: BoolProperty(name="Size sliders", default=True,
-                                 description="Four more sliders after the model's: wider, deeper, taller, and lift "
+                                 description="Three more sliders after the model's: wider, deeper and taller "
                                              "(the feet stay on the floor); Fit sets them too")
     seed: IntProperty(name="Seed", default=0, min=0, description="Seed of the next Randomize (then advanced)")
     active_handle: IntProperty(name="Active meta-handle", default=0, min=0,

@@ -118,13 +118,13 @@ def meta_handles(model, analysis: Analysis, progress: Progress = _quiet, *, rigi
                  global_handles: bool = False) -> Result:
     """`rigid_parts`: each connected part of the (welded) mesh moves by an affine map of itself
     (metahandles.rigid_part_offsets); the offsets stay linear in the sliders. `global_handles`:
-    four more sliders after the learned ones (wider, deeper, taller, lift: exact affine maps,
+    three more sliders after the learned ones (wider, deeper, taller: exact affine maps,
     `metahandles.global_handles`), numbered on from the model's handles, as Fit uses them."""
     import metahandles
 
     w = analysis.weights
     progress(0.6, "predicting meta-handles")
-    pred = model.predict_handles(w["points"], w["point_weights"], w["control_positions"])
+    pred = model.predict_handles(w["points"], w["point_weights"], w["control_positions"], **_floor(analysis))
     handles = used_handles(model.metadata, pred["ranges"], len(pred["ranges"]))
     if not handles:
         raise ValueError("the model gives no usable meta-handle for this mesh (all ranges empty)")
@@ -162,6 +162,17 @@ def meta_handles(model, analysis: Analysis, progress: Progress = _quiet, *, rigi
     )
 
 
+def _floor(analysis: Analysis) -> dict:
+    """The weight rows of the mesh's floor contacts, for a model whose handles keep them on the
+    floor (exactly, at the mesh's own vertices); nothing for other models."""
+    import metahandles
+
+    if analysis.mesh_vertices is None:
+        return {}
+    rows = metahandles.floor_rows(analysis.mesh_vertices)
+    return {"floor_weights": np.asarray(analysis.weights["weights"], dtype=np.float64)[rows]}
+
+
 def _first_caller_vertex(vertex_map: np.ndarray) -> np.ndarray:
     """welded row -> one caller vertex at that position"""
     inv = np.full(vertex_map.max() + 1, -1, dtype=np.int64)
@@ -186,7 +197,7 @@ def fit(model, analysis: Analysis, handles: list[HandleInfo], target: np.ndarray
     model reports it (None otherwise). A rig without global sliders gets the learned values of
     a fit that also moved the global handles."""
     w = analysis.weights
-    out = model.fit(w["points"], w["point_weights"], w["control_positions"], target)
+    out = model.fit(w["points"], w["point_weights"], w["control_positions"], target, **_floor(analysis))
     coeffs = np.asarray(out["coefficients"], dtype=np.float64)
     if "global_coefficients" in out:
         coeffs = np.concatenate([coeffs, np.asarray(out["global_coefficients"], dtype=np.float64)])

@@ -154,5 +154,5 @@ fn the_cli_fit_reports_the_distance_before_and_after() {
     let after: Array0<f64> = npz.by_name("distance_after").unwrap();
     let global: Array1<f64> = npz.by_name("global_coefficients").unwrap();
     assert!(after[()] < before[()], "{} -> {}", before[()], after[()]);
-    assert_eq!(global.len(), 4);
+    assert_eq!(global.len(), 3);
 }

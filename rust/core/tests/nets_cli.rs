@@ -65,7 +65,7 @@ fn shipped_models_by_name_from_any_folder_and_bad_models_are_clear_errors() {
     let h: Array3<f64> = npz.by_name("handles").unwrap();
     let g: Array3<f64> = npz.by_name("global_handles").unwrap();
     assert_eq!(h.dim(), (12, 50, 3));
-    assert_eq!(g.dim(), (4, 50, 3));
+    assert_eq!(g.dim(), (3, 50, 3));
     // by name, and a name that is no model lists the ones there are
     let r = cli(&["handles", utf8(&mesh_path), "--model", "sofa", "-o", utf8(&out)], &dir);
     assert!(!r.status.success());

@@ -12,6 +12,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(prepare_mesh, m)?)?;
     m.add_function(wrap_pyfunction!(read_tet_mesh, m)?)?;
     m.add_function(wrap_pyfunction!(write_tet_mesh, m)?)?;
+    m.add_function(wrap_pyfunction!(floor_rows, m)?)?;
     Ok(())
 }
 
@@ -72,4 +73,13 @@ fn read_tet_mesh<'py>(py: Python<'py>, path: PathBuf) -> PyResult<TetArrays<'py>
 fn write_tet_mesh(py: Python<'_>, path: PathBuf, vertices: Points<'_>, tets: IndexRows<'_>) -> PyResult<()> {
     let t = mesh::TetMesh { vertices: points("vertices", &vertices)?, tets: index_rows::<4>("tets", &tets)? };
     py.detach(|| mesh::write_medit(&path, &t)).map_err(to_py)
+}
+
+/// The floor contacts of a mesh standing Z up (vertices (n, 3)): the indices of the vertices
+/// within 1 % of its height above the lowest one.
+#[pyfunction]
+fn floor_rows<'py>(py: Python<'py>, vertices: Points<'py>) -> PyResult<Bound<'py, numpy::PyArray1<i64>>> {
+    let v = points("vertices", &vertices)?;
+    let rows: Vec<i64> = metahandles::floor::floor_rows(&v).into_iter().map(|i| i as i64).collect();
+    Ok(numpy::PyArray1::from_vec(py, rows))
 }

@@ -39,19 +39,30 @@ struct Shape {
     points: Vec<[f64; 3]>,
     weights: Array2<f64>,
     controls: Vec<[f64; 3]>,
+    floor: Option<Array2<f64>>,
 }
 
 impl Shape {
-    fn new(p: &Points<'_>, w: &Weights<'_>, c: &Points<'_>) -> PyResult<Shape> {
+    fn new(p: &Points<'_>, w: &Weights<'_>, c: &Points<'_>, floor: Option<Weights<'_>>) -> PyResult<Shape> {
         Ok(Shape {
             points: points("points", p)?,
             weights: w.as_array().to_owned(),
             controls: points("control_positions", c)?,
+            floor: floor.map(|f| f.as_array().to_owned()),
         })
     }
 
     fn input(&self) -> ShapeInput<'_> {
-        ShapeInput { points: &self.points, point_weights: self.weights.view(), control_positions: &self.controls, floor_weights: None }
+        let input = ShapeInput {
+            points: &self.points,
+            point_weights: self.weights.view(),
+            control_positions: &self.controls,
+            floor_weights: None,
+        };
+        match &self.floor {
+            Some(f) => input.with_floor(f.view()),
+            None => input,
+        }
     }
 }
 
@@ -71,10 +82,11 @@ impl Model {
         py: Python<'py>,
         p: [Points<'py>; 3],
         w: Weights<'py>,
+        floor: Option<Weights<'py>>,
         how: FitFn,
     ) -> PyResult<Bound<'py, PyDict>> {
         let [points, controls, target] = p;
-        let s = Shape::new(&points, &w, &controls)?;
+        let s = Shape::new(&points, &w, &controls, floor)?;
         let t = crate::convert::points("target_points", &target)?;
         let f = py.detach(|| how(&self.inner, s.input(), &t)).map_err(to_py)?;
         fit_dict(py, f)
@@ -117,26 +129,31 @@ impl Model {
     }
 
     /// Meta-handles (m, c, 3) and ranges (m, 2: L, R) of a shape: surface points (p, 3), their
-    /// weights (p, c), control positions (c, 3), in the normalized frame.
+    /// weights (p, c), control positions (c, 3), in the normalized frame. `floor_weights` (f, c):
+    /// the weight rows of the mesh's floor contacts (`floor_rows`), which a model whose handles
+    /// keep the floor (`keeps_floor`) then keeps exactly; without them, those among the points.
+    #[pyo3(signature = (points, point_weights, control_positions, floor_weights=None))]
     fn predict_handles<'py>(
         &self,
         py: Python<'py>,
         points: Points<'py>,
         point_weights: Weights<'py>,
         control_positions: Points<'py>,
+        floor_weights: Option<Weights<'py>>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let s = Shape::new(&points, &point_weights, &control_positions)?;
+        let s = Shape::new(&points, &point_weights, &control_positions, floor_weights)?;
         let h = py.detach(|| self.inner.predict_handles(s.input())).map_err(to_py)?;
         handles_dict(py, h)
     }
 
     /// Fits the source shape to the target's surface points (q, 3): the coefficients of the
-    /// learned handles (m,) and of the global handles (4,: wider, deeper, taller, lift) that
+    /// learned handles (m,) and of the global handles (3,: wider, deeper, taller) that
     /// minimize the symmetric Chamfer distance inside the sliders' hard limits, the source's
     /// handles and ranges, its deformed control points and surface points, and the Chamfer
     /// distance before and after (`distance_before`, `distance_after`; normalized frame).
     /// Handles named "unused" stay at 0. The networks read the first `metadata["points"]`
-    /// samples; the fit uses them all.
+    /// samples; the fit uses them all. `floor_weights` as for `predict_handles`.
+    #[pyo3(signature = (points, point_weights, control_positions, target_points, floor_weights=None))]
     fn fit<'py>(
         &self,
         py: Python<'py>,
@@ -144,12 +161,20 @@ impl Model {
         point_weights: Weights<'py>,
         control_positions: Points<'py>,
         target_points: Points<'py>,
+        floor_weights: Option<Weights<'py>>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        self.fit_pair(py, [points, control_positions, target_points], point_weights, CoreModel::fit)
+        self.fit_pair(py, [points, control_positions, target_points], point_weights, floor_weights, CoreModel::fit)
+    }
+
+    /// Whether the model's handles keep the floor contacts on the floor by construction.
+    #[getter]
+    fn keeps_floor(&self) -> bool {
+        self.inner.generator.meta.layout().floor
     }
 
     /// DeformNet's one-pass coefficients for the same pair (the paper's target-driven
     /// deformation, learned handles only), in the same dict as `fit`.
+    #[pyo3(signature = (points, point_weights, control_positions, target_points, floor_weights=None))]
     fn predict_fit<'py>(
         &self,
         py: Python<'py>,
@@ -157,8 +182,10 @@ impl Model {
         point_weights: Weights<'py>,
         control_positions: Points<'py>,
         target_points: Points<'py>,
+        floor_weights: Option<Weights<'py>>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        self.fit_pair(py, [points, control_positions, target_points], point_weights, CoreModel::predict_fit)
+        let p = [points, control_positions, target_points];
+        self.fit_pair(py, p, point_weights, floor_weights, CoreModel::predict_fit)
     }
 
     /// Write the model (.safetensors) with its shape prior; `metadata` updates the text fields

@@ -210,7 +210,18 @@ pub fn read(path: &Path) -> Result<(Shape, CacheInfo)> {
         .transpose()?
         .unwrap_or_default();
     let name = meta.get("name").cloned().unwrap_or_default();
-    let shape =
-        Shape { name, vertices, faces, control_points, control_positions, weights, points, point_weights, params };
+    let floor_weights = Shape::floor_weights_of(&vertices, &weights);
+    let shape = Shape {
+        name,
+        vertices,
+        faces,
+        control_points,
+        control_positions,
+        weights,
+        points,
+        point_weights,
+        params,
+        floor_weights,
+    };
     Ok((shape, info))
 }

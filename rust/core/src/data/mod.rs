@@ -43,6 +43,16 @@ pub struct Shape {
     pub point_weights: Array2<f64>,
     /// Generative parameters (procedural shapes), else empty.
     pub params: BTreeMap<String, f64>,
+    /// The rows of `weights` of the floor contacts (`floor::floor_rows`), which models whose
+    /// handles keep the floor keep on it (derived, not cached: `floor_weights_of`).
+    pub floor_weights: Array2<f64>,
+}
+
+impl Shape {
+    /// The weight rows of the floor contacts of `vertices` (Z up).
+    pub fn floor_weights_of(vertices: &[[f64; 3]], weights: &Array2<f64>) -> Array2<f64> {
+        weights.select(ndarray::Axis(0), &crate::floor::floor_rows(vertices))
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

@@ -142,6 +142,7 @@ fn process_or_fail(dir: &Path, settings: &Settings, entry: &mut ShapeEntry) -> R
                 subdivisions,
             };
             let shape = Shape {
+                floor_weights: Shape::floor_weights_of(&refined.vertices, &w.weights),
                 name: entry.name.clone(),
                 vertices: refined.vertices,
                 faces: refined.faces,

@@ -6,6 +6,7 @@
 
 pub mod disentanglement;
 pub mod distance;
+pub mod floor_contact;
 pub mod handle_quality;
 pub mod handle_sheets;
 pub mod motion;
@@ -136,6 +137,8 @@ pub struct GroupReport {
     pub target_driven: Option<TargetDriven>,
     pub generation: Option<Generation>,
     pub handles: handle_quality::HandleQuality,
+    /// Whether slider ends and random variants keep the floor contacts on the floor.
+    pub floor: floor_contact::FloorContact,
     /// Per handle, the direction most of the group's held-out shapes show at its R end, and on
     /// how many (the check of each handle name's direction).
     pub directions: Vec<motion::DirectionAgreement>,
@@ -157,9 +160,14 @@ struct Source<'a> {
     ranges: ndarray::Array2<f64>,
 }
 
-/// A dataset shape as the networks take it.
+/// A dataset shape as the networks take it, with its floor contacts.
 fn input(s: &Shape) -> ShapeInput<'_> {
-    ShapeInput { points: &s.points, point_weights: s.point_weights.view(), control_positions: &s.control_positions, floor_weights: None }
+    ShapeInput {
+        points: &s.points,
+        point_weights: s.point_weights.view(),
+        control_positions: &s.control_positions,
+        floor_weights: Some(s.floor_weights.view()),
+    }
 }
 
 /// Evaluates `model` with `train` shapes as sources of variants and `test` shapes held out.
@@ -316,14 +324,16 @@ fn group_report(
             .collect::<Result<_>>()?;
         Some(generation(&sources, &model.metadata.sliders(), test, opts, &mut rng, progress)?)
     };
-    let mut measured = Vec::with_capacity(test.len());
+    let (mut measured, mut floors) = (Vec::with_capacity(test.len()), Vec::with_capacity(test.len()));
     for (i, shape) in test.iter().enumerate() {
         progress(&format!("{group} sliders"), i, test.len());
         measured.push(handle_quality::measure(model, shape)?);
+        floors.push(floor_contact::measure(model, shape, opts.variants, &mut rng)?);
     }
     let handles = handle_quality::summarize(group, &measured, model.metadata.handles);
+    let floor = floor_contact::summarize(&floors);
     let directions = motion::direction_agreement(model, &test.iter().collect::<Vec<_>>())?;
-    Ok(GroupReport { group: group.to_string(), target_driven, generation, handles, directions })
+    Ok(GroupReport { group: group.to_string(), target_driven, generation, handles, floor, directions })
 }
 
 /// The authors' cot-Laplacian term between a source mesh and its deformation.
@@ -454,6 +464,7 @@ mod tests {
         let points: Vec<Vec3> =
             (0..8).map(|i| [0.1 * (i & 1) as f64, 0.1 * ((i >> 1) & 1) as f64, 0.1 * (i >> 2) as f64 + dz]).collect();
         Shape {
+            floor_weights: Shape::floor_weights_of(&points, &ndarray::Array2::ones((8, 1))),
             name: format!("cube {dz}"),
             vertices: points.clone(),
             faces: vec![[0, 1, 2]],

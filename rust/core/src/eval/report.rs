@@ -183,6 +183,12 @@ fn groups(s: &mut String, r: &EvalReport) {
         format!("{} ({})", opt(g.handles.asymmetry_mean, 3), g.handles.symmetric_shapes)
     });
     row(s, "twins per shape (abs cos > 0.8)", &|g| format!("{:.2}", g.handles.twins_per_shape));
+    row(s, "floor kept, % of slider ends / of random variants", &|g| {
+        format!("{:.1} / {:.1}", g.floor.ends_kept, g.floor.variants_kept)
+    });
+    row(s, "floor drift at slider ends, median / max % of the height", &|g| {
+        format!("{:.3} / {:.3}", g.floor.drift_median, g.floor.drift_max)
+    });
     let _ = writeln!(
         s,
         "\nPer handle, mean over each group's shapes: travel % / balance / asymmetry; then the direction most of \

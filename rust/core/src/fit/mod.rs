@@ -1,5 +1,5 @@
 //! Fitting a source shape to a target: the meta-handle coefficients, and the global handles'
-//! (width, depth, height, lift), that minimize the symmetric Chamfer distance between the
+//! (width, depth, height), that minimize the symmetric Chamfer distance between the
 //! deformed source and the target, inside each slider's hard limits.
 //!
 //! DeformNet predicts coefficients in one pass, but on shapes unlike its training data its

@@ -60,6 +60,7 @@ def load_mesh(path: str | PathLike[str]) -> PreparedMesh: ...
 def prepare_mesh(positions: npt.ArrayLike, faces: npt.ArrayLike | Sequence[Sequence[int]]) -> PreparedMesh: ...
 def read_tet_mesh(path: str | PathLike[str]) -> tuple[FloatArray, IntArray]: ...
 def write_tet_mesh(path: str | PathLike[str], vertices: npt.ArrayLike, tets: npt.ArrayLike) -> None: ...
+def floor_rows(vertices: npt.ArrayLike) -> IntArray: ...  # vertices within 1 % of the height above the lowest (Z up)
 def control_points(vertices: npt.ArrayLike, faces: npt.ArrayLike, count: int) -> IntArray: ...
 def biharmonic_coordinates(vertices: npt.ArrayLike, elements: npt.ArrayLike, handles: npt.ArrayLike) -> FloatArray: ...
 def sample_surface(vertices: npt.ArrayLike, faces: npt.ArrayLike, count: int, seed: int = 0) -> SurfaceSample: ...
@@ -92,8 +93,14 @@ class Model:
     def metadata(self) -> dict[str, str | int]: ...
     @property
     def mirror_pairs(self) -> bool: ...  # mirror-symmetric handles: compute weights with mirror_pairs=True
+    @property
+    def keeps_floor(self) -> bool: ...  # handles keep the floor contacts (pass floor_weights)
     def predict_handles(
-        self, points: npt.ArrayLike, point_weights: npt.ArrayLike, control_positions: npt.ArrayLike
+        self,
+        points: npt.ArrayLike,
+        point_weights: npt.ArrayLike,
+        control_positions: npt.ArrayLike,
+        floor_weights: npt.ArrayLike | None = None,  # weight rows of the mesh's floor_rows
     ) -> dict[str, FloatArray]: ...  # handles, ranges
     def fit(
         self,
@@ -101,6 +108,7 @@ class Model:
         point_weights: npt.ArrayLike,
         control_positions: npt.ArrayLike,
         target_points: npt.ArrayLike,
+        floor_weights: npt.ArrayLike | None = None,
     ) -> dict[str, FloatArray | float]: ...  # coefficients, global_coefficients, distance_before, distance_after, handles, ranges, deformed_controls, deformed_points
     def predict_fit(
         self,
@@ -108,6 +116,7 @@ class Model:
         point_weights: npt.ArrayLike,
         control_positions: npt.ArrayLike,
         target_points: npt.ArrayLike,
+        floor_weights: npt.ArrayLike | None = None,
     ) -> dict[str, FloatArray | float]: ...  # DeformNet's one pass, same keys as fit
     def save(self, path: str | PathLike[str], metadata: dict[str, str] | None = None) -> None: ...
     @property

@@ -6,7 +6,7 @@
 
 use metahandles::nets::io::model_file::HANDLE_NAMES;
 use metahandles::nets::io::{keep_handles, shipped};
-use metahandles::nets::Model;
+use metahandles::nets::{HandleLayout, Model};
 use metahandles::{Error, Result};
 use std::path::{Path, PathBuf};
 
@@ -22,16 +22,30 @@ pub struct Args {
     /// --handle-names is given too): the kept handles predict as before.
     #[arg(long, requires = "output")]
     drop_unused: bool,
-    /// Where --drop-unused or --handle-names write the model (MODEL itself is left as it was).
+    /// Make every handle keep the floor contacts on the floor (the handle layout's `floor`:
+    /// each handle's vertical offsets projected, at Generate as in training). Written over
+    /// MODEL's file, or to --output when given.
+    #[arg(long)]
+    keep_floor: bool,
+    /// Where --drop-unused, --handle-names or --keep-floor write the model (MODEL itself is left
+    /// as it was).
     #[arg(short, long)]
     output: Option<PathBuf>,
 }
 
 pub fn run(args: Args) -> Result<()> {
-    if args.output.is_some() && args.handle_names.is_none() && !args.drop_unused {
-        return Err(Error::InvalidArgument("--output is where --handle-names or --drop-unused write: give one".into()));
+    let changes = args.handle_names.is_some() || args.keep_floor;
+    if args.output.is_some() && !changes && !args.drop_unused {
+        return Err(Error::InvalidArgument(
+            "--output is where --handle-names, --keep-floor or --drop-unused write: give one".into(),
+        ));
     }
     let mut model = Model::load_named(&args.model)?;
+    if args.keep_floor {
+        let layout = HandleLayout { floor: true, ..model.generator.meta.layout() };
+        model.generator.meta.set_layout(layout);
+        model.metadata.set_layout(layout);
+    }
     if let Some(names) = &args.handle_names {
         let names: Vec<String> = names.split(',').map(|n| n.trim().to_string()).collect();
         if names.len() != model.metadata.handles || names.iter().any(String::is_empty) {
@@ -43,14 +57,16 @@ pub fn run(args: Args) -> Result<()> {
         }
         let json = serde_json::to_string(&names).map_err(|e| Error::Network(e.to_string()))?;
         model.metadata.extra.insert(HANDLE_NAMES.into(), json);
-        if !args.drop_unused {
-            let out = match &args.output {
-                Some(out) => out.as_path(),
-                None => shipped::writable_path(&args.model, "--handle-names")?,
-            };
-            model.save(out)?;
-            eprintln!("named the {} handles of {}", names.len(), out.display());
-        }
+    }
+    if changes && !args.drop_unused {
+        let out = match &args.output {
+            Some(out) => out.as_path(),
+            None => shipped::writable_path(&args.model, "--handle-names and --keep-floor")?,
+        };
+        model.save(out)?;
+        let named = args.handle_names.as_ref().map(|_| format!("named the {} handles", model.metadata.handles));
+        let floor = args.keep_floor.then(|| "made every handle keep the floor".to_string());
+        eprintln!("{} of {}", [named, floor].into_iter().flatten().collect::<Vec<_>>().join(" and "), out.display());
     }
     if let Some(out) = args.output.as_deref().filter(|_| args.drop_unused) {
         model = drop_unused(&model, &args.model, out)?;

@@ -46,7 +46,7 @@ pub struct HandlesResult {
 pub struct FitResult {
     /// One per learned handle.
     pub coefficients: Array1<f64>,
-    /// One per global handle (`fit::GLOBAL_NAMES`): width, depth, height, lift.
+    /// One per global handle (`fit::GLOBAL_NAMES`): width, depth, height.
     pub global_coefficients: Array1<f64>,
     /// Symmetric Chamfer distance of the undeformed and of the deformed samples to the target
     /// points, in the normalized frame.
