@@ -1,7 +1,8 @@
 //! Contact sheets: each meta-handle of a shape at three values (L, 0, R), shaded renders in a
 //! grid, so a person can see and name what each handle does. Vertices are tinted by how far
 //! the handle moves them (full tint at FULL_TINT of the unit sphere), so small moves still show
-//! and a handle that moves nothing stays grey.
+//! and a handle that moves nothing stays grey. Every sheet also shows the shapes from the side,
+//! nearly level with the floor, where a seat turned into a wedge or a lifted foot shows.
 
 use crate::data::Shape;
 use crate::nets::infer::{control_offsets, deform};
@@ -16,11 +17,17 @@ const MOVED_COLOUR: [f64; 3] = [0.95, 0.45, 0.1];
 /// Displacement (normalized frame) that gets the full tint.
 const FULL_TINT: f64 = 0.05;
 
+/// The view from the right side (+X), a little above the floor.
+fn side_view(preview: &Preview) -> Preview {
+    Preview { camera: crate::render::Camera::look_at(2.3, 5.0, 90.0), ..*preview }
+}
+
 pub fn contact_sheet(model: &Model, shape: &Shape, path: &Path) -> Result<()> {
     let input = super::input(shape);
     let h = model.predict_handles(input)?;
     let m = h.ranges.nrows();
     let preview = Preview { size: 200, ..Preview::default() };
+    let side = side_view(&preview);
     let names = model.metadata.handle_names();
     let mut rows = Vec::with_capacity(m);
     let mut labels = Vec::with_capacity(m);
@@ -42,15 +49,17 @@ pub fn contact_sheet(model: &Model, shape: &Shape, path: &Path) -> Result<()> {
                 std::array::from_fn(|c| DEFAULT_COLOUR[c] + (MOVED_COLOUR[c] - DEFAULT_COLOUR[c]) * t)
             })
             .collect();
-        let mut tiles = Vec::with_capacity(3);
-        for a in [lo, 0.0, hi] {
-            tiles.push(preview.render(&moved(a)?, &shape.faces, Colouring::PerVertex(&colours))?);
+        let mut tiles = Vec::with_capacity(6);
+        for view in [&preview, &side] {
+            for a in [lo, 0.0, hi] {
+                tiles.push(view.render(&moved(a)?, &shape.faces, Colouring::PerVertex(&colours))?);
+            }
         }
         rows.push(tiles);
         let name = names.as_ref().map_or(format!("handle {j}"), |n| format!("{j}: {}", n[j]));
         labels.push(format!("{name} [{lo:.3}, {hi:.3}]"));
     }
-    let columns = ["L".to_string(), "0".to_string(), "R".to_string()];
+    let columns: Vec<String> = ["L", "0", "R", "L side", "0 side", "R side"].map(String::from).to_vec();
     write_png(path, &grid(&rows, Some(&labels), Some(&columns))?)
 }
 
@@ -66,6 +75,7 @@ pub fn joint_sheet(model: &Model, shapes: &[&Shape], seed: u64, path: &Path) -> 
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let sliders = model.metadata.sliders();
     let preview = Preview { size: 200, ..Preview::default() };
+    let side = side_view(&preview);
     let mut rows = Vec::with_capacity(shapes.len());
     let mut labels = Vec::with_capacity(shapes.len());
     for shape in shapes {
@@ -76,16 +86,23 @@ pub fn joint_sheet(model: &Model, shapes: &[&Shape], seed: u64, path: &Path) -> 
         for _ in 0..JOINT_MIXES {
             ends.push((0..m).map(|_| rng.random_range(0..2usize)).collect());
         }
-        let mut tiles = vec![preview.render(&shape.vertices, &shape.faces, Colouring::Uniform(DEFAULT_COLOUR))?];
-        for e in &ends {
+        let grey = Colouring::Uniform(DEFAULT_COLOUR);
+        let mut tiles = vec![preview.render(&shape.vertices, &shape.faces, grey)?];
+        let mut side_tiles = vec![side.render(&shape.vertices, &shape.faces, grey)?];
+        for (i, e) in ends.iter().enumerate() {
             let a: Array1<f64> = (0..m).map(|j| if sliders[j] { h.ranges[[j, e[j]]] } else { 0.0 }).collect();
             let moved = deform(&shape.vertices, shape.weights.view(), &control_offsets(&h.handles, &a)?)?;
-            tiles.push(preview.render(&moved, &shape.faces, Colouring::Uniform(DEFAULT_COLOUR))?);
+            tiles.push(preview.render(&moved, &shape.faces, grey)?);
+            if i < 2 {
+                side_tiles.push(side.render(&moved, &shape.faces, grey)?);
+            }
         }
+        tiles.extend(side_tiles);
         rows.push(tiles);
         labels.push(shape.name.clone());
     }
     let mut columns = vec!["rest".to_string(), "all L".to_string(), "all R".to_string()];
     columns.extend((1..=JOINT_MIXES).map(|i| format!("mix {i}")));
+    columns.extend(["rest side", "all L side", "all R side"].map(String::from));
     write_png(path, &grid(&rows, Some(&labels), Some(&columns))?)
 }
