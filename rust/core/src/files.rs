@@ -5,7 +5,11 @@
 //!   when it was opened.
 //! - Outputs are written to a temporary file in the target's folder, synced, then renamed over
 //!   the target: a failed or interrupted write leaves the old file exactly as it was, and the
-//!   error says why in plain words.
+//!   error says why in plain words. A symbolic link is followed (its target is written, the
+//!   link stays); a device, pipe or socket is refused, never replaced by a file.
+//! - Temporary files do not outlive their writer: a failed write removes its own, the CLI
+//!   removes the live ones on SIGINT and SIGTERM (`remove_temporaries`), and writing an output
+//!   removes the ones a killed process left beside it.
 
 use crate::{Error, Result};
 use std::ffi::OsString;
@@ -13,6 +17,7 @@ use std::fs::File;
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Mutex;
 
 /// The whole of a regular file, read no further than its size.
 pub fn read(path: &Path) -> Result<Vec<u8>> {
@@ -51,14 +56,21 @@ pub struct AtomicFile {
 }
 
 impl AtomicFile {
+    /// Starts writing `path` (through a symbolic link to its target).
     pub fn create(path: &Path) -> Result<AtomicFile> {
-        let temporary = temporary_beside(path)?;
-        let file = std::fs::OpenOptions::new()
-            .write(true)
-            .create_new(true)
-            .open(&temporary)
-            .map_err(|e| write_error(path, &e))?;
-        Ok(AtomicFile { path: path.to_path_buf(), temporary, file: Some(file) })
+        let target = output_target(path)?;
+        remove_stale_temporaries(&target);
+        let temporary = temporary_beside(&target)?;
+        // Registered before it exists, so a signal arriving in between still removes it.
+        live_temporaries().push(temporary.clone());
+        let file = match std::fs::OpenOptions::new().write(true).create_new(true).open(&temporary) {
+            Ok(file) => file,
+            Err(e) => {
+                forget_temporary(&temporary);
+                return Err(write_error(path, &e));
+            }
+        };
+        Ok(AtomicFile { path: target, temporary, file: Some(file) })
     }
 
     pub fn file(&mut self) -> &mut File {
@@ -72,9 +84,16 @@ impl AtomicFile {
 
     pub fn commit(mut self) -> Result<()> {
         let file = self.file.take().expect("the file is open until commit");
-        file.sync_all().map_err(|e| write_error(&self.path, &e))?;
-        drop(file);
-        std::fs::rename(&self.temporary, &self.path).map_err(|e| write_error(&self.path, &e))?;
+        let renamed = file.sync_all().and_then(|()| {
+            drop(file);
+            std::fs::rename(&self.temporary, &self.path)
+        });
+        if let Err(e) = renamed {
+            let _ = std::fs::remove_file(&self.temporary);
+            forget_temporary(&self.temporary);
+            return Err(write_error(&self.path, &e));
+        }
+        forget_temporary(&self.temporary);
         // The rename is durable once the folder is synced; a folder that cannot be opened for
         // that (some file systems) still has the new file.
         if let Some(folder) = self.path.parent().map(folder_of).and_then(|f| File::open(f).ok()) {
@@ -88,8 +107,102 @@ impl Drop for AtomicFile {
     fn drop(&mut self) {
         if self.file.take().is_some() {
             let _ = std::fs::remove_file(&self.temporary);
+            forget_temporary(&self.temporary);
         }
     }
+}
+
+/// The temporary files being written now, for `remove_temporaries`.
+fn live_temporaries() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
+    static LIVE: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+    // A panic while holding the lock leaves the list usable.
+    LIVE.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+fn forget_temporary(temporary: &Path) {
+    live_temporaries().retain(|t| t != temporary);
+}
+
+/// Removes every temporary file being written (their targets stay as they were), for a process
+/// about to end on a signal: the list stays locked, so no write can start a new one after.
+pub fn remove_temporaries() {
+    let mut live = live_temporaries();
+    for temporary in live.drain(..) {
+        let _ = std::fs::remove_file(temporary);
+    }
+    std::mem::forget(live);
+}
+
+/// Where writing `path` puts the file: `path`, or the file a symbolic link at `path` points to
+/// (followed link by link, so a dangling link's target is created). A folder, device, pipe or
+/// socket is refused: renaming a file over it would replace the node (as root, `/dev/null`).
+fn output_target(path: &Path) -> Result<PathBuf> {
+    // Linux gives up after 40 links (ELOOP); so does this.
+    let mut target = path.to_path_buf();
+    for _ in 0..40 {
+        let metadata = match std::fs::symlink_metadata(&target) {
+            Ok(metadata) => metadata,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(target),
+            Err(e) => return Err(write_error(path, &e)),
+        };
+        let kind = metadata.file_type();
+        if kind.is_file() {
+            return Ok(target);
+        }
+        if kind.is_dir() {
+            return Err(Error::InvalidArgument(format!("{} is a folder, not a file to write", path.display())));
+        }
+        if !kind.is_symlink() {
+            return Err(Error::InvalidArgument(format!(
+                "{} is not a regular file (a device, pipe or socket): give a file to write; nothing was written",
+                path.display()
+            )));
+        }
+        let link = std::fs::read_link(&target).map_err(|e| write_error(path, &e))?;
+        target = match target.parent() {
+            Some(folder) if link.is_relative() => folder.join(link),
+            _ => link,
+        };
+    }
+    Err(Error::InvalidArgument(format!("{} is a loop of symbolic links, not a file to write", path.display())))
+}
+
+/// Removes the temporary files (`.NAME.PID.N.tmp`) in `path`'s folder whose process no longer
+/// runs: a writer killed outright (SIGKILL, a crash) cannot remove its own. Once per folder and
+/// process, so writing many files into one folder does not list it again for each.
+fn remove_stale_temporaries(path: &Path) {
+    static SCANNED: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+    let folder = folder_of(path.parent().unwrap_or(Path::new(""))).to_path_buf();
+    {
+        let mut scanned = SCANNED.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        if scanned.contains(&folder) {
+            return;
+        }
+        scanned.push(folder.clone());
+    }
+    let Ok(entries) = std::fs::read_dir(&folder) else { return };
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        if name.to_str().and_then(temporary_pid).is_some_and(|pid| !process_runs(pid)) {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
+}
+
+/// The writer's process id in a temporary file's name `.NAME.PID.N.tmp`.
+fn temporary_pid(name: &str) -> Option<&str> {
+    let rest = name.strip_prefix('.')?.strip_suffix(".tmp")?;
+    let (rest, counter) = rest.rsplit_once('.')?;
+    let (name, pid) = rest.rsplit_once('.')?;
+    let numeric = |s: &str| !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit());
+    (!name.is_empty() && numeric(pid) && numeric(counter)).then_some(pid)
+}
+
+/// Whether process `pid` (decimal) runs on this machine, by its /proc entry; where /proc is
+/// missing every process counts as running, so nothing is removed.
+fn process_runs(pid: &str) -> bool {
+    let proc = Path::new("/proc");
+    !proc.join("self").exists() || proc.join(pid).exists()
 }
 
 /// Writes `path` atomically with what `write` puts into the file.
@@ -119,9 +232,6 @@ fn temporary_beside(path: &Path) -> Result<PathBuf> {
     let name = path
         .file_name()
         .ok_or_else(|| Error::InvalidArgument(format!("{} names a folder, not a file to write", path.display())))?;
-    if path.is_dir() {
-        return Err(Error::InvalidArgument(format!("{} is a folder, not a file to write", path.display())));
-    }
     let mut temporary = OsString::from(".");
     temporary.push(name);
     temporary.push(format!(".{}.{}.tmp", std::process::id(), COUNTER.fetch_add(1, Ordering::Relaxed)));
@@ -214,6 +324,81 @@ mod tests {
         let missing = write(&dir.join("no/such/folder/out.bin"), b"x").unwrap_err();
         assert!(missing.to_string().ends_with("its folder does not exist; the file was left as it was"), "{missing}");
         assert!(write(dir, b"x").unwrap_err().to_string().contains("is a folder"));
+    }
+
+    #[test]
+    fn a_symbolic_link_is_written_through() {
+        let (dir, path) = old_file("link");
+        let link = dir.0.join("link.bin");
+        std::os::unix::fs::symlink("out.bin", &link).unwrap();
+        write(&link, b"through").unwrap();
+        assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink());
+        assert_eq!(std::fs::read(&path).unwrap(), b"through");
+        // A dangling link's target is created.
+        let dangling = dir.0.join("dangling.bin");
+        std::os::unix::fs::symlink("new.bin", &dangling).unwrap();
+        write(&dangling, b"new").unwrap();
+        assert!(std::fs::symlink_metadata(&dangling).unwrap().file_type().is_symlink());
+        assert_eq!(std::fs::read(dir.0.join("new.bin")).unwrap(), b"new");
+        assert_eq!(entries(&dir.0), vec!["dangling.bin", "link.bin", "new.bin", "out.bin"]);
+        let looped = dir.0.join("loop.bin");
+        std::os::unix::fs::symlink("loop.bin", &looped).unwrap();
+        assert!(write(&looped, b"x").unwrap_err().to_string().contains("loop of symbolic links"));
+    }
+
+    #[test]
+    fn devices_and_pipes_are_refused_not_replaced() {
+        use std::os::unix::fs::FileTypeExt;
+        let scratch = folder("special-out");
+        let dir = &scratch.0;
+        let fifo = dir.join("pipe.bin");
+        assert!(std::process::Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+        let null = dir.join("null.bin");
+        std::os::unix::fs::symlink("/dev/null", &null).unwrap();
+        for path in [&fifo, &null, &PathBuf::from("/dev/null")] {
+            let error = write(path, b"x").unwrap_err().to_string();
+            assert!(error.contains("is not a regular file (a device, pipe or socket)"), "{error}");
+        }
+        assert!(std::fs::symlink_metadata(&fifo).unwrap().file_type().is_fifo());
+        assert!(std::fs::symlink_metadata(&null).unwrap().file_type().is_symlink());
+        assert!(std::fs::metadata("/dev/null").unwrap().file_type().is_char_device());
+        assert_eq!(entries(dir), vec!["null.bin", "pipe.bin"]);
+    }
+
+    #[test]
+    fn a_failed_rename_removes_its_temporary_file() {
+        let scratch = folder("rename");
+        let path = scratch.0.join("out.bin");
+        let mut out = AtomicFile::create(&path).unwrap();
+        out.file().write_all(b"new").unwrap();
+        // A folder with a file in it appears where the output goes: the rename cannot replace it.
+        std::fs::create_dir(&path).unwrap();
+        std::fs::write(path.join("inside"), b"").unwrap();
+        assert!(out.commit().is_err());
+        assert_eq!(entries(&scratch.0), vec!["out.bin"]);
+        assert!(path.is_dir());
+    }
+
+    #[test]
+    fn temporary_files_of_dead_processes_are_removed() {
+        // Written by hand: a write lists its folder once per process, so the first write into
+        // the folder must come after the leftovers.
+        let dir = folder("stale");
+        let path = dir.0.join("out.bin");
+        std::fs::write(&path, b"old").unwrap();
+        // No process has this id (Linux's largest is 4194304); this process runs.
+        let dead = ".out.bin.999999999.0.tmp";
+        let live = format!(".out.bin.{}.777.tmp", std::process::id());
+        let other = ".notes.txt.999999999.tmp";
+        for name in [dead, live.as_str(), other] {
+            std::fs::write(dir.0.join(name), b"half").unwrap();
+        }
+        write(&path, b"new").unwrap();
+        let mut expected = vec![live, other.to_string(), "out.bin".to_string()];
+        expected.sort();
+        assert_eq!(entries(&dir.0), expected);
+        assert_eq!(temporary_pid(".a.b.obj.12.3.tmp"), Some("12"));
+        assert_eq!(temporary_pid(".12.3.tmp"), None);
     }
 
     #[test]

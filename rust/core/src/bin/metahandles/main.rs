@@ -74,6 +74,8 @@ fn main() -> ExitCode {
         // output stays), instead of the signal killing the process mid-write.
         libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
     }
+    #[cfg(unix)]
+    remove_temporaries_on_signals();
     heap::keep_freed_memory();
     let cli = Cli::parse();
     let result = match cli.command {
@@ -105,4 +107,30 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// On SIGINT or SIGTERM, the temporary files of the outputs being written are removed (the
+/// outputs stay as they were) before the process ends with 128 + the signal, as shells expect.
+/// The signals are blocked in every thread (threads started later inherit the mask) and taken
+/// by one thread of their own, where removing files is safe (a signal handler could not lock).
+#[cfg(unix)]
+fn remove_temporaries_on_signals() {
+    // SAFETY: plain libc calls on a signal set that lives on this stack for their duration.
+    let set = unsafe {
+        let mut set: libc::sigset_t = std::mem::zeroed();
+        libc::sigemptyset(&mut set);
+        libc::sigaddset(&mut set, libc::SIGINT);
+        libc::sigaddset(&mut set, libc::SIGTERM);
+        if libc::pthread_sigmask(libc::SIG_BLOCK, &set, std::ptr::null_mut()) != 0 {
+            return;
+        }
+        set
+    };
+    std::thread::spawn(move || {
+        let mut signal = 0;
+        // SAFETY: sigwait reads the set and writes the signal number.
+        while unsafe { libc::sigwait(&set, &mut signal) } != 0 {}
+        metahandles::files::remove_temporaries();
+        std::process::exit(128 + signal);
+    });
 }
