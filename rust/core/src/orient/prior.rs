@@ -177,9 +177,16 @@ impl ShapePrior {
 /// recording metrics must not lose it).
 pub fn save_keeping_prior(model: &crate::nets::Model, path: &Path) -> Result<()> {
     let prior = if path.exists() { ShapePrior::from_model_file(path)? } else { None };
-    model.save(path)?;
-    match prior {
-        Some(p) => p.write_into_model_file(path),
-        None => Ok(()),
-    }
+    save_with_prior(model, prior.as_ref(), path)
+}
+
+/// Writes `model` to `path` with `prior` in it, in one atomic write: a failure leaves the old
+/// file whole (writing the model and then the prior would lose the prior on a second failure).
+pub fn save_with_prior(model: &crate::nets::Model, prior: Option<&ShapePrior>, path: &Path) -> Result<()> {
+    let bytes = model.to_bytes(path)?;
+    let bytes = match prior {
+        Some(p) => p.into_model_bytes(&bytes, path)?,
+        None => bytes,
+    };
+    crate::files::write(path, &bytes)
 }

@@ -77,10 +77,7 @@ fn drop_unused(model: &Model, source: &Path, out: &Path) -> Result<Model> {
     let reduced = keep_handles::keep_handles(model, &keep)?;
     // read before writing: OUT may be the source itself
     let prior = metahandles::orient::prior::ShapePrior::from_model_file(source)?;
-    reduced.save(out)?;
-    if let Some(prior) = prior {
-        prior.write_into_model_file(out)?;
-    }
+    metahandles::orient::prior::save_with_prior(&reduced, prior.as_ref(), out)?;
     eprintln!(
         "wrote {} with {} of the {} handles (the ones not named \"unused\": {keep:?})",
         out.display(),

@@ -83,6 +83,11 @@ impl Model {
         model_file::save(path, &self.generator, &self.metadata)
     }
 
+    /// The bytes of this model's file, as `save` writes them (`path` only names it in errors).
+    pub fn to_bytes(&self, path: &Path) -> Result<Vec<u8>> {
+        model_file::encode(path, &self.generator, &self.metadata)
+    }
+
     fn tensors(&self, s: &ShapeInput<'_>) -> Result<(Tensor, Tensor, Tensor)> {
         let (p, c) = s.point_weights.dim();
         let expected = self.metadata.control_points;

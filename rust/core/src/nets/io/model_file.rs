@@ -185,6 +185,11 @@ impl ModelMetadata {
 
 /// Writes the generator's tensors and the metadata (whose handle count must match).
 pub fn save(path: &Path, generator: &Generator, meta: &ModelMetadata) -> Result<()> {
+    crate::files::write(path, &encode(path, generator, meta)?)
+}
+
+/// The bytes `save` writes (`path` only names the file in errors).
+pub fn encode(path: &Path, generator: &Generator, meta: &ModelMetadata) -> Result<Vec<u8>> {
     if meta.handles != generator.config.handles || meta.control_points != generator.config.control_points {
         return Err(Error::InvalidArgument(format!(
             "metadata says {} handles and {} control points, the network has {} and {}",
@@ -197,9 +202,8 @@ pub fn save(path: &Path, generator: &Generator, meta: &ModelMetadata) -> Result<
     // so it names none (orient::prior::ShapePrior::write_into_model_file adds one).
     let mut map = meta.to_map();
     map.remove(crate::orient::prior::METADATA_KEY);
-    let bytes = super::canonical::encode(tensors, map)
-        .map_err(|e| Error::Network(format!("cannot encode the model {}: {e}", path.display())))?;
-    crate::files::write(path, &bytes)
+    super::canonical::encode(tensors, map)
+        .map_err(|e| Error::Network(format!("cannot encode the model {}: {e}", path.display())))
 }
 
 /// The last layer of the basis head: 3 x handles output channels.
