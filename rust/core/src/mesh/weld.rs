@@ -2,6 +2,11 @@
 //! each vertex merges into the earliest kept vertex within the tolerance, kept vertices keep
 //! their file position, and the output is in order of first appearance.
 //!
+//! Exact duplicates go first, by sorting: each is one with its first occurrence whatever the
+//! tolerance (they are in the same cell and at distance 0 of the same kept vertices), and a
+//! point repeated k times (the centre of a fan, as STL stores it; a glTF node listed k times)
+//! would otherwise make k^2 / 2 candidate pairs. The rest welds on the distinct points.
+//!
 //! Vertices within the tolerance of each other lie in the same or neighbouring cells. The
 //! candidate pairs (any two vertices in neighbouring cells within the tolerance) are found in
 //! parallel over the vertices sorted by cell; on real meshes they are rare, so the file-order
@@ -9,7 +14,6 @@
 //! on the order they are found in, so the result is the same for any thread count.
 
 use rayon::prelude::*;
-use std::collections::HashMap;
 
 /// Vertices per parallel task of the pair search.
 const CHUNK: usize = 1 << 14;
@@ -18,9 +22,16 @@ const CHUNK: usize = 1 << 14;
 /// `tolerance` must be finite and non-negative, and every coordinate's distance from `origin`
 /// at most `1e9 * tolerance` (so cell coordinates fit an i64 easily).
 pub(crate) fn weld(positions: &[[f64; 3]], origin: [f64; 3], tolerance: f64) -> (Vec<[f64; 3]>, Vec<usize>) {
+    let (distinct, first) = weld_exact(positions);
     if tolerance == 0.0 {
-        return weld_exact(positions);
+        return (distinct, first);
     }
+    let (kept, map) = weld_distinct(&distinct, origin, tolerance);
+    (kept, first.par_iter().map(|&d| map[d]).collect())
+}
+
+/// `weld` of points that are all distinct.
+fn weld_distinct(positions: &[[f64; 3]], origin: [f64; 3], tolerance: f64) -> (Vec<[f64; 3]>, Vec<usize>) {
     let cell = |p: &[f64; 3]| -> [i64; 3] { std::array::from_fn(|k| ((p[k] - origin[k]) / tolerance).floor() as i64) };
     let mut sorted: Vec<([i64; 3], usize)> = positions.par_iter().enumerate().map(|(i, p)| (cell(p), i)).collect();
     sorted.par_sort_unstable();
@@ -55,18 +66,28 @@ pub(crate) fn weld(positions: &[[f64; 3]], origin: [f64; 3], tolerance: f64) -> 
     (kept, map)
 }
 
-/// All vertices at the same point (a zero bounding box): only exact duplicates exist.
+/// Exact duplicates merged into their first occurrence, the distinct points in order of first
+/// appearance (what a zero tolerance gives: all vertices at one point, a zero bounding box).
 fn weld_exact(positions: &[[f64; 3]]) -> (Vec<[f64; 3]>, Vec<usize>) {
-    let mut kept: Vec<[f64; 3]> = Vec::new();
-    let mut map = Vec::with_capacity(positions.len());
-    let mut exact: HashMap<[u64; 3], usize> = HashMap::new();
-    for p in positions {
-        // +0.0 and -0.0 are one point.
-        let key = p.map(|x| (x + 0.0).to_bits());
-        map.push(*exact.entry(key).or_insert_with(|| {
-            kept.push(*p);
-            kept.len() - 1
-        }));
+    // +0.0 and -0.0 are one point.
+    let mut keyed: Vec<([u64; 3], usize)> =
+        positions.par_iter().enumerate().map(|(i, p)| (p.map(|x| (x + 0.0).to_bits()), i)).collect();
+    keyed.par_sort_unstable();
+    let mut first: Vec<usize> = (0..positions.len()).collect();
+    for group in keyed.chunk_by(|a, b| a.0 == b.0) {
+        for &(_, i) in &group[1..] {
+            first[i] = group[0].1;
+        }
+    }
+    let mut kept = Vec::new();
+    let mut map: Vec<usize> = Vec::with_capacity(positions.len());
+    for (i, &f) in first.iter().enumerate() {
+        if f == i {
+            kept.push(positions[i]);
+            map.push(kept.len() - 1);
+        } else {
+            map.push(map[f]);
+        }
     }
     (kept, map)
 }
@@ -183,6 +204,37 @@ mod tests {
             "{} kept: the test should weld a lot, not all",
             kept.len()
         );
+    }
+
+    #[test]
+    fn exact_duplicates_weld_as_one_vertex_at_a_time() {
+        // The clusters of the test above with every point repeated, interleaved.
+        let tolerance = 1e-3;
+        let mut positions: Vec<[f64; 3]> = Vec::new();
+        for i in 0..300 {
+            let x = (i % 7) as f64 * 0.6e-3;
+            positions.push([x, (i % 3) as f64 * 0.01, 0.0]);
+            positions.push([(i % 5) as f64 * 0.7e-3, 0.0, -0.0]);
+        }
+        assert_eq!(weld(&positions, [-0.1; 3], tolerance), weld_one_by_one(&positions, [-0.1; 3], tolerance));
+    }
+
+    #[test]
+    fn a_point_repeated_many_times_costs_no_pairs() {
+        // A fan of 50000 triangles as STL stores it: the centre once per triangle. Each copy was
+        // paired with every earlier one (1.25e9 pairs, 20 GB).
+        let n = 50_000;
+        let mut positions = Vec::with_capacity(3 * n);
+        let rim = |i: usize| {
+            let a = i as f64 * std::f64::consts::TAU / n as f64;
+            [a.cos(), a.sin(), 0.0]
+        };
+        for i in 0..n {
+            positions.extend([[0.0, 0.0, 0.0], rim(i), rim((i + 1) % n)]);
+        }
+        let (kept, map) = weld(&positions, [-1.0, -1.0, 0.0], 2e-9);
+        assert_eq!(kept.len(), n + 1);
+        assert_eq!(&map[..7], &[0, 1, 2, 0, 2, 3, 0]);
     }
 
     #[test]
