@@ -83,7 +83,11 @@ fn check_prepared(name: &str, raw: &RawMesh, prepared: &PreparedMesh) {
     assert_eq!(report.polygons, raw.polygons.len(), "{name}");
     assert_eq!(report.triangles, prepared.mesh.faces.len(), "{name}");
     if raw.polygons.iter().all(|p| p.len() == 3) {
-        assert_eq!(report.triangles + report.degenerate_dropped, raw.polygons.len(), "{name}");
+        assert_eq!(
+            report.triangles + report.degenerate_dropped + report.duplicates_dropped,
+            raw.polygons.len(),
+            "{name}"
+        );
     }
     let mut used = vec![false; vertices.len()];
     prepared.mesh.faces.iter().flatten().for_each(|&i| used[i] = true);

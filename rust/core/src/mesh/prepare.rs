@@ -41,6 +41,9 @@ pub struct PrepareReport {
     /// Triangles dropped for a repeated vertex or no area; a polygon that collapses to fewer
     /// than 3 distinct vertices counts as one.
     pub degenerate_dropped: usize,
+    /// Triangles dropped as a repeat of an earlier one (the same corners in the same turning
+    /// order, once welded): a copy adds nothing but cost.
+    pub duplicates_dropped: usize,
     /// Mesh vertices that no face uses (kept).
     pub loose_vertices: usize,
 }
@@ -98,6 +101,7 @@ fn prepare_polygons<P: AsRef<[usize]> + Sync>(positions: &[[f64; 3]], polygons: 
         faces.extend_from_slice(&block);
         report.degenerate_dropped += dropped;
     }
+    report.duplicates_dropped = drop_repeated(&mut faces);
     let mut used = vec![false; vertices.len()];
     for &i in faces.iter().flatten() {
         if let Some(u) = used.get_mut(i) {
@@ -145,6 +149,30 @@ fn triangles_of<P: AsRef<[usize]>>(
         }
     }
     (faces, dropped)
+}
+
+/// Removes the triangles that repeat an earlier one up to rotation (a reversed copy, the other
+/// side of a two-sided face, stays), keeping the order; returns how many went.
+fn drop_repeated(faces: &mut Vec<[usize; 3]>) -> usize {
+    let rotated = |t: [usize; 3]| {
+        let first = (0..3).min_by_key(|&k| t[k]).unwrap_or(0);
+        [t[first], t[(first + 1) % 3], t[(first + 2) % 3]]
+    };
+    let mut keyed: Vec<([usize; 3], usize)> = faces.par_iter().enumerate().map(|(i, &t)| (rotated(t), i)).collect();
+    keyed.par_sort_unstable();
+    let mut repeat = vec![false; faces.len()];
+    for group in keyed.chunk_by(|a, b| a.0 == b.0) {
+        for &(_, i) in &group[1..] {
+            repeat[i] = true;
+        }
+    }
+    let before = faces.len();
+    let mut index = 0;
+    faces.retain(|_| {
+        index += 1;
+        !repeat[index - 1]
+    });
+    before - faces.len()
 }
 
 /// Finite coordinates and polygon indices in range (readers check indices; a `RawMesh` built
@@ -208,6 +236,7 @@ mod tests {
                 polygons: 2,
                 triangles: 2,
                 degenerate_dropped: 0,
+                duplicates_dropped: 0,
                 loose_vertices: 0
             }
         );
@@ -231,11 +260,12 @@ mod tests {
         let mut positions = square.to_vec();
         positions.push([1.0, 1.0, 0.0]); // a duplicate of vertex 2
                                          // A pentagon that is a quad once welded (2 and 4 are one vertex, consecutive), and a
-                                         // quad whose first and last corners weld (a triangle).
-        let prepared = prepare(&raw(&positions, &[&[0, 1, 2, 4, 3], &[2, 3, 0, 4]])).unwrap();
+                                         // quad whose first and last corners weld (a triangle, facing the other way: the
+                                         // same way round it would repeat one of the quad's and be dropped).
+        let prepared = prepare(&raw(&positions, &[&[0, 1, 2, 4, 3], &[2, 1, 0, 4]])).unwrap();
         assert_eq!(prepared.mesh.faces.len(), 3);
         assert_eq!(prepared.report.degenerate_dropped, 0);
-        assert_eq!(prepared.mesh.faces[2], [2, 3, 0]);
+        assert_eq!(prepared.mesh.faces[2], [2, 1, 0]);
     }
 
     #[test]
@@ -260,6 +290,24 @@ mod tests {
         assert_eq!(prepared.mesh.faces, vec![[0, 1, 3]]);
         assert_eq!(prepared.report.degenerate_dropped, 5);
         assert_eq!(prepared.report.loose_vertices, 3);
+    }
+
+    #[test]
+    fn drops_repeated_triangles_but_not_the_other_side() {
+        // A tetrahedron's faces 1000 times over (each copy rotated), and one face reversed.
+        let positions = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        let faces: [[usize; 3]; 4] = [[0, 2, 1], [0, 1, 3], [1, 2, 3], [0, 3, 2]];
+        let mut polygons: Vec<Vec<usize>> = Vec::new();
+        for copy in 0..1000 {
+            for f in faces {
+                polygons.push((0..3).map(|k| f[(k + copy) % 3]).collect());
+            }
+        }
+        polygons.push(vec![0, 1, 2]);
+        let prepared = prepare(&RawMesh { positions: positions.to_vec(), polygons }).unwrap();
+        assert_eq!(prepared.mesh.faces, vec![[0, 2, 1], [0, 1, 3], [1, 2, 3], [0, 3, 2], [0, 1, 2]]);
+        assert_eq!(prepared.report.duplicates_dropped, 3996);
+        assert_eq!(prepared.report.triangles, 5);
     }
 
     #[test]
