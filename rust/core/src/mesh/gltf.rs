@@ -25,8 +25,10 @@ pub(crate) fn parse(bytes: &[u8], base: Option<&Path>) -> Result<RawMesh, String
     let (document, blob) = document(bytes)?;
     check_images(&document, base)?;
     let buffers = load_buffers(&document, blob, base)?;
+    let instances = instances(&document)?;
+    check_expanded_size(&instances)?;
     let mut mesh = RawMesh::default();
-    for (node, world) in instances(&document)? {
+    for (node, world) in instances {
         let Some(node_mesh) = node.mesh() else {
             continue;
         };
@@ -245,6 +247,42 @@ fn instances(document: &Document) -> Result<Vec<(Node<'_>, Matrix)>, String> {
         out.push((node, world));
     }
     Ok(out)
+}
+
+/// Vertices a scene may expand to, every instance counted (real scenes have well under 10^7).
+const MAX_EXPANDED_VERTICES: u64 = 100_000_000;
+
+/// Bytes per expanded vertex and per polygon corner while reading: a position (24 bytes), an
+/// index read (8) and a polygon's share of its allocation (about 24 per corner).
+const BYTES_PER_VERTEX: u64 = 24;
+const BYTES_PER_CORNER: u64 = 32;
+
+/// The scene's size once every instance is expanded, bounded before anything is expanded: each
+/// accessor is bounded by the file, but 20000 nodes instancing one accessor of 10^6 vertices
+/// would need hundreds of GB.
+fn check_expanded_size(instances: &[(Node<'_>, Matrix)]) -> Result<(), String> {
+    let (mut vertices, mut corners, mut meshes) = (0u64, 0u64, 0usize);
+    for mesh in instances.iter().filter_map(|(node, _)| node.mesh()) {
+        meshes += 1;
+        for primitive in mesh.primitives() {
+            let count = primitive.get(&Semantic::Positions).map_or(0, |a| a.count() as u64);
+            vertices = vertices.saturating_add(count);
+            corners = corners.saturating_add(primitive.indices().map_or(count, |a| a.count() as u64));
+        }
+    }
+    if vertices > MAX_EXPANDED_VERTICES {
+        return Err(format!(
+            "its {meshes} mesh instances expand to {vertices} vertices, more than {MAX_EXPANDED_VERTICES}: \
+             not a mesh metahandles can work on"
+        ));
+    }
+    let needed = vertices * BYTES_PER_VERTEX + corners.saturating_mul(BYTES_PER_CORNER);
+    crate::limits::check_free_memory(
+        &format!("its {meshes} mesh instances ({vertices} vertices)"),
+        needed,
+        "the scene is too large to read here",
+    )
+    .map_err(|e| e.to_string())
 }
 
 const IDENTITY: Matrix = [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]];
@@ -594,11 +632,11 @@ mod tests {
         assert_eq!(
             with(
                 view,
-                r#"{"componentType":5126,"count":1000000000,"type":"VEC3","sparse":{"count":1,
+                r#"{"componentType":5126,"count":50000000,"type":"VEC3","sparse":{"count":1,
                     "indices":{"bufferView":0,"componentType":5121},"values":{"bufferView":0}}}"#,
                 r#"{"mesh":0}"#
             ),
-            "mesh 0 primitive 0: accessor 0: 1000000000 elements without data is more than the file could hold"
+            "mesh 0 primitive 0: accessor 0: 50000000 elements without data is more than the file could hold"
         );
         assert_eq!(
             with(view, positions, r#"{"mesh":0,"children":[1]},{"children":[0]}"#),
@@ -618,6 +656,26 @@ mod tests {
         assert_eq!(error(short), "buffer 0 has 3 bytes, fewer than its declared 30 (truncated file?)");
         let web = br#"{"asset":{"version":"2.0"},"buffers":[{"byteLength":3,"uri":"https://example.com/a.bin"}]}"#;
         assert!(error(web).contains("neither a relative file nor a data URI"));
+    }
+
+    #[test]
+    fn instances_are_bounded_before_they_are_expanded() {
+        // 20000 nodes instancing one accessor of 300000 vertices (zeros but for one sparse
+        // element): 6e9 vertices, 144 GB, in a file of 300 kB. It aborted.
+        let buffer = floats(&TRIANGLE);
+        let nodes = vec![r#"{"mesh":0}"#; 20_000].join(",");
+        let scene = (0..20_000).map(|i| i.to_string()).collect::<Vec<_>>().join(",");
+        let bytes = gltf(
+            &buffer,
+            &format!(
+                r#""bufferViews":[{{"buffer":0,"byteLength":36}}],"accessors":[{{"componentType":5126,"count":300000,"type":"VEC3","sparse":{{"count":1,"indices":{{"bufferView":0,"componentType":5121}},"values":{{"bufferView":0}}}}}}],"meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}},"mode":0}}]}}],"nodes":[{nodes}],"scenes":[{{"nodes":[{scene}]}}]"#
+            ),
+        );
+        assert!(bytes.len() > 300_000);
+        assert_eq!(
+            parse(&bytes, None).unwrap_err(),
+            "its 20000 mesh instances expand to 6000000000 vertices, more than 100000000: not a mesh metahandles can work on"
+        );
     }
 
     /// A folder holding `inside.bin` (a triangle), with `outside.bin` beside it.
