@@ -173,6 +173,42 @@ fn a_piece_without_enough_handles_is_an_error_not_a_singular_solve() {
 }
 
 #[test]
+fn a_repeated_element_is_an_error_not_wrong_weights() {
+    let (v, mut t) = two_cubes();
+    let handles = [0, 3, 5, 6, 8, 11, 13, 14];
+    // The same tet again, its vertices in another order: the weights lost linear precision
+    // with no error.
+    t.push([t[2][1], t[2][0], t[2][3], t[2][2]]);
+    let err = biharmonic_coordinates(&v, Elements::Tets(&t), &handles).unwrap_err();
+    assert!(matches!(err, Error::InvalidMesh(_)), "{err}");
+    assert_eq!(err.to_string(), "invalid mesh: element 12 repeats element 2 (the same vertices): give each element once");
+    t.pop();
+    let w = biharmonic_coordinates(&v, Elements::Tets(&t), &handles).unwrap();
+    let c0: Vec<[f64; 3]> = handles.iter().map(|&h| v[h]).collect();
+    assert!(linear_precision_error(&w, &c0, &v) < 1e-12);
+}
+
+#[test]
+fn a_mesh_out_of_scale_is_named_as_such() {
+    let (v, t) = two_cubes();
+    let handles = [0, 3, 5, 6, 8, 11, 13, 14];
+    // Every tet was "degenerate (zero volume)".
+    for (scale, span) in [(1e100, "6.0e100"), (1e-100, "6.0e-100")] {
+        let scaled: Vec<[f64; 3]> = v.iter().map(|p| p.map(|x| x * scale)).collect();
+        let err = biharmonic_coordinates(&scaled, Elements::Tets(&t), &handles).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            format!(
+                "invalid mesh: the vertices span {span}, outside 1e-40 to 1e40: scale the mesh to a size near 1 \
+                 (its volumes would overflow or vanish in double precision)"
+            )
+        );
+    }
+    let scaled: Vec<[f64; 3]> = v.iter().map(|p| p.map(|x| x * 1e20)).collect();
+    assert!(biharmonic_coordinates(&scaled, Elements::Tets(&t), &handles).is_ok());
+}
+
+#[test]
 fn lattice_bridges_a_part_that_got_no_control_point() {
     // spot, plus a small closed box far from it that no control point is on
     let mut m = mesh::load(&data("meshes/clean/spot.obj")).unwrap().mesh;

@@ -22,6 +22,7 @@ pub use wellposed::{face_connected_components, Components};
 
 use crate::{Error, Result};
 use ndarray::Array2;
+use rayon::prelude::*;
 
 /// W (n x c) for point handles: `handles[j]` is the vertex whose row of W is the j-th unit row.
 ///
@@ -54,6 +55,8 @@ fn check_inputs(vertices: &[[f64; 3]], elements: Elements<'_>, handles: &[usize]
     if let Some(v) = used.iter().position(|u| !u) {
         return Err(Error::InvalidMesh(format!("vertex {v} is used by no element")));
     }
+    check_distinct_elements(elements)?;
+    check_scale(vertices)?;
     let mut seen = vec![false; n];
     for (j, &h) in handles.iter().enumerate() {
         let slot = seen.get_mut(h).ok_or_else(|| {
@@ -65,4 +68,53 @@ fn check_inputs(vertices: &[[f64; 3]], elements: Elements<'_>, handles: &[usize]
         *slot = true;
     }
     Ok(())
+}
+
+/// The widest extent of the vertices that the element geometry holds in double precision: a
+/// tet's Gram determinant grows as its edge length to the 6th power, so at 1e100 it overflows
+/// and at 1e-100 it vanishes, and every element would be called degenerate.
+const SCALE_RANGE: (f64, f64) = (1e-40, 1e40);
+
+/// Finite coordinates whose extent lies in `SCALE_RANGE`, else an error that names the scale.
+fn check_scale(vertices: &[[f64; 3]]) -> Result<()> {
+    if let Some(v) = vertices.iter().position(|p| p.iter().any(|x| !x.is_finite())) {
+        return Err(Error::InvalidMesh(format!("vertex {v} has a non-finite coordinate")));
+    }
+    let extent = (0..3)
+        .map(|k| {
+            let (lo, hi) = vertices.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p[k]), hi.max(p[k])));
+            hi - lo
+        })
+        .fold(0.0, f64::max);
+    let (small, large) = SCALE_RANGE;
+    if !(small..=large).contains(&extent) {
+        return Err(Error::InvalidMesh(format!(
+            "the vertices span {extent:.1e}, outside {small:.0e} to {large:.0e}: scale the mesh to a size near 1 \
+             (its volumes would overflow or vanish in double precision)"
+        )));
+    }
+    Ok(())
+}
+
+/// Every element once: a repeated one counts twice in the system and gives weights without
+/// linear precision (|W C0 - V| of 0.68 on a unit mesh), with no error from the solve.
+fn check_distinct_elements(elements: Elements<'_>) -> Result<()> {
+    let mut keyed: Vec<([usize; 4], usize)> = (0..elements.len())
+        .into_par_iter()
+        .map(|t| {
+            let mut key = [usize::MAX; 4];
+            let element = elements.element(t);
+            key[..element.len()].copy_from_slice(element);
+            key.sort_unstable();
+            (key, t)
+        })
+        .collect();
+    keyed.par_sort_unstable();
+    match keyed.windows(2).find(|w| w[0].0 == w[1].0) {
+        Some(w) => Err(Error::InvalidMesh(format!(
+            "element {} repeats element {} (the same vertices): give each element once",
+            w[1].1, w[0].1
+        ))),
+        None => Ok(()),
+    }
 }
