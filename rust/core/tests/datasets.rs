@@ -403,6 +403,146 @@ fn bad_input_is_a_clear_error() {
     );
 }
 
+/// Rewrites the cache file at `path` (header and metadata as they were) with tensor `name`'s
+/// bytes passed through `edit`.
+fn doctor_cache(path: &Path, name: &str, edit: impl Fn(&mut Vec<u8>)) {
+    use safetensors::tensor::TensorView;
+    let bytes = std::fs::read(path).unwrap();
+    let (_, header) = safetensors::SafeTensors::read_metadata(&bytes).unwrap();
+    let metadata = header.metadata().clone().unwrap();
+    let st = safetensors::SafeTensors::deserialize(&bytes).unwrap();
+    let tensors: Vec<(String, safetensors::Dtype, Vec<usize>, Vec<u8>)> = st
+        .tensors()
+        .into_iter()
+        .map(|(n, v)| {
+            let mut data = v.data().to_vec();
+            if n == name {
+                edit(&mut data);
+            }
+            (n, v.dtype(), v.shape().to_vec(), data)
+        })
+        .collect();
+    let views: Vec<(String, TensorView)> =
+        tensors.iter().map(|(n, d, s, b)| (n.clone(), TensorView::new(*d, s.clone(), b).unwrap())).collect();
+    std::fs::write(path, safetensors::serialize(views, Some(metadata)).unwrap()).unwrap();
+}
+
+#[test]
+fn a_folder_with_special_files_named_as_meshes_is_an_error() {
+    let spot = common::mesh("clean/spot.obj");
+    let fifo = |p: &Path| assert!(std::process::Command::new("mkfifo").arg(p).status().unwrap().success());
+    let zero = |p: &Path| std::os::unix::fs::symlink("/dev/zero", p).unwrap();
+    let looped = |p: &Path| std::os::unix::fs::symlink(p.file_name().unwrap(), p).unwrap();
+    let dangling = |p: &Path| std::os::unix::fs::symlink("nowhere.obj", p).unwrap();
+    let makers: [(&str, &dyn Fn(&Path)); 4] =
+        [("pipe.obj", &fifo), ("zero.obj", &zero), ("loop.obj", &looped), ("gone.obj", &dangling)];
+    for (odd, make) in makers {
+        let source = TempDir::new("special-src");
+        std::fs::copy(&spot, source.join("spot.obj")).unwrap();
+        make(&source.join(odd));
+        let out = TempDir::new("special");
+        // They were skipped: the import went on with spot alone.
+        match folder::import(&source.0, Frame::ZUp, "cow", &out.0, "test") {
+            Err(Error::InvalidArgument(m)) => {
+                assert!(m.contains(odd) && m.contains("is named as a mesh but is not a regular file"), "{m}")
+            }
+            other => panic!("{odd}: expected an error, got {:?}", other.map(|m| m.shapes.len())),
+        }
+    }
+}
+
+#[test]
+fn a_cache_that_lies_is_computed_again_and_named_when_loaded() {
+    let out = preprocessed_chairs("lying-cache", 1, 0);
+    let name = synth::shape_name(Kind::Chair, 0, 0);
+    let cache = out.join(&format!("cache/{name}.safetensors"));
+    let good = std::fs::read(&cache).unwrap();
+    let nan = |b: &mut Vec<u8>| b[..8].copy_from_slice(&f64::NAN.to_le_bytes());
+    let far_index = |b: &mut Vec<u8>| b[..8].copy_from_slice(&1_000_000_000i64.to_le_bytes());
+    for (tensor, edit, expected) in [
+        ("point_weights", &nan as &dyn Fn(&mut Vec<u8>), "array point_weights holds NaN or infinite values"),
+        ("vertices", &nan, "array vertices holds NaN or infinite values"),
+        ("control_points", &far_index, "control point index 1000000000 out of range"),
+    ] {
+        std::fs::write(&cache, &good).unwrap();
+        doctor_cache(&cache, tensor, edit);
+        // Loading names the file and what is wrong (training said "the loss became NaN").
+        match Dataset::open(&out.0).unwrap().load(&name) {
+            Err(Error::Parse { path, message }) => {
+                assert!(path.ends_with(".safetensors") && message.contains(expected), "{tensor}: {message}")
+            }
+            other => panic!("{tensor}: expected a parse error, got {:?}", other.map(|s| s.name)),
+        }
+        // Its header matches, but it was "ready from the cache": now computed again.
+        assert_eq!(preprocess(&out.0, &quick(), &silent).unwrap().computed, 1, "{tensor}");
+        assert!(Dataset::open(&out.0).unwrap().load(&name).is_ok());
+    }
+    assert_eq!(preprocess(&out.0, &quick(), &silent).unwrap().computed, 0);
+}
+
+#[test]
+fn a_folder_is_preprocessed_by_one_run_at_a_time() {
+    let out = TempDir::new("locked");
+    synth::import(Kind::Chair, 1, 0, &out.0, "test").unwrap();
+    // Another run holds the folder (as `dataset preprocess` in another process would).
+    let held = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(out.join(metahandles::data::preprocess::LOCK_FILE))
+        .unwrap();
+    held.lock().unwrap();
+    match preprocess(&out.0, &quick(), &silent) {
+        Err(Error::InvalidArgument(m)) => assert!(m.starts_with("another `dataset preprocess` is running on "), "{m}"),
+        other => panic!("expected an error, got {other:?}"),
+    }
+    let r = common::cli(&["dataset", "preprocess", out.0.to_str().unwrap()]);
+    assert_eq!(r.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("another `dataset preprocess` is running"));
+    assert!(!out.join("cache").exists());
+    drop(held);
+    assert_eq!(preprocess(&out.0, &quick(), &silent).unwrap().ready, 1);
+}
+
+#[test]
+fn a_manifest_cannot_reach_outside_its_folder() {
+    let out = TempDir::new("escape");
+    let dir = out.join("a/b/data");
+    synth::import(Kind::Chair, 1, 0, &dir, "test").unwrap();
+    let escape = out.join("a/escape");
+    std::fs::create_dir_all(&escape).unwrap();
+    let original = std::fs::read_to_string(dir.join("manifest.json")).unwrap();
+    let mesh = dir.join(format!("meshes/{}.obj", synth::shape_name(Kind::Chair, 0, 0)));
+    let edit = |name: &str, mesh: &str| {
+        let mut json: serde_json::Value = serde_json::from_str(&original).unwrap();
+        json["shapes"][0]["name"] = name.into();
+        json["shapes"][0]["mesh"] = mesh.into();
+        std::fs::write(dir.join("manifest.json"), serde_json::to_string(&json).unwrap()).unwrap();
+    };
+    let own_mesh = format!("meshes/{}.obj", synth::shape_name(Kind::Chair, 0, 0));
+    for (name, mesh_path, expected) in [
+        // It read the absolute mesh and wrote a/escape/pwn.safetensors.
+        ("../../../escape/pwn", mesh.to_str().unwrap(), "shape name \"../../../escape/pwn\" is not a plain name"),
+        ("chair", mesh.to_str().unwrap(), "not a path inside the dataset folder"),
+        ("chair", "../../../a/b/data/meshes/x.obj", "not a path inside the dataset folder"),
+        ("..", own_mesh.as_str(), "shape name \"..\" is not a plain name"),
+    ] {
+        edit(name, mesh_path);
+        match preprocess(&dir, &quick(), &silent) {
+            Err(Error::Parse { message, .. }) => assert!(message.contains(expected), "{name} {mesh_path}: {message}"),
+            other => panic!("{name} {mesh_path}: expected a parse error, got {:?}", other.map(|r| r.ready)),
+        }
+        let r = common::cli(&["dataset", "preprocess", dir.to_str().unwrap()]);
+        assert_eq!(r.status.code(), Some(1));
+        assert!(String::from_utf8_lossy(&r.stderr).contains(expected), "{}", String::from_utf8_lossy(&r.stderr));
+    }
+    assert_eq!(std::fs::read_dir(&escape).unwrap().count(), 0, "a file was written outside the folder");
+    assert!(!dir.join("cache").exists() || std::fs::read_dir(dir.join("cache")).unwrap().count() == 0);
+    // The folder's own manifest still works.
+    std::fs::write(dir.join("manifest.json"), &original).unwrap();
+    assert_eq!(preprocess(&dir, &quick(), &silent).unwrap().ready, 1);
+}
+
 #[test]
 fn the_dataset_command_imports_preprocesses_and_resumes() {
     let out = TempDir::new("cli");

@@ -209,6 +209,23 @@ pub fn read(path: &Path) -> Result<(Shape, CacheInfo)> {
         })
         .transpose()?
         .unwrap_or_default();
+    let arrays = [("vertices", &vertices), ("control_positions", &control_positions), ("points", &points)];
+    if let Some((name, _)) = arrays.iter().find(|(_, a)| !a.iter().flatten().all(|x| x.is_finite())) {
+        return Err(bad(format!("array {name} holds NaN or infinite values")));
+    }
+    for (name, a) in [("weights", &weights), ("point_weights", &point_weights)] {
+        if !a.iter().all(|x| x.is_finite()) {
+            return Err(bad(format!("array {name} holds NaN or infinite values")));
+        }
+    }
+    if info.vertices != n || info.faces != faces.len() {
+        return Err(bad(format!(
+            "metadata says {} vertices and {} faces, the arrays hold {n} and {}",
+            info.vertices,
+            info.faces,
+            faces.len()
+        )));
+    }
     let name = meta.get("name").cloned().unwrap_or_default();
     let shape =
         Shape { name, vertices, faces, control_points, control_positions, weights, points, point_weights, params };

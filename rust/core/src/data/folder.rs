@@ -21,6 +21,15 @@ pub fn find_meshes(dir: &Path) -> Result<Vec<(String, PathBuf)>> {
         .map(|p| (safe_name(&file_name(p)), p.join(SHAPENET_MODEL)))
         .collect();
     let mut found = if shapenet.is_empty() {
+        // A mesh name on something that is not a file (a FIFO, a device, a dangling link or a
+        // loop of links) is an error, as an unreadable file is: never skipped silently.
+        if let Some(odd) = entries.iter().find(|p| !p.is_file() && !p.is_dir() && Format::from_path(p).is_ok()) {
+            return Err(Error::InvalidArgument(format!(
+                "{} is named as a mesh but is not a regular file (a device, pipe or socket, or a link \
+                 that leads to none): move it out of the folder",
+                odd.display()
+            )));
+        }
         entries
             .into_iter()
             .filter(|p| p.is_file() && Format::from_path(p).is_ok())
@@ -57,8 +66,9 @@ fn file_name(p: &Path) -> String {
     p.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default()
 }
 
-/// Imports every mesh of `dir` into `out` (pending preprocessing). A file that cannot be read
-/// stops the import with its error: nothing is skipped silently.
+/// Imports every mesh of `dir` into `out` (pending preprocessing). A file that cannot be read,
+/// or a mesh name on something that is not a file, stops the import with its error: nothing is
+/// skipped silently.
 pub fn import(dir: &Path, frame: Frame, category: &str, out: &Path, command: &str) -> Result<Manifest> {
     let frame_name = match frame {
         Frame::ZUp => "z-up",

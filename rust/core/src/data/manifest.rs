@@ -231,6 +231,9 @@ impl Manifest {
         if let Some(dup) = manifest.shapes.iter().find(|s| !seen.insert(s.name.as_str())) {
             return Err(Error::parse(&path, format!("shape {:?} is listed twice", dup.name)));
         }
+        for shape in &manifest.shapes {
+            check_inside(shape).map_err(|message| Error::parse(&path, message))?;
+        }
         Ok(manifest)
     }
 
@@ -245,4 +248,24 @@ impl Manifest {
     pub fn shape(&self, name: &str) -> Option<&ShapeEntry> {
         self.shapes.iter().find(|s| s.name == name)
     }
+}
+
+/// A shape's name is a name (its cache file is `cache/<name>.safetensors`), and its mesh and
+/// cache are paths inside the folder: a manifest naming `../../escape/pwn` would have
+/// preprocessing read and write anywhere (over a model file, say).
+fn check_inside(shape: &ShapeEntry) -> std::result::Result<(), String> {
+    let name = &shape.name;
+    if name.is_empty() || name == "." || name == ".." || name.contains(['/', '\\', '\0']) {
+        return Err(format!("shape name {name:?} is not a plain name (no slashes, not . or ..)"));
+    }
+    for (what, rel) in [("mesh", Some(&shape.mesh)), ("cache", shape.cache.as_ref())] {
+        let Some(rel) = rel else { continue };
+        let inside = !rel.is_empty()
+            && Path::new(rel).components().all(|c| matches!(c, std::path::Component::Normal(_)))
+            && !rel.contains('\0');
+        if !inside {
+            return Err(format!("shape {name:?} has {what} {rel:?}, not a path inside the dataset folder"));
+        }
+    }
+    Ok(())
 }

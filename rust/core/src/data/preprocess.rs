@@ -42,6 +42,9 @@ pub fn preprocess(
     on_shape: &(dyn Fn(&ShapeEntry) + Sync),
 ) -> Result<PreprocessReport> {
     settings.check()?;
+    // Held until the manifest is written: two runs with different settings would each write
+    // caches and the last manifest, which then disagrees with the other's caches.
+    let _lock = lock_folder(dir)?;
     let mut manifest = Manifest::read(dir)?;
     let cache_dir = dir.join(CACHE_DIR);
     std::fs::create_dir_all(&cache_dir).map_err(|e| Error::io(&cache_dir, e))?;
@@ -97,6 +100,39 @@ fn process_one(dir: &Path, settings: &Settings, entry: &mut ShapeEntry) -> bool 
     }
 }
 
+/// The lock file a preprocessing run holds on its folder (an advisory lock, released when the
+/// process ends however it ends).
+pub const LOCK_FILE: &str = ".preprocess.lock";
+
+/// The folder's lock, or an error when another run holds it.
+fn lock_folder(dir: &Path) -> Result<std::fs::File> {
+    let path = dir.join(LOCK_FILE);
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&path)
+        .map_err(|e| Error::io(&path, e))?;
+    match file.try_lock() {
+        Ok(()) => Ok(file),
+        Err(std::fs::TryLockError::WouldBlock) => Err(Error::InvalidArgument(format!(
+            "another `dataset preprocess` is running on {}: wait for it to finish (two runs would leave a \
+             manifest that disagrees with the caches)",
+            dir.display()
+        ))),
+        Err(std::fs::TryLockError::Error(e)) => Err(Error::io(&path, e)),
+    }
+}
+
+/// Whether the cache file at `path`, whose header matches, holds what its header says: finite
+/// arrays of the settings' sizes with indices in range. A file that does not (damaged or
+/// edited) is computed again instead of being reported ready and failing training later.
+fn cache_holds(path: &Path, settings: &Settings) -> bool {
+    cache::read(path).is_ok_and(|(shape, _)| {
+        shape.control_points.len() == settings.control_points && shape.points.len() == settings.points
+    })
+}
+
 fn process_or_fail(dir: &Path, settings: &Settings, entry: &mut ShapeEntry) -> Result<bool> {
     let mesh_path = dir.join(&entry.mesh);
     let bytes = crate::files::read(&mesh_path)?;
@@ -104,7 +140,10 @@ fn process_or_fail(dir: &Path, settings: &Settings, entry: &mut ShapeEntry) -> R
     let cache_rel = format!("{CACHE_DIR}/{}.safetensors", entry.name);
     let cache_path = dir.join(&cache_rel);
     let key = settings.cache_key();
-    let cached = cache::read_info(&cache_path).ok().flatten().filter(|i| i.key == key && i.mesh_hash == mesh_hash);
+    let cached = cache::read_info(&cache_path)
+        .ok()
+        .flatten()
+        .filter(|i| i.key == key && i.mesh_hash == mesh_hash && cache_holds(&cache_path, settings));
     let (info, computed) = match cached {
         Some(info) => (info, false),
         None => {
