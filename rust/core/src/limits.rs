@@ -1,9 +1,12 @@
 //! Sizes that come from files and options, checked before anything is allocated for them:
 //! against fixed limits far above any real use (so a corrupt count is caught even on a machine
-//! with memory to spare), and against the memory this machine has free (so a real but too
-//! large job is refused with a message instead of aborting the process).
+//! with memory to spare), and against the memory this process can still get (so a real but too
+//! large job is refused with a message instead of aborting the process): the machine's free
+//! memory, or less where the process has a limit of its own (`ulimit -v`, a cgroup's
+//! memory.max, as containers and job schedulers set).
 
 use crate::{Error, Result};
+use std::path::Path;
 
 /// Meta-handles of a model (the paper uses 15).
 pub const MAX_HANDLES: usize = 1024;
@@ -22,13 +25,70 @@ pub fn check_count(what: &str, value: usize, max: usize) -> Result<()> {
     Ok(())
 }
 
-/// The memory the kernel says can be allocated without swapping (MemAvailable), in bytes; None
-/// where /proc/meminfo does not say (not Linux).
+/// The memory this process can still allocate, in bytes: the least of what the kernel says can
+/// be allocated without swapping (MemAvailable) and what the process's own limits leave. None
+/// where none of them can be read (not Linux).
 pub fn available_memory() -> Option<u64> {
+    [machine_free(), limit_left()].into_iter().flatten().min()
+}
+
+/// MemAvailable of /proc/meminfo.
+fn machine_free() -> Option<u64> {
     let text = std::fs::read_to_string("/proc/meminfo").ok()?;
     let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
     let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
     Some(kib.saturating_mul(1024))
+}
+
+/// What the process's own limits leave it: its address-space limit (RLIMIT_AS, `ulimit -v`)
+/// less the address space it uses, and its cgroup's memory.max (and its parents') less their
+/// memory.current. None when it has neither.
+fn limit_left() -> Option<u64> {
+    [address_space_left(), cgroup_left()].into_iter().flatten().min()
+}
+
+fn address_space_left() -> Option<u64> {
+    let limits = std::fs::read_to_string("/proc/self/limits").ok()?;
+    let soft: u64 = limits.lines().find(|l| l.starts_with("Max address space"))?.split_whitespace().nth(3)?.parse().ok()?;
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let used_kib: u64 = status.lines().find(|l| l.starts_with("VmSize:"))?.split_whitespace().nth(1)?.parse().ok()?;
+    Some(soft.saturating_sub(used_kib.saturating_mul(1024)))
+}
+
+/// The least limit - usage over this process's memory cgroup and its ancestors: memory.max -
+/// memory.current under cgroup v2, memory.limit_in_bytes - memory.usage_in_bytes under v1.
+fn cgroup_left() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/self/cgroup").ok()?;
+    let v1 = text.lines().find_map(|l| l.split_once(":memory:").map(|(_, path)| path));
+    let (root, path, files) = match v1 {
+        Some(path) => ("/sys/fs/cgroup/memory", path, ["memory.limit_in_bytes", "memory.usage_in_bytes"]),
+        None => ("/sys/fs/cgroup", text.lines().find_map(|l| l.strip_prefix("0::"))?, ["memory.max", "memory.current"]),
+    };
+    let root = Path::new(root);
+    let mut folder = root.join(path.trim_start_matches('/'));
+    let mut least: Option<u64> = None;
+    loop {
+        let read = |name: &str| std::fs::read_to_string(folder.join(name)).ok()?.trim().parse::<u64>().ok();
+        // "max" (no limit) does not parse; v1's "no limit" is a number near 2^63.
+        if let (Some(max), Some(current)) = (read(files[0]), read(files[1])) {
+            let left = max.saturating_sub(current);
+            least = Some(least.map_or(left, |l| l.min(left)));
+        }
+        if folder == root || !folder.pop() {
+            return least;
+        }
+    }
+}
+
+/// "this machine has 23 GB free", or where a limit of the process's own leaves it less, "this
+/// process's memory limit leaves it 2.1 GB" (the limit, not the machine, is what to change).
+pub fn free_phrase(free: u64) -> String {
+    match limit_left() {
+        Some(left) if machine_free().is_none_or(|m| left < m) => {
+            format!("this process's memory limit (ulimit -v or its cgroup) leaves it {}", human(free))
+        }
+        _ => format!("this machine has {} free", human(free)),
+    }
 }
 
 /// Refuses `needed` bytes when more than `available`: "{what} needs about 24 GB; this machine
@@ -36,9 +96,9 @@ pub fn available_memory() -> Option<u64> {
 pub fn check_memory(what: &str, needed: u64, available: Option<u64>, advice: &str) -> Result<()> {
     match available {
         Some(free) if needed > free => Err(Error::OutOfMemory(format!(
-            "{what} needs about {}; this machine has {} free; {advice}",
+            "{what} needs about {}; {}; {advice}",
             human(needed),
-            human(free)
+            free_phrase(free)
         ))),
         _ => Ok(()),
     }

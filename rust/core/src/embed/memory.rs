@@ -71,9 +71,9 @@ pub fn check(needed: u64, resolution: usize, available: Option<u64>, estimate_at
     let advice =
         if fits >= 2 { format!("use {fits} or less") } else { "use fewer control points, or free memory".to_string() };
     Err(Error::OutOfMemory(format!(
-        "resolution {resolution} needs about {}; this machine has {} free; {advice}",
+        "resolution {resolution} needs about {}; {}; {advice}",
         limits::human(needed),
-        limits::human(free)
+        limits::free_phrase(free)
     )))
 }
 
