@@ -39,6 +39,30 @@ fn preview_writes_a_sheet_of_meshes_by_azimuths() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+#[test]
+fn preview_refuses_angles_that_are_not_finite() {
+    let dir = std::env::temp_dir().join(format!("metahandles-render-cli-angles-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("sheet.png");
+    let spot = mesh("clean/spot.obj");
+    // They drew blank tiles and exited 0.
+    for (option, value) in [("--elevation", "nan"), ("--azimuths", "0,inf"), ("--azimuths", "nan,90")] {
+        let r = cli(&[
+            "preview".as_ref(),
+            spot.as_os_str(),
+            "-o".as_ref(),
+            out.as_os_str(),
+            option.as_ref(),
+            value.as_ref(),
+        ]);
+        let text = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{option} {value}: {text}");
+        assert!(text.contains(&format!("for '{option}")) && text.contains("not a finite number of degrees"), "{text}");
+        assert!(!out.exists());
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// bench-render's row for the knight split once (2 timed views), at `threads` rayon threads
 /// when given.
 fn knight_bench_row(threads: Option<&str>) -> String {

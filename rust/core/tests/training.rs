@@ -169,6 +169,40 @@ fn a_checkpoint_refuses_another_config_and_bad_data_is_refused() {
     assert!(err.to_string().contains("--mirror-pairs"), "{err}");
 }
 
+/// Rewrites the checkpoint in `dir` with its metadata `key` set to `value`.
+fn doctor_checkpoint(dir: &Path, key: &str, value: &str) {
+    use safetensors::tensor::TensorView;
+    let path = dir.join(CHECKPOINT_FILE);
+    let bytes = std::fs::read(&path).unwrap();
+    let (_, header) = safetensors::SafeTensors::read_metadata(&bytes).unwrap();
+    let mut metadata = header.metadata().clone().unwrap();
+    metadata.insert(key.into(), value.into());
+    let st = safetensors::SafeTensors::deserialize(&bytes).unwrap();
+    let views: Vec<(String, TensorView)> = st
+        .tensors()
+        .into_iter()
+        .map(|(name, v)| (name, TensorView::new(v.dtype(), v.shape().to_vec(), v.data()).unwrap()))
+        .collect();
+    std::fs::write(&path, safetensors::serialize(views, Some(metadata)).unwrap()).unwrap();
+}
+
+#[test]
+fn a_checkpoint_past_its_run_is_refused() {
+    let shapes = chairs();
+    let meta = ModelMetadata::default();
+    let dir = run_dir("run-past");
+    Trainer::open(small_config(1), shapes, meta.clone(), &dir).unwrap().run(&mut |_| {}).unwrap();
+    // It was resumed as trained u64::MAX iterations, and recorded so.
+    doctor_checkpoint(&dir, "iteration", &u64::MAX.to_string());
+    let err = Trainer::open(small_config(1), shapes, meta.clone(), &dir).err().unwrap();
+    assert!(
+        err.to_string().ends_with("checkpoint metadata says iteration 18446744073709551615, past the 1 iterations of its run"),
+        "{err}"
+    );
+    doctor_checkpoint(&dir, "iteration", "1");
+    assert_eq!(Trainer::open(small_config(1), shapes, meta, &dir).unwrap().iteration, 1);
+}
+
 fn cli(args: &[&str]) -> std::process::Output {
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_metahandles")).args(args).output().unwrap();
     assert!(out.status.success(), "metahandles {args:?}: {}", String::from_utf8_lossy(&out.stderr));

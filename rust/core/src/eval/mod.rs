@@ -17,7 +17,7 @@ use crate::geometry::Vec3;
 use crate::nets::infer::{control_offsets, deform};
 use crate::nets::{Model, ShapeInput};
 use crate::train::losses;
-use crate::{Error, Result};
+use crate::{limits, Error, Result};
 use candle_core::{Device, Tensor};
 use distance::{chamfer, coverage, Cloud, Coverage};
 use ndarray::{Array1, Array3};
@@ -162,6 +162,34 @@ fn input(s: &Shape) -> ShapeInput<'_> {
     ShapeInput { points: &s.points, point_weights: s.point_weights.view(), control_positions: &s.control_positions }
 }
 
+/// Most target-driven pairs, variants per source, draws and sources of one evaluation: each
+/// pair is a fit and each variant a point cloud, so larger counts run for days.
+pub const MAX_PAIRS: usize = 10_000;
+pub const MAX_VARIANTS: usize = 1_000;
+pub const MAX_DRAWS: usize = 100;
+pub const MAX_SOURCES: usize = 10_000;
+
+/// Bytes one generated cloud of `points` points holds (its points and its k-d tree).
+const CLOUD_BYTES_PER_POINT: u64 = 64;
+
+/// The counts within their limits (0 is none: "0 pairs" cannot be evaluated), and the variants
+/// of one draw (twice when some handles are unused) within free memory.
+fn check_options(opts: &EvalOptions, train_shapes: usize) -> Result<()> {
+    limits::check_count("pairs", opts.pairs, MAX_PAIRS)?;
+    limits::check_count("variants", opts.variants, MAX_VARIANTS)?;
+    limits::check_count("draws", opts.draws, MAX_DRAWS)?;
+    limits::check_count("sources", opts.generation_sources, MAX_SOURCES)?;
+    limits::check_count("generation points", opts.generation_points, limits::MAX_POINTS)?;
+    limits::check_count("motion shapes", opts.motion_shapes, MAX_SOURCES)?;
+    let clouds = 2 * opts.generation_sources.min(train_shapes) as u64 * opts.variants as u64;
+    let needed = clouds * opts.generation_points as u64 * CLOUD_BYTES_PER_POINT;
+    limits::check_free_memory(
+        &format!("{} variants of {} sources", opts.variants, opts.generation_sources.min(train_shapes)),
+        needed,
+        "ask for fewer variants or sources",
+    )
+}
+
 /// Evaluates `model` with `train` shapes as sources of variants and `test` shapes held out.
 pub fn evaluate(
     model: &Model,
@@ -171,6 +199,7 @@ pub fn evaluate(
     opts: &EvalOptions,
     progress: &mut dyn FnMut(&str, usize, usize),
 ) -> Result<EvalReport> {
+    check_options(opts, train.len())?;
     if test.len() < 2 || train.is_empty() {
         return Err(Error::InvalidArgument(format!(
             "evaluation needs at least 2 held-out shapes and 1 training shape (got {} and {})",
@@ -179,7 +208,7 @@ pub fn evaluate(
         )));
     }
     let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
-    let pairs: Vec<(usize, usize)> = (0..opts.pairs.max(1))
+    let pairs: Vec<(usize, usize)> = (0..opts.pairs)
         .map(|_| {
             let s = rng.random_range(0..test.len());
             let t = (s + 1 + rng.random_range(0..test.len() - 1)) % test.len();
@@ -222,7 +251,7 @@ pub fn evaluate(
 
     let sources: Vec<Source<'_>> = train
         .iter()
-        .take(opts.generation_sources.max(1))
+        .take(opts.generation_sources)
         .enumerate()
         .map(|(i, shape)| {
             progress("meta-handles of sources", i, opts.generation_sources.min(train.len()));
@@ -278,7 +307,7 @@ fn group_report(
     let mut rng = ChaCha8Rng::seed_from_u64(opts.seed ^ 0x6_2077);
     let device = Device::Cpu;
     let target_driven = if test.len() >= 2 {
-        let n = opts.pairs.max(1);
+        let n = opts.pairs;
         let (mut cd, mut cd0, mut lap) = (0.0, 0.0, 0.0);
         for i in 0..n {
             progress(&format!("{group} pairs"), i, n);
@@ -308,7 +337,7 @@ fn group_report(
     } else {
         let sources: Vec<Source<'_>> = train
             .iter()
-            .take(opts.generation_sources.max(1))
+            .take(opts.generation_sources)
             .map(|shape| {
                 let h = model.predict_handles(input(shape))?;
                 Ok(Source { shape, handles: h.handles, ranges: h.ranges })
@@ -400,13 +429,13 @@ fn generation(
     let reference = test.iter().map(|s| Cloud::new(&subsample(&s.points, p))).collect::<Result<Vec<_>>>()?;
     let slider_count = sliders.iter().filter(|&&s| s).count();
     let some_unused = slider_count < sliders.len();
-    let draws = opts.draws.max(1);
+    let draws = opts.draws;
     let (mut with, mut alone) = (Vec::with_capacity(draws), Vec::with_capacity(draws));
     for draw in 0..draws {
         let (mut generated, mut slider_variants) = (Vec::new(), Vec::new());
         for (i, s) in sources.iter().enumerate() {
             progress(&format!("variants, draw {} of {draws}", draw + 1), i, sources.len());
-            for _ in 0..opts.variants.max(1) {
+            for _ in 0..opts.variants {
                 let mut a = variant_coefficients(&s.ranges, rng);
                 generated.push(Cloud::new(&subsample(&variant_points(s.shape, &s.handles, &a)?, p))?);
                 if some_unused {
@@ -432,7 +461,7 @@ fn generation(
     });
     Ok(Generation {
         sources: sources.len(),
-        variants: opts.variants.max(1),
+        variants: opts.variants,
         draws,
         references: reference.len(),
         cov: mean(&with, |c| c.coverage),

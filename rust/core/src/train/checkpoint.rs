@@ -89,7 +89,14 @@ pub fn load(path: &Path, state: &mut TrainState<'_>, device: &Device) -> Result<
             .collect::<Result<Vec<_>>>()?;
         adam.restore(moments, steps)?;
     }
-    Ok(number("iteration")? as usize)
+    // The run stops at its planned iterations, so a checkpoint past them is not one it wrote
+    // (a resumed run would be recorded as trained that long).
+    let iteration = number("iteration")?;
+    let planned = config_of(&meta, path)?.iterations;
+    match usize::try_from(iteration) {
+        Ok(i) if i <= planned => Ok(i),
+        _ => Err(bad(format!("checkpoint metadata says iteration {iteration}, past the {planned} iterations of its run"))),
+    }
 }
 
 fn header<'b>(bytes: &'b [u8], path: &Path) -> Result<(HashMap<String, String>, SafeTensors<'b>)> {

@@ -15,9 +15,9 @@ pub struct Args {
     #[arg(short, long)]
     output: PathBuf,
     /// Azimuths of the columns, degrees (0: the front, from -Y; 90: from +X).
-    #[arg(long, value_delimiter = ',', default_value = "35,-35,90,180")]
+    #[arg(long, value_delimiter = ',', default_value = "35,-35,90,180", value_parser = degrees)]
     azimuths: Vec<f64>,
-    #[arg(long, default_value_t = 20.0)]
+    #[arg(long, default_value_t = 20.0, value_parser = degrees)]
     elevation: f64,
     /// Tile side in pixels.
     #[arg(long, default_value_t = 256)]
@@ -48,4 +48,13 @@ pub fn run(args: Args) -> Result<()> {
     write_png(&args.output, &contact_sheet(&rows, Some(&names), Some(&columns))?)?;
     println!("wrote {}", args.output.display());
     Ok(())
+}
+
+/// An angle in degrees: a finite number (NaN or infinity drew blank tiles).
+fn degrees(text: &str) -> std::result::Result<f64, String> {
+    match text.trim().parse::<f64>() {
+        Ok(x) if x.is_finite() => Ok(x),
+        Ok(_) => Err("not a finite number of degrees".into()),
+        Err(e) => Err(e.to_string()),
+    }
 }
