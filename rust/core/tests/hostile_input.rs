@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{data, scratch, small_model, utf8};
+use common::{data, repo, scratch, small_model, utf8};
 use metahandles::nets::{GeneratorConfig, Model, ModelMetadata};
 use metahandles::train::{TrainConfig, Trainer};
 use metahandles::Error;
@@ -12,6 +12,8 @@ use safetensors::tensor::TensorView;
 use safetensors::SafeTensors;
 use std::collections::HashMap;
 use std::path::Path;
+use std::os::unix::fs::FileTypeExt;
+use std::os::unix::process::CommandExt;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
@@ -95,6 +97,24 @@ fn models_that_overflow_are_refused_at_load() {
     });
     let error = load_error(&bad);
     assert!(error.contains("on a test shape are not finite"), "{error}");
+    // Finite but absurd outputs: they loaded, with every handle zero or ranges of 1e22 and 3.5e30.
+    doctored(&model, &bad, &[("range_scale", "1e30")], |_, _| {});
+    let error = load_error(&bad);
+    assert!(error.contains("its ranges reach ") && error.contains("past 4 diagonals"), "{error}");
+    for (tensor, value, expected) in [
+        ("conv33.weight", 1e30f32, "every meta-handle on a test shape is zero: the weights are out of scale"),
+        ("conv71.weight", 1e20, "its ranges reach 3.564e17 on a test shape of diagonal 1.58: past 4 diagonals"),
+    ] {
+        doctored(&model, &bad, &[], |name, data| {
+            if name == tensor {
+                for chunk in data.chunks_exact_mut(4) {
+                    chunk.copy_from_slice(&value.to_le_bytes());
+                }
+            }
+        });
+        let error = load_error(&bad);
+        assert!(error.contains(expected), "{value}: {error}");
+    }
     // The untouched file loads.
     assert!(Model::load(&model).is_ok());
     let _ = std::fs::remove_dir_all(&dir);
@@ -221,3 +241,223 @@ fn special_files_are_refused_without_blocking() {
     assert!(stderr(&r).contains("is a folder"), "{}", stderr(&r));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn eval_counts_are_bounded_and_zero_is_refused() {
+    let dir = scratch("hostile-eval-counts");
+    let model = Model::load(&small_model(&dir)).unwrap();
+    let evaluate = |opts: metahandles::eval::EvalOptions| {
+        metahandles::eval::evaluate(&model, "small", &[], &[], &opts, &mut |_, _, _| {}).unwrap_err().to_string()
+    };
+    let defaults = metahandles::eval::EvalOptions::default;
+    // --pairs 0 was evaluated as one pair and reported as "1 pairs"; 1e8 variants aborted.
+    for (opts, expected) in [
+        (metahandles::eval::EvalOptions { pairs: 0, ..defaults() }, "pairs is 0: it must be between 1 and 10000"),
+        (
+            metahandles::eval::EvalOptions { pairs: 100_000_000, ..defaults() },
+            "pairs is 100000000: it must be between 1 and 10000",
+        ),
+        (
+            metahandles::eval::EvalOptions { variants: 100_000_000, ..defaults() },
+            "variants is 100000000: it must be between 1 and 1000",
+        ),
+        (
+            metahandles::eval::EvalOptions { draws: 100_000_000, ..defaults() },
+            "draws is 100000000: it must be between 1 and 100",
+        ),
+    ] {
+        assert_eq!(evaluate(opts), format!("invalid argument: {expected}"));
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A binary STL of a fan of `n` triangles around the origin: the centre once per triangle.
+fn fan_stl(path: &Path, n: usize) {
+    let mut bytes = vec![0u8; 80];
+    bytes.extend((n as u32).to_le_bytes());
+    let rim = |i: usize| {
+        let a = (i % n) as f32 * std::f32::consts::TAU / n as f32;
+        [a.cos(), a.sin(), 0.0]
+    };
+    for i in 0..n {
+        // The normal, then the corners.
+        for p in [[0.0, 0.0, 1.0], [0.0; 3], rim(i), rim(i + 1)] {
+            bytes.extend(p.iter().flat_map(|x: &f32| x.to_le_bytes()));
+        }
+        bytes.extend([0u8; 2]);
+    }
+    std::fs::write(path, bytes).unwrap();
+}
+
+#[test]
+fn a_fan_of_coincident_vertices_loads_in_little_memory() {
+    let dir = scratch("hostile-fan");
+    let fan = dir.join("fan.stl");
+    fan_stl(&fan, 50_000);
+    let out = dir.join("fan.png");
+    // Every copy of the centre was paired with every earlier one: 1.25e9 pairs, 20 GB, an abort.
+    // Under a 4 GB address space the file now previews.
+    let r = run_with_timeout(
+        Command::new("bash")
+            .arg("-c")
+            .arg("ulimit -v 4000000 && exec \"$@\"")
+            .arg("bash")
+            .arg(env!("CARGO_BIN_EXE_metahandles"))
+            .args(["preview", utf8(&fan), "-o", utf8(&out), "--size", "64"]),
+    );
+    assert!(r.status.success(), "{}", stderr(&r));
+    let prepared = metahandles::mesh::load(&fan).unwrap();
+    assert_eq!(prepared.report.file_vertices, 150_000);
+    assert_eq!(prepared.mesh.vertices.len(), 50_001);
+    assert_eq!(prepared.mesh.faces.len(), 50_000);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn naming_handles_is_one_write_that_keeps_the_shape_prior() {
+    use metahandles::orient::prior::ShapePrior;
+    let dir = scratch("hostile-handle-names");
+    let path = dir.join("chair.safetensors");
+    std::fs::copy(repo().join("addon/models/chair.safetensors"), &path).unwrap();
+    let before = std::fs::read(&path).unwrap();
+    assert!(ShapePrior::from_model_file(&path).unwrap().is_some(), "the shipped chair has a shape prior");
+    let handles = Model::load(&path).unwrap().metadata.handles;
+    // Longer names than the shipped ones, so the named file is larger than the old one.
+    let names: Vec<String> = (0..handles).map(|i| format!("part{i}-with-a-name-long-enough-to-grow-the-file")).collect();
+    let names = names.join(",");
+    let limit = before.len() as u64;
+    // A file size limit of the file's own size: the model without its prior fits, the named
+    // model with it does not. Written in two steps, the first replaced the file and the second
+    // failed, losing the prior while saying the file was left as it was.
+    let mut command = Command::new(env!("CARGO_BIN_EXE_metahandles"));
+    command.args(["model", utf8(&path), "--handle-names", &names]);
+    // SAFETY: setrlimit between fork and exec touches nothing of the parent's.
+    unsafe {
+        command.pre_exec(move || {
+            let rlimit = libc::rlimit { rlim_cur: limit, rlim_max: limit };
+            if libc::setrlimit(libc::RLIMIT_FSIZE, &rlimit) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            Ok(())
+        });
+    }
+    let r = run_with_timeout(&mut command);
+    assert_eq!(r.status.code(), Some(1), "{}", stderr(&r));
+    assert!(stderr(&r).contains("the file was left as it was"), "{}", stderr(&r));
+    assert!(std::fs::read(&path).unwrap() == before, "the model file changed");
+    let names_left: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert_eq!(names_left, vec![std::ffi::OsString::from("chair.safetensors")], "a temporary file was left");
+    // Without the limit the handles are named and the prior stays.
+    let r = cli(&["model", utf8(&path), "--handle-names", &names]);
+    assert!(r.status.success(), "{}", stderr(&r));
+    assert_eq!(
+        Model::load(&path).unwrap().metadata.handle_names().unwrap()[0],
+        "part0-with-a-name-long-enough-to-grow-the-file"
+    );
+    assert!(ShapePrior::from_model_file(&path).unwrap().is_some());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn memory_checks_read_the_process_limit() {
+    let dir = scratch("hostile-ulimit");
+    let out = dir.join("w.npz");
+    let bunny = data("meshes/clean/bunny.off");
+    // Under a 2 GB address space, a resolution the machine has memory for (about 6 GB) aborted:
+    // the check read the machine's free memory only. Now refused, naming the limit and a
+    // resolution that fits.
+    let r = run_with_timeout(
+        Command::new("bash")
+            .arg("-c")
+            .arg("ulimit -v 2000000 && exec \"$@\"")
+            .arg("bash")
+            .arg(env!("CARGO_BIN_EXE_metahandles"))
+            .args(["weights", utf8(&bunny), "-o", utf8(&out), "--resolution", "112"]),
+    );
+    let text = stderr(&r);
+    assert_eq!(r.status.code(), Some(1), "{text}");
+    let message = text.lines().find(|l| l.starts_with("error: ")).unwrap_or_default();
+    assert!(message.starts_with("error: --resolution 112 needs about "), "{text}");
+    assert!(message.contains("; this process's memory limit (ulimit -v or its cgroup) leaves it "), "{text}");
+    let suggested: usize = message.split("; use ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap();
+    assert!((16..112).contains(&suggested), "{message}");
+    assert!(!out.exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The temporary files in `dir`.
+fn temporaries(dir: &Path) -> Vec<String> {
+    let names = std::fs::read_dir(dir).unwrap().filter_map(|e| e.ok()).map(|e| e.file_name().to_string_lossy().into_owned());
+    names.filter(|n| n.ends_with(".tmp")).collect()
+}
+
+#[test]
+fn an_interrupted_write_removes_its_temporary_file() {
+    let dir = scratch("hostile-sigint");
+    let out = dir.join("w.npz");
+    let mesh = data("meshes/clean/bunny.off");
+    // Caught while its output is being written (stopped as soon as the temporary file appears,
+    // then interrupted), the CLI left a 60 MB .w.npz.PID.N.tmp behind: now it removes it, keeps
+    // the old output and exits 130 as shells expect. A run that finished before it was caught
+    // proves nothing, so it is tried again.
+    for _ in 0..20 {
+        std::fs::write(&out, b"the old weights").unwrap();
+        let mut child = Command::new(env!("CARGO_BIN_EXE_metahandles"))
+            .args(["weights", utf8(&mesh), "-o", utf8(&out), "--resolution", "24", "--points", "200000"])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        let pid = child.id() as libc::pid_t;
+        let start = Instant::now();
+        while temporaries(&dir).is_empty() && child.try_wait().unwrap().is_none() {
+            assert!(start.elapsed() < Duration::from_secs(60), "no output was written within 60 s");
+        }
+        // SAFETY: signals to the child this test started and has not reaped.
+        unsafe { libc::kill(pid, libc::SIGSTOP) };
+        let caught = !temporaries(&dir).is_empty();
+        unsafe {
+            libc::kill(pid, libc::SIGINT);
+            libc::kill(pid, libc::SIGCONT);
+        }
+        let status = child.wait().unwrap();
+        if !caught || status.success() {
+            continue;
+        }
+        assert_eq!(status.code(), Some(130), "{status:?}");
+        assert_eq!(temporaries(&dir), Vec::<String>::new(), "the temporary file was left");
+        assert_eq!(std::fs::read(&out).unwrap(), b"the old weights");
+        let _ = std::fs::remove_dir_all(&dir);
+        return;
+    }
+    panic!("no run was caught while writing");
+}
+
+#[test]
+fn outputs_onto_devices_and_links_through_the_cli() {
+    let dir = scratch("hostile-outputs");
+    let mesh = data("meshes/clean/spot.obj");
+    // A link to /dev/null and a FIFO were replaced by regular files (as root, /dev/null itself).
+    let null = dir.join("null.npz");
+    std::os::unix::fs::symlink("/dev/null", &null).unwrap();
+    let fifo = dir.join("pipe.npz");
+    assert!(Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+    for target in [&null, &fifo] {
+        let r = cli(&["weights", utf8(&mesh), "-o", utf8(target), "--resolution", "16"]);
+        assert_eq!(r.status.code(), Some(1), "{}", stderr(&r));
+        assert!(stderr(&r).contains("is not a regular file (a device, pipe or socket)"), "{}", stderr(&r));
+    }
+    assert!(std::fs::symlink_metadata(&null).unwrap().file_type().is_symlink());
+    assert!(std::fs::symlink_metadata(&fifo).unwrap().file_type().is_fifo());
+    // A link to a file: the file is written, the link stays.
+    let real = dir.join("real.npz");
+    std::fs::write(&real, b"old").unwrap();
+    let link = dir.join("link.npz");
+    std::os::unix::fs::symlink("real.npz", &link).unwrap();
+    let r = cli(&["weights", utf8(&mesh), "-o", utf8(&link), "--resolution", "16"]);
+    assert!(r.status.success(), "{}", stderr(&r));
+    assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink());
+    assert!(std::fs::read(&real).unwrap().starts_with(b"PK"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
