@@ -49,7 +49,8 @@ fn limit_left() -> Option<u64> {
 
 fn address_space_left() -> Option<u64> {
     let limits = std::fs::read_to_string("/proc/self/limits").ok()?;
-    let soft: u64 = limits.lines().find(|l| l.starts_with("Max address space"))?.split_whitespace().nth(3)?.parse().ok()?;
+    let soft: u64 =
+        limits.lines().find(|l| l.starts_with("Max address space"))?.split_whitespace().nth(3)?.parse().ok()?;
     let status = std::fs::read_to_string("/proc/self/status").ok()?;
     let used_kib: u64 = status.lines().find(|l| l.starts_with("VmSize:"))?.split_whitespace().nth(1)?.parse().ok()?;
     Some(soft.saturating_sub(used_kib.saturating_mul(1024)))
@@ -95,11 +96,9 @@ pub fn free_phrase(free: u64) -> String {
 /// has 23 GB free; {advice}".
 pub fn check_memory(what: &str, needed: u64, available: Option<u64>, advice: &str) -> Result<()> {
     match available {
-        Some(free) if needed > free => Err(Error::OutOfMemory(format!(
-            "{what} needs about {}; {}; {advice}",
-            human(needed),
-            free_phrase(free)
-        ))),
+        Some(free) if needed > free => {
+            Err(Error::OutOfMemory(format!("{what} needs about {}; {}; {advice}", human(needed), free_phrase(free))))
+        }
         _ => Ok(()),
     }
 }

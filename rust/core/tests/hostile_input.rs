@@ -11,9 +11,9 @@ use metahandles::Error;
 use safetensors::tensor::TensorView;
 use safetensors::SafeTensors;
 use std::collections::HashMap;
-use std::path::Path;
 use std::os::unix::fs::FileTypeExt;
 use std::os::unix::process::CommandExt;
+use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
@@ -323,7 +323,8 @@ fn naming_handles_is_one_write_that_keeps_the_shape_prior() {
     assert!(ShapePrior::from_model_file(&path).unwrap().is_some(), "the shipped chair has a shape prior");
     let handles = Model::load(&path).unwrap().metadata.handles;
     // Longer names than the shipped ones, so the named file is larger than the old one.
-    let names: Vec<String> = (0..handles).map(|i| format!("part{i}-with-a-name-long-enough-to-grow-the-file")).collect();
+    let names: Vec<String> =
+        (0..handles).map(|i| format!("part{i}-with-a-name-long-enough-to-grow-the-file")).collect();
     let names = names.join(",");
     let limit = before.len() as u64;
     // A file size limit of the file's own size: the model without its prior fits, the named
@@ -387,7 +388,8 @@ fn memory_checks_read_the_process_limit() {
 
 /// The temporary files in `dir`.
 fn temporaries(dir: &Path) -> Vec<String> {
-    let names = std::fs::read_dir(dir).unwrap().filter_map(|e| e.ok()).map(|e| e.file_name().to_string_lossy().into_owned());
+    let names =
+        std::fs::read_dir(dir).unwrap().filter_map(|e| e.ok()).map(|e| e.file_name().to_string_lossy().into_owned());
     names.filter(|n| n.ends_with(".tmp")).collect()
 }
 
@@ -460,4 +462,3 @@ fn outputs_onto_devices_and_links_through_the_cli() {
     assert!(std::fs::read(&real).unwrap().starts_with(b"PK"));
     let _ = std::fs::remove_dir_all(&dir);
 }
-

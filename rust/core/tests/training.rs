@@ -196,7 +196,8 @@ fn a_checkpoint_past_its_run_is_refused() {
     doctor_checkpoint(&dir, "iteration", &u64::MAX.to_string());
     let err = Trainer::open(small_config(1), shapes, meta.clone(), &dir).err().unwrap();
     assert!(
-        err.to_string().ends_with("checkpoint metadata says iteration 18446744073709551615, past the 1 iterations of its run"),
+        err.to_string()
+            .ends_with("checkpoint metadata says iteration 18446744073709551615, past the 1 iterations of its run"),
         "{err}"
     );
     doctor_checkpoint(&dir, "iteration", "1");

@@ -181,7 +181,10 @@ fn a_repeated_element_is_an_error_not_wrong_weights() {
     t.push([t[2][1], t[2][0], t[2][3], t[2][2]]);
     let err = biharmonic_coordinates(&v, Elements::Tets(&t), &handles).unwrap_err();
     assert!(matches!(err, Error::InvalidMesh(_)), "{err}");
-    assert_eq!(err.to_string(), "invalid mesh: element 12 repeats element 2 (the same vertices): give each element once");
+    assert_eq!(
+        err.to_string(),
+        "invalid mesh: element 12 repeats element 2 (the same vertices): give each element once"
+    );
     t.pop();
     let w = biharmonic_coordinates(&v, Elements::Tets(&t), &handles).unwrap();
     let c0: Vec<[f64; 3]> = handles.iter().map(|&h| v[h]).collect();

@@ -82,7 +82,8 @@ fn check_scale(vertices: &[[f64; 3]]) -> Result<()> {
     }
     let extent = (0..3)
         .map(|k| {
-            let (lo, hi) = vertices.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p[k]), hi.max(p[k])));
+            let (lo, hi) =
+                vertices.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p[k]), hi.max(p[k])));
             hi - lo
         })
         .fold(0.0, f64::max);

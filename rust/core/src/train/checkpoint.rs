@@ -95,7 +95,9 @@ pub fn load(path: &Path, state: &mut TrainState<'_>, device: &Device) -> Result<
     let planned = config_of(&meta, path)?.iterations;
     match usize::try_from(iteration) {
         Ok(i) if i <= planned => Ok(i),
-        _ => Err(bad(format!("checkpoint metadata says iteration {iteration}, past the {planned} iterations of its run"))),
+        _ => Err(bad(format!(
+            "checkpoint metadata says iteration {iteration}, past the {planned} iterations of its run"
+        ))),
     }
 }
 
