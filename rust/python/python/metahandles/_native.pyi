@@ -25,6 +25,7 @@ class PrepareReport(TypedDict):
     polygons: int
     triangles: int
     degenerate_dropped: int
+    duplicates_dropped: int  # repeats of an earlier triangle (same corners, same turning order)
     loose_vertices: int
 
 class PreparedMesh(TypedDict):
