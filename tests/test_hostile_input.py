@@ -131,3 +131,77 @@ def test_special_files_are_value_errors(tmp_path):
             mh.load_mesh(path)
     with pytest.raises(ValueError, match="is not a regular file"):
         mh.load_model(fifo)
+
+
+def test_outputs_onto_devices_and_links(tmp_path):
+    vertices = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], float)
+    tets = np.array([[0, 1, 2, 3]])
+    # A link to /dev/null and a FIFO were replaced by regular files (as root, /dev/null itself).
+    null = tmp_path / "null.mesh"
+    null.symlink_to("/dev/null")
+    fifo = tmp_path / "pipe.mesh"
+    os.mkfifo(fifo)
+    for path in (null, fifo):
+        with pytest.raises(ValueError, match=r"is not a regular file \(a device, pipe or socket\)"):
+            mh.write_tet_mesh(path, vertices, tets)
+    assert null.is_symlink() and os.path.realpath(null) == "/dev/null"
+    assert fifo.is_fifo()
+    # A link to a file writes the file; the link stays.
+    link = tmp_path / "link.mesh"
+    link.symlink_to("real.mesh")
+    mh.write_tet_mesh(link, vertices, tets)
+    assert link.is_symlink() and mh.read_tet_mesh(tmp_path / "real.mesh")[1].tolist() == [[0, 1, 2, 3]]
+
+
+def test_repeated_tets_and_meshes_out_of_scale_are_mesh_errors():
+    # A cube of 6 Kuhn tets, five corners as handles.
+    corners = np.array([[(b >> k) & 1 for k in range(3)] for b in range(8)], float)
+    tets = []
+    for order in ([0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]):
+        corner, tet = 0, [0]
+        for axis in order:
+            corner |= 1 << axis
+            tet.append(corner)
+        tets.append(tet)
+    tets = np.array(tets)
+    handles = np.array([0, 3, 5, 6, 7])
+    w = mh.biharmonic_coordinates(corners, tets, handles)
+    assert np.abs(w @ corners[handles] - corners).max() < 1e-12
+    # The same tet twice gave weights without linear precision, with no error.
+    with pytest.raises(mh.MeshError, match="element 6 repeats element 2"):
+        mh.biharmonic_coordinates(corners, np.vstack([tets, tets[2][::-1]]), handles)
+    # Every tet was "degenerate" at these scales.
+    for scale in (1e100, 1e-100):
+        with pytest.raises(mh.MeshError, match=r"the vertices span 1\.0e-?100, outside 1e-40 to 1e40: scale the mesh"):
+            mh.biharmonic_coordinates(corners * scale, tets, handles)
+
+
+def test_index_arrays_that_the_int64_cast_would_change_are_value_errors():
+    vertices = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], float)
+    # 2^64-1 was reported as -1; a fraction was truncated silently.
+    with pytest.raises(ValueError, match="faces holds index 18446744073709551615, larger than any array can have"):
+        mh.prepare_mesh(vertices, np.array([[0, 1, 2**64 - 1]], dtype=np.uint64))
+    with pytest.raises(ValueError, match="faces holds 0.5, not a whole number"):
+        mh.prepare_mesh(vertices, np.array([[0.5, 1, 2]]))
+    with pytest.raises(ValueError, match="handles holds 1.5, not a whole number"):
+        mh.biharmonic_coordinates(vertices, np.array([[0, 1, 2, 3]]), np.array([0, 1.5, 2, 3]))
+    # Whole numbers in any dtype are indices.
+    for faces in (np.array([[0.0, 1.0, 2.0]]), np.array([[0, 1, 2]], dtype=np.uint64), [[0, 1, 2]]):
+        assert mh.prepare_mesh(vertices, faces)["faces"].tolist() == [[0, 1, 2]]
+
+
+def test_a_fan_of_coincident_vertices_loads(tmp_path):
+    # A 50000-triangle STL fan repeats its centre once per triangle: the weld paired every copy
+    # with every earlier one and the interpreter was killed.
+    n = 50_000
+    angles = np.arange(n + 1) * 2 * np.pi / n
+    rim = np.stack([np.cos(angles), np.sin(angles), np.zeros(n + 1)], 1).astype(np.float32)
+    record = np.zeros(n, dtype=[("normal", "<f4", 3), ("corners", "<f4", (3, 3)), ("attribute", "<u2")])
+    record["normal"][:, 2] = 1
+    record["corners"][:, 1] = rim[:-1]
+    record["corners"][:, 2] = np.roll(rim[:-1], -1, axis=0)
+    path = tmp_path / "fan.stl"
+    path.write_bytes(bytes(80) + struct.pack("<I", n) + record.tobytes())
+    fan = mh.load_mesh(path)
+    assert fan["report"]["file_vertices"] == 3 * n
+    assert len(fan["vertices"]) == n + 1 and len(fan["faces"]) == n

@@ -33,7 +33,7 @@ fn prepare_mesh<'py>(
     let positions = points("positions", &positions)?;
     let prepared = match faces.extract::<IndexRows<'py>>() {
         // Triangles as they come from Blender: no list of polygons is built.
-        Ok(a) if a.as_array().ncols() == 3 => {
+        Ok(a) if a.array().as_array().ncols() == 3 => {
             let triangles = index_rows::<3>("faces", &a)?;
             py.detach(|| mesh::prepare_triangles(&positions, &triangles))
         }

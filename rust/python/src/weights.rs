@@ -47,7 +47,7 @@ fn biharmonic_coordinates<'py>(
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let v = points("vertices", &vertices)?;
     let h = indices("handles", &handles)?;
-    let w = match elements.as_array().ncols() {
+    let w = match elements.array().as_array().ncols() {
         4 => {
             let t = index_rows::<4>("elements", &elements)?;
             py.detach(|| bihar(&v, Elements::Tets(&t), &h))
