@@ -430,16 +430,16 @@ fn doctor_cache(path: &Path, name: &str, edit: impl Fn(&mut Vec<u8>)) {
 #[test]
 fn a_folder_with_special_files_named_as_meshes_is_an_error() {
     let spot = common::mesh("clean/spot.obj");
-    let fifo = |p: &Path| assert!(std::process::Command::new("mkfifo").arg(p).status().unwrap().success());
-    let zero = |p: &Path| std::os::unix::fs::symlink("/dev/zero", p).unwrap();
-    let looped = |p: &Path| std::os::unix::fs::symlink(p.file_name().unwrap(), p).unwrap();
-    let dangling = |p: &Path| std::os::unix::fs::symlink("nowhere.obj", p).unwrap();
-    let makers: [(&str, &dyn Fn(&Path)); 4] =
-        [("pipe.obj", &fifo), ("zero.obj", &zero), ("loop.obj", &looped), ("gone.obj", &dangling)];
-    for (odd, make) in makers {
+    for odd in ["pipe.obj", "zero.obj", "loop.obj", "gone.obj"] {
         let source = TempDir::new("special-src");
         std::fs::copy(&spot, source.join("spot.obj")).unwrap();
-        make(&source.join(odd));
+        let path = source.join(odd);
+        match odd {
+            "pipe.obj" => assert!(std::process::Command::new("mkfifo").arg(&path).status().unwrap().success()),
+            "zero.obj" => std::os::unix::fs::symlink("/dev/zero", &path).unwrap(),
+            "loop.obj" => std::os::unix::fs::symlink(odd, &path).unwrap(),
+            _ => std::os::unix::fs::symlink("nowhere.obj", &path).unwrap(),
+        }
         let out = TempDir::new("special");
         // They were skipped: the import went on with spot alone.
         match folder::import(&source.0, Frame::ZUp, "cow", &out.0, "test") {

@@ -76,6 +76,26 @@ fn model_sizes_are_bounded_and_must_match_the_tensors() {
 }
 
 #[test]
+fn a_model_of_many_control_points_loads_in_little_memory() {
+    let dir = scratch("hostile-many-controls");
+    let model = small_model(&dir);
+    let many = dir.join("many.safetensors");
+    doctored(&model, &many, &[("control_points", "10000")], |_, _| {});
+    // Its load self-test ran on 10000 control points: 20 s and 3.8 GB, an abort under this limit.
+    let r = run_with_timeout(
+        Command::new("bash")
+            .arg("-c")
+            .arg("ulimit -v 2000000 && exec \"$@\"")
+            .arg("bash")
+            .arg(env!("CARGO_BIN_EXE_metahandles"))
+            .args(["model", utf8(&many)]),
+    );
+    assert!(r.status.success(), "{}", stderr(&r));
+    assert!(String::from_utf8_lossy(&r.stdout).contains("control points: 10000"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn models_that_overflow_are_refused_at_load() {
     let dir = scratch("hostile-overflow");
     let model = small_model(&dir);

@@ -5,8 +5,8 @@ use metahandles::geometry::Vec3;
 use metahandles::mesh::Mesh;
 use ndarray::{Array1, Array2};
 use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLike1, PyArrayLike2};
-use pyo3::exceptions::PyValueError;
 use pyo3::conversion::FromPyObjectOwned;
+use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -57,9 +57,10 @@ fn cast_problem(obj: &Borrowed<'_, '_, PyAny>) -> PyResult<Option<String>> {
     match kind.as_str() {
         "f" => {
             let floats: Vec<f64> = flat.call_method0("tolist")?.extract()?;
-            Ok(floats.into_iter().find(|x| x.fract() != 0.0 || !x.is_finite()).map(|x| {
-                format!("holds {x}, not a whole number: indices must be integers (give an integer array)")
-            }))
+            Ok(floats
+                .into_iter()
+                .find(|x| x.fract() != 0.0 || !x.is_finite())
+                .map(|x| format!("holds {x}, not a whole number: indices must be integers (give an integer array)")))
         }
         "u" => {
             let largest: u64 = if flat.len()? == 0 { 0 } else { flat.call_method0("max")?.extract()? };

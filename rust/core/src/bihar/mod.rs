@@ -98,23 +98,25 @@ fn check_scale(vertices: &[[f64; 3]]) -> Result<()> {
 }
 
 /// Every element once: a repeated one counts twice in the system and gives weights without
-/// linear precision (|W C0 - V| of 0.68 on a unit mesh), with no error from the solve.
+/// linear precision (|W C0 - V| of 0.68 in a review's case), with no error from the solve.
 fn check_distinct_elements(elements: Elements<'_>) -> Result<()> {
-    let mut keyed: Vec<([usize; 4], usize)> = (0..elements.len())
-        .into_par_iter()
-        .map(|t| {
-            let mut key = [usize::MAX; 4];
-            let element = elements.element(t);
-            key[..element.len()].copy_from_slice(element);
-            key.sort_unstable();
-            (key, t)
-        })
-        .collect();
-    keyed.par_sort_unstable();
-    match keyed.windows(2).find(|w| w[0].0 == w[1].0) {
+    let key = |t: u32| {
+        let mut key = [usize::MAX; 4];
+        let element = elements.element(t as usize);
+        key[..element.len()].copy_from_slice(element);
+        key.sort_unstable();
+        (key, t)
+    };
+    // Sorted as a permutation of u32s with the keys recomputed, not as (key, index) pairs: a
+    // lattice's millions of tets would otherwise hold 40 bytes each for the check alone.
+    let count = u32::try_from(elements.len())
+        .map_err(|_| Error::InvalidMesh(format!("{} elements are more than this can take", elements.len())))?;
+    let mut order: Vec<u32> = (0..count).collect();
+    order.par_sort_unstable_by_key(|&t| key(t));
+    match order.windows(2).find(|w| key(w[0]).0 == key(w[1]).0) {
         Some(w) => Err(Error::InvalidMesh(format!(
             "element {} repeats element {} (the same vertices): give each element once",
-            w[1].1, w[0].1
+            w[1], w[0]
         ))),
         None => Ok(()),
     }

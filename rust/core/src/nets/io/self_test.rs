@@ -10,6 +10,11 @@ use crate::nets::model::generator::Generator;
 use crate::nets::model::layers::Mode;
 use candle_core::{Device, Tensor};
 
+/// Control points of the test shape at most: the networks take any number (their weights do not
+/// depend on it), and the shape is one control point per point, so its cost grows as the square
+/// (a model file saying 10000 took 20 s and 3.8 GB to load).
+const TEST_CONTROL_POINTS: usize = 64;
+
 /// Ranges and moves on the test shape may reach this many of its diagonals (a trained model's
 /// reach a fraction of one).
 const MAX_DIAGONALS: f32 = 4.0;
@@ -17,7 +22,9 @@ const MAX_DIAGONALS: f32 = 4.0;
 /// Ok when the meta-handles, ranges, coefficients and deformed points of the test shape are
 /// all finite and of sane size; else what is not.
 pub fn check(generator: &Generator, meta: &ModelMetadata) -> std::result::Result<(), String> {
-    run(generator, meta.control_points).map_err(|e| format!("it fails on a test shape: {e}"))?.map_or(Ok(()), Err)
+    run(generator, meta.control_points.min(TEST_CONTROL_POINTS))
+        .map_err(|e| format!("it fails on a test shape: {e}"))?
+        .map_or(Ok(()), Err)
 }
 
 /// What is wrong with the outputs on the test shape, if anything.
