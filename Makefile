@@ -110,6 +110,7 @@ extension-zip:
 bench: cli $(VENV)/.installed .venv-torch/.installed
 	$(VENV)/bin/pip install -q $(BENCH_DEPS)
 	$(CLI) bench
+	$(CLI) bench-pull --vertices 100000 --sliders 11
 	$(MAKE) sweethome3d-furniture
 	for k in chair table; do test -d data/sym-sh3d-$$k || $(CLI) dataset sweethome3d --category $$k --mirror-pairs -o data/sym-sh3d-$$k || exit 1; done
 	$(PY) tests/bench/bench_nets_vs_torch.py --cli $(CLI) --torch-python .venv-torch/bin/python --train-data data/sym-sh3d-chair --paper

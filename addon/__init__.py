@@ -4,18 +4,19 @@ importable (and testable) without Blender."""
 
 
 def _modules():
-    from .blender import operators, overlay, panels, properties, watch
+    from .blender import operators, overlay, panels, properties, pull, watch
 
-    return properties, operators, panels, overlay, watch
+    return properties, operators, pull, panels, overlay, watch
 
 
 def register():
     import bpy
 
-    properties, operators, panels, overlay, watch = _modules()
-    for cls in properties.classes + operators.classes + panels.classes:
+    properties, operators, pull, panels, overlay, watch = _modules()
+    for cls in properties.classes + operators.classes + pull.classes + panels.classes:
         bpy.utils.register_class(cls)
     properties.register()
+    pull.register()
     overlay.register()
     watch.register()
 
@@ -23,9 +24,10 @@ def register():
 def unregister():
     import bpy
 
-    properties, operators, panels, overlay, watch = _modules()
+    properties, operators, pull, panels, overlay, watch = _modules()
     watch.unregister()
     overlay.unregister()
+    pull.unregister()
     properties.unregister()
-    for cls in reversed(properties.classes + operators.classes + panels.classes):
+    for cls in reversed(properties.classes + operators.classes + pull.classes + panels.classes):
         bpy.utils.unregister_class(cls)

@@ -6,6 +6,7 @@ core.rig.MetaHandles):
     api.set_values(obj, {"legs length": 0.3})  # clamped to the hard limits by default
     api.values(obj)                          # {"legs length": 0.3, ...}
     api.export_variants(obj, seed=7, count=100, directory="out", fmt="GLB")
+    api.pull(obj, {120: (0.1, 0.3, 0.9)}, pinned=[7])  # vertex 120 towards a world position
 
 Setting values keys the sliders that are animated at the current frame (otherwise the next frame
 change would put the old values back). Everything here reads Blender data by name, so it is safe
@@ -15,6 +16,7 @@ from pathlib import Path
 import bpy
 import numpy as np
 
+from ..core import frames, pulling
 from ..core.rig import MetaHandles
 from . import animation, exporters, rigging, store
 
@@ -61,9 +63,10 @@ def clamped(rec, vector) -> np.ndarray:
     return np.clip(np.asarray(vector, dtype=np.float64), hard[:, 0], hard[:, 1])
 
 
-def set_vector(obj, vector, *, clamp=True, rec=None) -> list[str]:
+def set_vector(obj, vector, *, clamp=True, rec=None, key=True) -> list[str]:
     """Set every handle (in record order), clamped to the hard limits unless clamp=False. The
-    animated ones are keyed at the current frame; returns their property names."""
+    animated ones are keyed at the current frame (unless key=False); returns their property
+    names."""
     rec = rec or record(obj, check="quick")
     vector = clamped(rec, vector) if clamp else np.asarray(vector, dtype=np.float64)
     if vector.shape != (len(rec["handles"]),):
@@ -72,7 +75,7 @@ def set_vector(obj, vector, *, clamp=True, rec=None) -> list[str]:
     for prop, v in zip(props, vector):
         obj[prop] = float(v)
     obj.update_tag()
-    return key_animated(obj, props)
+    return key_animated(obj, props) if key else []
 
 
 def set_values(obj, mapping, *, clamp=True) -> list[str]:
@@ -107,6 +110,48 @@ def key_animated(obj, props, frame=None) -> list[str]:
     for p in keyed:
         obj.keyframe_insert(animation.prop_path(p), frame=frame, group=animation.GROUP)
     return keyed
+
+
+class Pulled(dict):
+    """pull's result: {human name: value} of every slider, plus what the report says."""
+
+    past_soft: list[str]  # the names of the sliders past their plausible range
+    keyed: list[str]  # the property names of the animated sliders keyed at the current frame
+    distances: dict[int, float]  # each target vertex's distance to its target afterwards (world units)
+
+
+def pull_rig(obj, rec=None) -> pulling.PullRig:
+    """The rig of `obj` ready to pull from its current values (reads every shape key once)."""
+    rec = rec or record(obj)
+    up = frames.rotation(rec.get("rotation", rec["up_axis"] if rec["up_axis"] != frames.AUTO else "Z"))[2]
+    r = rig(obj, rec)
+    return pulling.PullRig(r.basis, r.offsets, r.ranges, value_vector(obj, rec), np.array(obj.matrix_world), up)
+
+
+def pull(obj, targets, *, pinned=(), key=True) -> Pulled:
+    """Set the sliders (learned and size) to the values within their hard limits that bring the
+    vertices of `targets` ({vertex index: world position}) closest to their positions, near the
+    current values, inside the plausible ranges unless the targets need more, with the `pinned`
+    vertices held where they are and the floor contacts on the floor. Animated sliders are keyed
+    at the current frame (unless key=False). Nothing changes when an argument is bad."""
+    rec = record(obj)
+    targets = {int(v): p for v, p in dict(targets).items()}
+    if not targets:
+        raise ValueError("pull: give at least one vertex index and its world position")
+    pr = pull_rig(obj, rec)
+    pins = [int(v) for v in pinned if int(v) not in targets]
+    n = len(pr.basis)
+    bad = [v for v in list(targets) + pins if not 0 <= v < n]
+    if bad:
+        raise ValueError(f"pull: '{obj.name}' has {n} vertices, no vertex {bad[0]}")
+    held = dict(zip(pins, pr.world_positions(pr.values, pins))) if pins else {}
+    result = pr.solve({**targets, **held})
+    keyed = set_vector(obj, result["values"], rec=rec, key=key)
+    out = Pulled((h["name"], float(v)) for h, v in zip(rec["handles"], result["values"]))
+    out.past_soft = [h["name"] for h, past in zip(rec["handles"], result["past_soft"]) if past]
+    out.keyed = keyed
+    out.distances = {v: float(d) for v, d in zip(targets, result["distances"])}
+    return out
 
 
 def absolute(path, what: str) -> Path:

@@ -90,6 +90,7 @@ class METAHANDLES_PT_main(bpy.types.Panel):
         row = col.row(align=True)
         row.operator("metahandles.randomize", icon="SHADERFX").seed = -1
         row.prop(s, "seed")
+        col.operator("metahandles.pull", icon="VIEW_PAN")
         if rec.get("last_seed") is not None:
             col.label(text=f"Last randomized with seed {rec['last_seed']}")
         row = col.row(align=True)

@@ -21,7 +21,8 @@
 //! 11. [`train`]: the losses (typed `Term`s), Adam, the schedule, checkpoints, the training loop.
 //! 12. [`eval`]: the paper's metrics on held-out shapes, what each handle does, reports.
 //! 13. [`fit`]: a source fitted to a target: learned and global handles, Chamfer distance
-//!     minimized inside the sliders' limits.
+//!     minimized inside the sliders' limits; and pull, slider values that bring dragged
+//!     vertices to their targets.
 //!
 //! Beside the pipeline: [`orient`], a mesh file's frame (up and front among the 24 axis-aligned
 //! ones), found by a model's shape prior when not given, with the category check; and

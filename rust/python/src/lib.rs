@@ -7,6 +7,7 @@ mod errors;
 mod mesh;
 mod nets;
 mod orient;
+mod pull;
 mod rigid;
 mod weights;
 
@@ -19,6 +20,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     mesh::register(m)?;
     nets::register(m)?;
     orient::register(m)?;
+    pull::register(m)?;
     rigid::register(m)?;
     weights::register(m)?;
     Ok(())

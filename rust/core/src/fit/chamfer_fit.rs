@@ -5,7 +5,8 @@
 //! small stiffness times the mean squared displacement of the points, lambda |P'(a) - P|^2 / p:
 //! without it the fit chases sampling noise (a shape fitted to a fresh sample of its own
 //! surface moved coefficients by 0.15). With the nearest neighbours held fixed, the objective
-//! is a convex quadratic in a, whose box-constrained minimum coordinate descent finds exactly;
+//! is a convex quadratic in a, whose box-constrained minimum coordinate descent finds exactly
+//! (`box_quadratic.rs`, shared with pull);
 //! then the neighbours are found again (k-d trees) and the step repeats. Each quadratic is an
 //! upper bound of the objective that touches it at the current a (nearest neighbours minimize
 //! every term), so the objective never rises from one step to the next: a fit never ends worse
@@ -238,41 +239,8 @@ impl<'a> Problem<'a> {
             }
         }
         g.iter_mut().zip(&self.stiffness).for_each(|(g, s)| *g += s);
-        box_quadratic_minimum(&g, &h, a, &self.limits, free)
+        super::box_quadratic::minimize(&g, &h, a, &self.limits, free, None)
     }
-}
-
-/// argmin over the box of x^T G x + 2 h^T x (G symmetric positive semidefinite), by cyclic
-/// coordinate descent from `start`, which converges to the minimum for a convex quadratic.
-fn box_quadratic_minimum(g: &[f64], h: &[f64], start: &[f64], limits: &[(f64, f64)], free: &[bool]) -> Vec<f64> {
-    let k = h.len();
-    let mut x = start.to_vec();
-    // gradient / 2: G x + h
-    let mut grad: Vec<f64> = (0..k).map(|r| h[r] + (0..k).map(|c| g[r * k + c] * x[c]).sum::<f64>()).collect();
-    let scale = (0..k).map(|j| g[j * k + j]).fold(0.0, f64::max);
-    for _ in 0..1000 {
-        let mut largest = 0.0f64;
-        for j in 0..k {
-            let gjj = g[j * k + j];
-            if !free[j] || gjj <= 1e-14 * scale {
-                continue;
-            }
-            let (lo, hi) = limits[j];
-            let new = (x[j] - grad[j] / gjj).clamp(lo, hi);
-            let delta = new - x[j];
-            if delta != 0.0 {
-                x[j] = new;
-                for (r, gr) in grad.iter_mut().enumerate() {
-                    *gr += g[r * k + j] * delta;
-                }
-                largest = largest.max(delta.abs() / (hi - lo).max(1e-12));
-            }
-        }
-        if largest < 1e-10 {
-            break;
-        }
-    }
-    x
 }
 
 #[cfg(test)]
@@ -281,23 +249,6 @@ mod tests {
 
     fn grid(n: usize) -> Vec<Vec3> {
         (0..n * n).map(|i| [(i % n) as f64 / n as f64, (i / n) as f64 / n as f64, ((i * 7) % 5) as f64 * 0.1]).collect()
-    }
-
-    #[test]
-    fn box_quadratic_matches_the_unconstrained_minimum_inside_and_clamps_outside() {
-        // (x0 - 1)^2 + 2 (x1 + 0.5)^2 + x0 x1: G = [[1, .5], [.5, 2]], h = [-1, 2]
-        let g = [1.0, 0.5, 0.5, 2.0];
-        let h = [-1.0, 2.0];
-        let x = box_quadratic_minimum(&g, &h, &[0.0, 0.0], &[(-10.0, 10.0); 2], &[true, true]);
-        // G x = -h
-        let det = 2.0 - 0.25;
-        let exact = [(2.0 * 1.0 - 0.5 * -2.0) / det, (1.0 * -2.0 - 0.5 * 1.0) / det];
-        assert!((x[0] - exact[0]).abs() < 1e-8 && (x[1] - exact[1]).abs() < 1e-8, "{x:?} vs {exact:?}");
-        let x = box_quadratic_minimum(&g, &h, &[0.0, 0.0], &[(-10.0, 1.0), (-0.5, 10.0)], &[true, true]);
-        assert_eq!(x[1], -0.5);
-        assert!(x[0] <= 1.0);
-        let held = box_quadratic_minimum(&g, &h, &[0.3, 0.0], &[(-10.0, 10.0); 2], &[false, true]);
-        assert_eq!(held[0], 0.3);
     }
 
     #[test]

@@ -8,9 +8,15 @@
 //! per-axis stretch), then every handle from there, and every handle from DeformNet's
 //! prediction. Since no step raises the distance, the result is never worse than the
 //! undeformed source.
+//!
+//! Pull (`pull.rs`) is the interactive sibling: slider values that bring a few dragged vertices
+//! to where the artist drags them. Both solve their bounded least squares with the same solver
+//! (`box_quadratic.rs`).
 
+pub mod box_quadratic;
 pub mod chamfer_fit;
 pub mod global;
+pub mod pull;
 
 use crate::geometry::Vec3;
 use crate::{Error, Result};

@@ -12,6 +12,8 @@ with a message that says what to do. ``load_model`` (a shipped model by name,
 runs the networks and whose ``fit`` optimizes a source towards a target.
 ``detect_frame`` tells a mesh's up and front axes (by a model's shape prior when given one) and
 whether it looks like the model's category; ``frame_rotation`` is the rotation of a given frame.
+``pull`` finds slider values of a rig (basis, offsets per slider, ranges) that bring chosen
+vertices to target positions (``drag_start`` finds the floor contacts once per drag).
 """
 
 from ._native import (
@@ -26,6 +28,7 @@ from ._native import (
     compute_weights,
     control_points,
     detect_frame,
+    drag_start,
     frame_rotation,
     global_handles,
     import_checkpoint,
@@ -33,6 +36,7 @@ from ._native import (
     load_mesh,
     load_model,
     prepare_mesh,
+    pull,
     read_tet_mesh,
     rigid_part_offsets,
     sample_surface,
@@ -52,6 +56,7 @@ __all__ = [
     "compute_weights",
     "control_points",
     "detect_frame",
+    "drag_start",
     "frame_rotation",
     "import_checkpoint",
     "global_handles",
@@ -59,6 +64,7 @@ __all__ = [
     "load_mesh",
     "load_model",
     "prepare_mesh",
+    "pull",
     "read_tet_mesh",
     "rigid_part_offsets",
     "sample_surface",

@@ -83,6 +83,35 @@ def rigid_part_offsets(vertices: npt.ArrayLike, faces: npt.ArrayLike, offsets: n
     part's field replaced by its least-squares affine part ("keep parts rigid"): straight parts
     stay straight, and the result is linear in the offsets, so shape keys stay exact."""
 
+class DragStartReport(TypedDict):
+    floor_vertices: IntArray  # floor contacts some slider moves up or down
+    floor_heights: FloatArray  # their heights (Z) at the drag's start
+    diagonal: float  # the shape's bounding-box diagonal, the length pull measures in
+
+class PullReport(TypedDict):
+    values: FloatArray  # (k,) within the hard limits
+    past_soft: npt.NDArray[np.bool_]  # (k,) past the plausible range
+    distances: FloatArray  # (t,) each vertex's distance to its target afterwards
+    floor_contacts: int
+
+def drag_start(
+    basis: npt.ArrayLike, offsets: npt.ArrayLike, ranges: npt.ArrayLike, values: npt.ArrayLike
+) -> DragStartReport: ...
+def pull(
+    basis: npt.ArrayLike,  # (n, 3) undeformed positions
+    offsets: npt.ArrayLike,  # (k, n, 3) per unit value of each slider
+    ranges: npt.ArrayLike,  # (k, 2) plausible ranges; hard limits as the sliders'
+    values: npt.ArrayLike,  # (k,) the current values
+    vertices: npt.ArrayLike,  # (t,) vertex indices
+    targets: npt.ArrayLike,  # (t, 3) where they should go
+    weights: npt.ArrayLike | None = None,  # (t,) or (t, 3); default 1
+    *,
+    start: DragStartReport | None = None,  # default: drag_start at values
+) -> PullReport:
+    """Slider values within the hard limits that bring the vertices closest to their targets,
+    near the current values, inside the plausible ranges unless the targets need more; the
+    floor contacts keep their height. Only the rows of the pulled vertices are read."""
+
 class Model:
     """MetaHandleNet + DeformNet, eval mode. ``handles`` are (m, c, 3), each of unit norm;
     ``ranges`` (m, 2) hold L and R per handle; coefficients a move control points by

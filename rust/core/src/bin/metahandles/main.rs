@@ -5,6 +5,7 @@ mod bench;
 mod bench_fit;
 mod bench_losses;
 mod bench_nets;
+mod bench_pull;
 mod bench_render;
 mod bench_sizes;
 mod dataset_cmd;
@@ -47,6 +48,8 @@ enum Command {
     BenchFit(bench_fit::Args),
     /// Time and memory of the networks: inference for one shape and one training step.
     BenchNets(bench_nets::Args),
+    /// Time of one pull solve (the Blender Pull tool's per mouse move) on a rig of many vertices.
+    BenchPull(bench_pull::Args),
     /// Time of the soft silhouette rasterizer (forward and backward) on meshes.
     BenchRender(bench_render::Args),
     /// A contact sheet PNG of shaded previews of meshes from several azimuths.
@@ -83,6 +86,7 @@ fn main() -> ExitCode {
         Command::Fit(args) => fit_cmd::run(args),
         Command::BenchFit(args) => bench_fit::run(args),
         Command::BenchNets(args) => bench_nets::run(args),
+        Command::BenchPull(args) => bench_pull::run(args),
         Command::BenchRender(args) => bench_render::run(args),
         Command::Preview(args) => preview_cmd::run(args),
         Command::BenchLosses(args) => bench_losses::run(args),
