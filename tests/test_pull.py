@@ -3,6 +3,7 @@ predicted handles, plus the four size sliders), vertices pulled to positions the
 reach, pins, limits, the floor, bad input."""
 import numpy as np
 import pytest
+from conftest import DATA
 
 import metahandles as mh
 
@@ -10,8 +11,8 @@ LEARNED = 7  # with the 4 size sliders: the 11 sliders of the issue's artist
 
 
 @pytest.fixture(scope="module")
-def rig(data):
-    m = mh.load_mesh(data / "meshes" / "clean" / "spot.obj")
+def rig():
+    m = mh.load_mesh(DATA / "meshes" / "clean" / "spot.obj")
     w = mh.compute_weights(m["vertices"], m["faces"], count=50, points=4096, resolution=16)
     pred = mh.init_model(seed=3).predict_handles(w["points"], w["point_weights"], w["control_positions"])
     sizes = mh.global_handles(w["points"], w["control_positions"])
@@ -32,13 +33,14 @@ def hard(ranges):
 
 
 def floor_keeping(rig, start, now, rng):
-    """Values near `now`, inside the plausible ranges, that leave the floor contacts' heights
-    as they are (a random change projected off what moves them): reachable with the floor kept."""
+    """Values near `now`, inside the plausible ranges, that leave the floor contacts' mean height
+    as it is (a random change projected off what moves it): reachable with the floor kept."""
     _, offsets, ranges = rig
     lifts = offsets[:, start["floor_vertices"], 2].T  # (f, k)
     change = rng.uniform(-1, 1, len(ranges)) * (ranges[:, 1] - ranges[:, 0])
     if len(lifts):
-        change -= np.linalg.pinv(lifts, rcond=1e-10) @ (lifts @ change)
+        mean = lifts.mean(axis=0)  # how each slider moves the floor's mean height
+        change -= mean * (mean @ change) / (mean @ mean)
     for scale in 0.5 ** np.arange(12):  # as large as stays in the plausible ranges
         truth = now + scale * change
         if np.all((ranges[:, 0] <= truth) & (truth <= ranges[:, 1])):
@@ -69,9 +71,11 @@ def test_a_reachable_target_is_recovered_within_one_percent_of_the_diagonal(rig)
         lo, hi = hard(ranges)
         assert np.all((lo <= out["values"]) & (out["values"] <= hi))
         assert not out["past_soft"].any()
-        # the floor stayed: every contact within 0.1 % of the diagonal of its height
+        # the floor stayed: the contacts' mean height and the lowest point within 0.1 % of the diagonal
         heights = deform(rig, out["values"], start["floor_vertices"])[:, 2]
-        assert np.abs(heights - start["floor_heights"]).max() < 1e-3 * start["diagonal"]
+        assert abs(heights.mean() - start["floor_heights"].mean()) < 1e-3 * start["diagonal"]
+        lowest = deform(rig, out["values"])[:, 2].min() - deform(rig, now)[:, 2].min()
+        assert abs(lowest) < 1e-3 * start["diagonal"]
 
 
 def test_pinned_vertices_hold_and_the_same_input_gives_the_same_values(rig):

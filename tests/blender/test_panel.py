@@ -75,7 +75,7 @@ def test_panel_shows_sliders_and_tools(ext, model_file):
     assert sliders[0][2] == "handle 0"
     ops = {e[1] for e in log if e[0] == "operator"}
     assert ops == {f"metahandles.{n}" for n in ["generate", "reset", "randomize", "keyframe", "copy_to_selected",
-                                                 "fit_target", "variants", "apply", "remove", "rename",
+                                                 "fit_target", "variants", "apply", "remove", "rename", "pull",
                                                  "preset_save", "preset_import"]}  # no presets yet: none to load
     k = len(sliders)
     per_slider = [e[1] for e in log if e[0] == "operator" and e[2] == ""]

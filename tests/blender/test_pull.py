@@ -38,14 +38,16 @@ def hard_limits(obj, rec):
 
 
 def floor_keeping(pr, now, seed):
-    """Values in the plausible ranges, away from `now`, that leave the floor contacts' heights
-    where they are (a seeded change projected off what moves them): reachable exactly."""
+    """Values in the plausible ranges, away from `now`, that leave the floor contacts' mean
+    height where it is (a seeded change projected off what moves it): reachable with the floor
+    kept."""
     rng = np.random.default_rng(seed)
     lifts = pr.offsets[:, pr.start["floor_vertices"], 2].T
     width = pr.ranges[:, 1] - pr.ranges[:, 0]
     change = rng.uniform(-1, 1, len(width)) * width
     if len(lifts):
-        change -= np.linalg.pinv(lifts, rcond=1e-10) @ (lifts @ change)
+        mean = lifts.mean(axis=0)  # how each slider moves the floor's mean height
+        change -= mean * (mean @ change) / (mean @ mean)
     for scale in 0.5 ** np.arange(12):
         truth = now + scale * change
         if np.all((pr.ranges[:, 0] <= truth) & (truth <= pr.ranges[:, 1])):
@@ -86,9 +88,10 @@ def test_a_reachable_position_is_recovered_within_one_percent_of_the_diagonal(ex
     lim = hard_limits(chair, rec)
     assert np.all((lim[:, 0] <= values) & (values <= lim[:, 1]))
     assert out.past_soft == []
-    # the feet stay on the floor
+    # the feet stay on the floor: the lowest point, and the mean height of the bottom 1 %
     feet = before[:, 2] <= before[:, 2].min() + 0.01 * np.ptp(before[:, 2])
-    assert np.abs(after[feet, 2] - before[feet, 2]).max() < 1e-3 * size
+    assert abs(after[:, 2].min() - before[:, 2].min()) < 1e-3 * size
+    assert abs(after[feet, 2].mean() - before[feet, 2].mean()) < 1e-3 * size
 
 
 def test_pinned_vertices_stay_while_another_is_dragged(ext, chair):

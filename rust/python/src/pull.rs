@@ -2,7 +2,7 @@
 //! to target positions, for scripts outside Blender and for the extension's Pull tool.
 
 use crate::errors::to_py;
-use metahandles::fit::pull::{DragStart, Rig, Target, FLOOR_WEIGHT};
+use metahandles::fit::pull::{floor_targets, DragStart, Rig, Target};
 use numpy::{AllowTypeChange, IntoPyArray, PyArrayLike1, PyArrayLike2, PyArrayLike3, PyArrayLikeDyn};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -111,13 +111,14 @@ fn given_start(d: &Bound<'_, PyDict>) -> PyResult<DragStart> {
     if vertices.len() != heights.len() || !(diagonal.is_finite() && diagonal > 0.0) {
         return Err(PyValueError::new_err("start's floor vertices, heights and diagonal do not fit: pass drag_start's dict"));
     }
-    let floor = vertices
+    let contacts = vertices
         .iter()
         .zip(&heights)
         .map(|(&v, &z)| {
             let vertex = usize::try_from(v).map_err(|_| PyValueError::new_err(format!("start holds vertex {v}")))?;
-            Ok(Target { vertex, position: [0.0, 0.0, z], weight: [0.0, 0.0, FLOOR_WEIGHT] })
+            Ok((vertex, z))
         })
         .collect::<PyResult<Vec<_>>>()?;
+    let floor = floor_targets(&contacts);
     Ok(DragStart { floor, diagonal })
 }

@@ -14,7 +14,8 @@
 //! with L the shape's diagonal and s_j the width of slider j's plausible range, so the weights
 //! mean the same for any mesh size and slider scale. Without the stiffness one dragged vertex
 //! (3 equations, 11 unknowns) could fling the rest of the shape anywhere that keeps that vertex
-//! in place. The floor contacts (`DragStart`) are z-targets at their current height.
+//! in place. The floor contacts (`DragStart`) are z-targets at their current height, weighing
+//! FLOOR_WEIGHT targets together.
 //!
 //! Only the rows of the constrained vertices are read per solve: its cost does not grow with
 //! the mesh. `DragStart` reads the whole mesh once, when a drag begins.
@@ -32,10 +33,18 @@ pub const STIFFNESS: f64 = 1e-4;
 /// Weight of leaving a plausible range, per range width squared: going a tenth of its width
 /// past the range costs as much as missing a target by 1 % of the diagonal.
 pub const SOFT_WEIGHT: f64 = 1e-2;
-/// Weight of a floor contact's height, against a target's weight of 1.
+/// Weight of the floor contacts' heights together, against a target's weight of 1.
 pub const FLOOR_WEIGHT: f64 = 100.0;
 /// Vertices this fraction of the shape's height above its lowest point or lower are on the floor.
 pub const FLOOR_BAND: f64 = 0.01;
+
+/// Floor contacts (vertex, height) as z-targets that weigh FLOOR_WEIGHT together, so the floor
+/// holds as firmly on a dense mesh as on a coarse one (and a size slider that moves the contacts
+/// near the top of the floor band by a hair is not held back by a thousand of them).
+pub fn floor_targets(contacts: &[(usize, f64)]) -> Vec<Target> {
+    let weight = FLOOR_WEIGHT / contacts.len().max(1) as f64;
+    contacts.iter().map(|&(vertex, z)| Target { vertex, position: [0.0, 0.0, z], weight: [0.0, 0.0, weight] }).collect()
+}
 
 /// A linear rig: the undeformed positions, each slider's offsets and its plausible range.
 pub struct Rig<'a> {
@@ -118,11 +127,9 @@ impl<'a> Rig<'a> {
         let diagonal = if diagonal > 0.0 { diagonal } else { 1.0 };
         let top = lo[2] + FLOOR_BAND * (hi[2] - lo[2]);
         let lifted = |v: usize| (0..self.sliders()).any(|j| self.offsets[[j, v, 2]] != 0.0);
-        let floor = (0..n)
-            .filter(|&v| positions[v][2] <= top && lifted(v))
-            .map(|v| Target { vertex: v, position: positions[v], weight: [0.0, 0.0, FLOOR_WEIGHT] })
-            .collect();
-        Ok(DragStart { floor, diagonal })
+        let contacts: Vec<(usize, f64)> =
+            (0..n).filter(|&v| positions[v][2] <= top && lifted(v)).map(|v| (v, positions[v][2])).collect();
+        Ok(DragStart { floor: floor_targets(&contacts), diagonal })
     }
 
     /// The values within the hard limits that bring the targets' vertices closest to their
@@ -262,7 +269,7 @@ mod tests {
         // the corner (1, 1, 1) asked 5 units to the right: the stretch's hard limit is 0.6
         let far = Target { vertex: 124, position: [6.0, 1.0, 1.0], weight: [1.0; 3] };
         let pulled = rig.pull(&now, &[far], &start).unwrap();
-        assert_eq!(pulled.values[0], 0.6);
+        assert_eq!(pulled.values[0], hard_limits(-0.2, 0.2).1); // 0.6 up to rounding
         assert_eq!(pulled.past_soft, vec![true, false, false]);
     }
 

@@ -89,7 +89,14 @@ pub fn run(args: Args) -> Result<()> {
     );
     if let Some(p) = last {
         let shown: Vec<String> = p.values.iter().map(|v| format!("{v:.4}")).collect();
-        println!("last values: [{}]; dragged vertex off its target by {:.2e}", shown.join(", "), p.distances[0]);
+        let pins = p.distances[1..].iter().fold(0.0f64, |a, &b| a.max(b));
+        println!(
+            "last values: [{}]; the dragged vertex {:.3} of the diagonal from its target (the pins and floor \
+             hold it back), the pins at most {:.2e}",
+            shown.join(", "),
+            p.distances[0] / start.diagonal,
+            pins / start.diagonal
+        );
     }
     Ok(())
 }
