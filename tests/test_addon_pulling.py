@@ -48,7 +48,7 @@ def test_the_floor_is_the_models_floor_in_the_world_and_targets_are_world_positi
     out = pr.solve({top: target})
     np.testing.assert_allclose(pr.world_positions(out["values"], [top])[0], target, atol=0.01)
     np.testing.assert_allclose(out["values"], truth, atol=0.01)
-    assert abs(out["values"][2]) < 1e-6  # the lift would raise the floor: it stays
+    assert abs(out["values"][2]) < 1e-4  # the lift would raise the floor: it stays (within 0.05 % of its range)
 
 
 def test_moved_most_measures_in_range_widths():

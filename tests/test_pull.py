@@ -37,10 +37,13 @@ def floor_keeping(rig, start, now, rng):
     as it is (a random change projected off what moves it): reachable with the floor kept."""
     _, offsets, ranges = rig
     lifts = offsets[:, start["floor_vertices"], 2].T  # (f, k)
-    change = rng.uniform(-1, 1, len(ranges)) * (ranges[:, 1] - ranges[:, 0])
+    width = ranges[:, 1] - ranges[:, 0]
+    # in units of each range's width, so no slider's share of the change dwarfs the others'
+    change = rng.uniform(-1, 1, len(width))
     if len(lifts):
-        mean = lifts.mean(axis=0)  # how each slider moves the floor's mean height
+        mean = lifts.mean(axis=0) * width  # how each slider moves the floor's mean height
         change -= mean * (mean @ change) / (mean @ mean)
+    change *= width
     for scale in 0.5 ** np.arange(12):  # as large as stays in the plausible ranges
         truth = now + scale * change
         if np.all((ranges[:, 0] <= truth) & (truth <= ranges[:, 1])):

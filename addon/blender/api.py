@@ -113,9 +113,10 @@ def key_animated(obj, props, frame=None) -> list[str]:
 
 
 class Pulled(dict):
-    """pull's result: {human name: value} of every slider, plus what the report says."""
+    """pull's result: {property name: value} of every slider (property names are unique; human
+    names need not be: a model's "wider" and the size slider "wider"), plus what the report says."""
 
-    past_soft: list[str]  # the names of the sliders past their plausible range
+    past_soft: list[str]  # the property names of the sliders past their plausible range
     keyed: list[str]  # the property names of the animated sliders keyed at the current frame
     distances: dict[int, float]  # each target vertex's distance to its target afterwards (world units)
 
@@ -145,10 +146,10 @@ def pull(obj, targets, *, pinned=(), key=True) -> Pulled:
     if bad:
         raise ValueError(f"pull: '{obj.name}' has {n} vertices, no vertex {bad[0]}")
     held = dict(zip(pins, pr.world_positions(pr.values, pins))) if pins else {}
-    result = pr.solve({**targets, **held})
+    result = pr.solve({**targets, **held}, {v: pulling.PIN_WEIGHT for v in held})
     keyed = set_vector(obj, result["values"], rec=rec, key=key)
-    out = Pulled((h["name"], float(v)) for h, v in zip(rec["handles"], result["values"]))
-    out.past_soft = [h["name"] for h, past in zip(rec["handles"], result["past_soft"]) if past]
+    out = Pulled((h["prop"], float(v)) for h, v in zip(rec["handles"], result["values"]))
+    out.past_soft = [h["prop"] for h, past in zip(rec["handles"], result["past_soft"]) if past]
     out.keyed = keyed
     out.distances = {v: float(d) for v, d in zip(targets, result["distances"])}
     return out

@@ -12,7 +12,7 @@ import traceback
 import bpy
 import numpy as np
 
-from ..core.pulling import moved_most
+from ..core.pulling import PIN_WEIGHT, moved_most
 from . import api
 from .rigging import UserError
 
@@ -109,7 +109,7 @@ class PullTool:
         target = o + d * (float((point - o) @ normal) / along)
         targets = {v: p for v, p in self.pins.items() if v != vertex}
         targets[vertex] = target
-        result = self.rig.solve(targets)
+        result = self.rig.solve(targets, {v: PIN_WEIGHT for v in targets if v != vertex})
         self.values = np.asarray(result["values"], dtype=np.float64)
         self.past_soft = [n for n, past in zip(self.names, result["past_soft"]) if past]
         api.set_vector(self.obj(), self.values, rec=self.rec, key=False)

@@ -10,6 +10,9 @@ from collections.abc import Mapping
 import numpy as np
 
 UP = np.array([0.0, 0.0, 1.0])
+# A pinned vertex weighs this many dragged ones: it holds where it is, and the dragged vertex
+# gets as close as the pins let it.
+PIN_WEIGHT = 10.0
 
 
 def turn_to_z(up) -> np.ndarray:

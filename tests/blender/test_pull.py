@@ -10,11 +10,15 @@ from . import mhtest
 from .test_generate import generate
 
 
+SHIPPED_CHAIR = mhtest.ROOT / "addon" / "models" / "chair.safetensors"
+
+
 @pytest.fixture
-def chair(ext, model_file):
-    """The test chair, moved, turned about Z and scaled in the world, with size sliders."""
+def chair(ext):
+    """The test chair rigged by the shipped chair model with size sliders, then moved, turned
+    about Z and scaled in the world."""
     obj = mhtest.chair()
-    generate(obj, model_file, global_handles=True)
+    generate(obj, SHIPPED_CHAIR, global_handles=True, up_axis="Z", front_axis="-Y")
     obj.matrix_world = Matrix.Translation((1.0, -2.0, 0.5)) @ Matrix.Rotation(0.6, 4, "Z") @ Matrix.Scale(1.5, 4)
     bpy.context.view_layer.update()
     return obj
@@ -44,10 +48,12 @@ def floor_keeping(pr, now, seed):
     rng = np.random.default_rng(seed)
     lifts = pr.offsets[:, pr.start["floor_vertices"], 2].T
     width = pr.ranges[:, 1] - pr.ranges[:, 0]
-    change = rng.uniform(-1, 1, len(width)) * width
+    # in units of each range's width, so no slider's share of the change dwarfs the others'
+    change = rng.uniform(-1, 1, len(width))
     if len(lifts):
-        mean = lifts.mean(axis=0)  # how each slider moves the floor's mean height
+        mean = lifts.mean(axis=0) * width  # how each slider moves the floor's mean height
         change -= mean * (mean @ change) / (mean @ mean)
+    change *= width
     for scale in 0.5 ** np.arange(12):
         truth = now + scale * change
         if np.all((pr.ranges[:, 0] <= truth) & (truth <= pr.ranges[:, 1])):
@@ -83,7 +89,7 @@ def test_a_reachable_position_is_recovered_within_one_percent_of_the_diagonal(ex
     assert np.linalg.norm(after[top] - target) < 0.01 * size
     assert out.distances[top] == pytest.approx(np.linalg.norm(after[top] - target), rel=1e-3, abs=1e-6)
     values = api.value_vector(chair)
-    assert list(out) == [h["name"] for h in rec["handles"]]
+    assert list(out) == [h["prop"] for h in rec["handles"]]
     assert list(out.values()) == pytest.approx(list(values), abs=1e-12)
     lim = hard_limits(chair, rec)
     assert np.all((lim[:, 0] <= values) & (values <= lim[:, 1]))
@@ -99,7 +105,10 @@ def test_pinned_vertices_stay_while_another_is_dragged(ext, chair):
     before = world_positions(chair)
     size = diagonal(before)
     top = int(np.argmax(before[:, 2]))
-    pins = [int(np.argmin(before[:, 0] + before[:, 2])), int(np.argmax(before[:, 0] - before[:, 2]))]
+    local = mhtest.positions(chair.data)
+    # the seat's front corners: the size sliders alone would lift them with the back
+    pins = [int(np.argmin(np.linalg.norm(local - corner, axis=1))) for corner in ([-0.25, -0.25, 0.48],
+                                                                                [0.25, -0.25, 0.48])]
     target = before[top] + [0.0, 0.0, 0.1 * size]
     free = api.pull(chair, {top: target}, key=False)
     unpinned = world_positions(chair)[pins]
@@ -123,7 +132,7 @@ def test_past_the_plausible_range_only_when_the_target_needs_it(ext, chair):
     lim = hard_limits(chair, rec)
     assert np.all((lim[:, 0] <= values) & (values <= lim[:, 1]))
     soft = np.array([h["soft"] for h in rec["handles"]])
-    past = [h["name"] for h, v, (lo, hi) in zip(rec["handles"], values, soft) if v < lo or v > hi]
+    past = [h["prop"] for h, v, (lo, hi) in zip(rec["handles"], values, soft) if v < lo or v > hi]
     assert past and out.past_soft == past
 
 
@@ -171,9 +180,17 @@ def local_ray(chair, origin, direction):
     return world(chair, origin), m[:3, :3] @ np.asarray(direction, dtype=np.float64)
 
 
-def back_ray(chair, lift=0.0):
-    """From the chair's right (its own +X) at the back, `lift` (own units) higher."""
-    return local_ray(chair, [3.0, 0.23, 0.85 + lift], [-1.0, 0.0, 0.0])
+def back_ray(chair):
+    """A level ray from the chair's own +X side through the middle of its back, as it is now."""
+    basis = mhtest.positions(chair.data)
+    back = (basis[:, 1] > 0.2) & (basis[:, 2] > 0.6)  # the back board's vertices
+    middle = mhtest.evaluated(chair)[back].mean(axis=0)
+    return local_ray(chair, middle + [3.0, 0.0, 0.0], [-1.0, 0.0, 0.0])
+
+
+def raised(ray, lift):
+    """The same ray, `lift` higher in the world: the mouse moved up."""
+    return ray[0] + [0.0, 0.0, lift], ray[1]
 
 
 def test_the_tool_cancels_back_to_everything_as_it_was(ext, chair):
@@ -183,9 +200,10 @@ def test_the_tool_cancels_back_to_everything_as_it_was(ext, chair):
     snap = mhtest.snapshot()
     tool = tool_type(chair)
     before = ext.blender.api.value_vector(chair)
-    assert tool.handle("LEFTMOUSE", "PRESS", ray=back_ray(chair)) == {"RUNNING_MODAL"}
+    grab = back_ray(chair)
+    assert tool.handle("LEFTMOUSE", "PRESS", ray=grab) == {"RUNNING_MODAL"}
     assert tool.dragged is not None
-    assert tool.handle("MOUSEMOVE", "NOTHING", ray=back_ray(chair, lift=0.1)) == {"RUNNING_MODAL"}
+    assert tool.handle("MOUSEMOVE", "NOTHING", ray=raised(grab, 0.1)) == {"RUNNING_MODAL"}
     moved = ext.blender.api.value_vector(chair)
     assert np.abs(moved - before).max() > 1e-3, "the sliders followed the mouse"
     assert "moved most: " in tool.status()
@@ -193,8 +211,8 @@ def test_the_tool_cancels_back_to_everything_as_it_was(ext, chair):
     bpy.context.view_layer.update()
     assert mhtest.snapshot() == snap
     tool = tool_type(chair)
-    tool.handle("LEFTMOUSE", "PRESS", ray=back_ray(chair))
-    tool.handle("MOUSEMOVE", "NOTHING", ray=back_ray(chair, lift=0.1))
+    tool.handle("LEFTMOUSE", "PRESS", ray=grab)
+    tool.handle("MOUSEMOVE", "NOTHING", ray=raised(grab, 0.1))
     assert tool.handle("RIGHTMOUSE", "PRESS") == {"CANCELLED"}
     bpy.context.view_layer.update()
     assert mhtest.snapshot() == snap
@@ -218,9 +236,10 @@ def test_the_tool_keeps_the_drag_on_release_with_pins_held(ext, chair):
     (pin,) = tool.pins
     assert "1 pinned" in tool.status()
     assert tool.handle("WHEELUPMOUSE", "PRESS") == {"PASS_THROUGH"}  # navigation goes on
-    tool.handle("LEFTMOUSE", "PRESS", ray=back_ray(chair))
+    grab = back_ray(chair)
+    tool.handle("LEFTMOUSE", "PRESS", ray=grab)
     grabbed = tool.dragged[0]
-    tool.handle("MOUSEMOVE", "NOTHING", ray=back_ray(chair, lift=0.1))
+    tool.handle("MOUSEMOVE", "NOTHING", ray=raised(grab, 0.1 * size))
     assert tool.handle("LEFTMOUSE", "RELEASE") == {"FINISHED"}
     after = world_positions(chair)
     assert after[grabbed, 2] - before[grabbed, 2] > 0.02 * size
