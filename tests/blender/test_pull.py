@@ -9,7 +9,6 @@ from mathutils import Matrix
 from . import mhtest
 from .test_generate import generate
 
-
 SHIPPED_CHAIR = mhtest.ROOT / "addon" / "models" / "chair.safetensors"
 
 
