@@ -104,12 +104,16 @@ fn axis_weights(weights: Option<PyArrayLikeDyn<'_, f64, AllowTypeChange>>, t: us
 
 /// `drag_start`'s dict back into the core's form.
 fn given_start(d: &Bound<'_, PyDict>) -> PyResult<DragStart> {
-    let item = |k: &str| d.get_item(k)?.ok_or_else(|| PyValueError::new_err(format!("start has no {k:?}: pass drag_start's dict")));
+    let item = |k: &str| {
+        d.get_item(k)?.ok_or_else(|| PyValueError::new_err(format!("start has no {k:?}: pass drag_start's dict")))
+    };
     let vertices: Vec<i64> = item("floor_vertices")?.extract()?;
     let heights: Vec<f64> = item("floor_heights")?.extract()?;
     let diagonal: f64 = item("diagonal")?.extract()?;
     if vertices.len() != heights.len() || !(diagonal.is_finite() && diagonal > 0.0) {
-        return Err(PyValueError::new_err("start's floor vertices, heights and diagonal do not fit: pass drag_start's dict"));
+        return Err(PyValueError::new_err(
+            "start's floor vertices, heights and diagonal do not fit: pass drag_start's dict",
+        ));
     }
     let contacts = vertices
         .iter()

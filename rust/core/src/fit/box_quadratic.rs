@@ -117,7 +117,9 @@ mod tests {
         let limits = [(-0.6, 0.6), (-0.6, 0.6)];
         let x = minimize(&G, &H, &[0.0, 0.0], &limits, &[true, true], Some(&soft));
         let f = |x: [f64; 2]| {
-            let q = x[0] * (G[0] * x[0] + G[1] * x[1]) + x[1] * (G[2] * x[0] + G[3] * x[1]) + 2.0 * (H[0] * x[0] + H[1] * x[1]);
+            let q = x[0] * (G[0] * x[0] + G[1] * x[1])
+                + x[1] * (G[2] * x[0] + G[3] * x[1])
+                + 2.0 * (H[0] * x[0] + H[1] * x[1]);
             q + (0..2).map(|j| weights[j] * (x[j].abs() - 0.2).max(0.0).powi(2)).sum::<f64>()
         };
         let best = f([x[0], x[1]]);

@@ -106,7 +106,8 @@ impl<'a> Rig<'a> {
     /// p_v(values).
     pub fn position(&self, values: &[f64], vertex: usize) -> Vec3 {
         std::array::from_fn(|d| {
-            self.basis[[vertex, d]] + values.iter().enumerate().map(|(j, x)| x * self.offsets[[j, vertex, d]]).sum::<f64>()
+            self.basis[[vertex, d]]
+                + values.iter().enumerate().map(|(j, x)| x * self.offsets[[j, vertex, d]]).sum::<f64>()
         })
     }
 
@@ -194,7 +195,8 @@ impl<'a> Rig<'a> {
         let start_values: Vec<f64> = values.iter().zip(&limits).map(|(&x, &(lo, hi))| x.clamp(lo, hi)).collect();
         let x = minimize(&g, &h, &start_values, &limits, &free, Some(&penalty));
         // past the range by more than rounding (the descent stops within 1e-10 of a width)
-        let past_soft = x.iter().zip(&soft).zip(&widths).map(|((&x, &(lo, hi)), &w)| x < lo - 1e-9 * w || x > hi + 1e-9 * w);
+        let past_soft =
+            x.iter().zip(&soft).zip(&widths).map(|((&x, &(lo, hi)), &w)| x < lo - 1e-9 * w || x > hi + 1e-9 * w);
         let distances = targets
             .iter()
             .map(|t| {
