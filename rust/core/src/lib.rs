@@ -26,7 +26,8 @@
 //! 9. [`orient`]: a mesh file's frame (up and front among the 24 axis-aligned ones), found by a
 //!    shape prior when not given, with the category check.
 //! 10. [`fit`]: a source fitted to a target: learned and global handles, Chamfer distance
-//!     minimized inside the sliders' limits.
+//!     minimized inside the sliders' limits; and pull, slider values that bring dragged
+//!     vertices to their targets (one bounded quadratic solver for both).
 //! 11. [`ops`]: custom candle ops with hand-written backward passes, for the layers and the
 //!     losses.
 //! 12. [`render`]: the soft silhouettes the discriminator sees (a custom op of its own);
