@@ -1,5 +1,5 @@
 """addon/core/models.py: handle names from a model's metadata, the handles a rig uses, property names,
-model headers, and records that find a model by name, path and sha256."""
+control point counts from a model's header, and records that find a model by name, path and sha256."""
 import hashlib
 import json
 import struct
@@ -19,7 +19,8 @@ def test_handle_names():
         models.handle_names({"handle_names": '["a"]'}, 3)
     with pytest.raises(ValueError, match="not JSON"):
         models.handle_names({"handle_names": "[a"}, 1)
-    used = models.used_handles({"handle_names": json.dumps(["a", "unused", "c"])}, [[-1, 1], [-1, 1], [0, 0]], 3)
+    used = models.used_handles({"handle_names": json.dumps(["a", "unused", "c"])}, [True, False, True],
+                               [[-1, 1], [-1, 1], [0, 0]])
     assert [(h.index, h.prop) for h in used] == [(0, "MH00 a")]
     assert models.property_name(7, 'seat "front" \\ edge') == "MH07 seat 'front' / edge"
     assert len(models.property_name(1, "x" * 100)) == 63
@@ -34,13 +35,23 @@ def model_dir(tmp_path):
     return d
 
 
-def test_model_header_and_control_points(tmp_path):
-    d = model_dir(tmp_path)
-    assert models.header(d / "chair.safetensors")["category"] == "chair"
-    assert models.control_point_count(d / "chair.safetensors") == 50
+def test_control_points_from_the_header_alone(tmp_path):
+    import metahandles
+
+    path = tmp_path / "small.safetensors"
+    metahandles.init_model(seed=1, control_points=12, handles=3, points=256).save(path)
+    assert models.control_point_count(path) == 12
+    # the header is all that is read: the same header before a truncated body still counts
+    data = path.read_bytes()
+    (n,) = struct.unpack("<Q", data[:8])
+    (tmp_path / "cut.safetensors").write_bytes(data[: 8 + n + 100])
+    assert models.control_point_count(tmp_path / "cut.safetensors") == 12
+    assert metahandles.model_metadata("chair")["control_points"] == 50
     (tmp_path / "bad").write_bytes(struct.pack("<Q", 10**12) + b"{}")
-    with pytest.raises(ValueError, match="not a model file"):
-        models.header(tmp_path / "bad")
+    with pytest.raises(ValueError, match="not a safetensors file"):
+        models.control_point_count(tmp_path / "bad")
+    with pytest.raises(ValueError, match="without metahandles metadata"):
+        models.control_point_count(model_dir(tmp_path) / "chair.safetensors")
 
 
 def test_model_references_are_portable(tmp_path):

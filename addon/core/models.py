@@ -8,12 +8,10 @@ another machine finds the same model in that machine's extension folder (``locat
 import hashlib
 import json
 import os
-import struct
 from dataclasses import dataclass
 from pathlib import Path
 
 MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
-UNUSED = "unused"
 
 
 def bundled(models_dir: Path = MODELS_DIR) -> list[tuple[str, Path]]:
@@ -36,35 +34,15 @@ def by_name(name: str, models_dir: Path = MODELS_DIR) -> Path:
     raise LookupError(f"no model named {name!r}; available models: {available(models_dir)} (or pick a model file)")
 
 
-MAX_HEADER = 16 << 20  # safetensors headers are JSON of a few tens of kB; refuse absurd sizes
-
-
-def header(path) -> dict[str, str]:
-    """A model file's metadata (the safetensors header's ``__metadata__``) without loading the
-    networks: cheap enough for the panel to show the model's control-point count."""
-    path = Path(path)
-    with open(path, "rb") as f:
-        raw = f.read(8)
-        if len(raw) != 8:
-            raise ValueError(f"{path}: not a model file (too short)")
-        (n,) = struct.unpack("<Q", raw)
-        if n > min(MAX_HEADER, os.fstat(f.fileno()).st_size - 8):
-            raise ValueError(f"{path}: not a model file (header size {n})")
-        try:
-            meta = json.loads(f.read(n)).get("__metadata__") or {}
-        except (ValueError, AttributeError):
-            raise ValueError(f"{path}: not a model file (unreadable header)") from None
-    if not isinstance(meta, dict):
-        raise ValueError(f"{path}: not a model file (metadata is not a table)")
-    return meta
-
-
 def control_point_count(path) -> int:
-    """The number of control points a model works with (its networks take exactly that many)."""
+    """The number of control points a model works with (its networks take exactly that many),
+    from its header alone (cheap enough for the panel), checked as loading it checks it."""
+    import metahandles
+
     try:
-        return int(header(path)["control_points"])
-    except (KeyError, ValueError, TypeError):
-        raise ValueError(f"{path}: not a usable metahandles model (no control point count)") from None
+        return int(metahandles.model_metadata(path)["control_points"])
+    except metahandles.ModelError as e:
+        raise ValueError(str(e)) from None
 
 
 _hashes = {}
@@ -161,13 +139,14 @@ def property_name(index: int, name: str) -> str:
     return f"MH{index:02d} {clean}"[:MAX_NAME]
 
 
-def used_handles(metadata: dict, ranges, count: int) -> list[HandleInfo]:
-    """The handles that get a slider: named anything but "unused", with a non-empty range."""
-    names = handle_names(metadata, count)
+def used_handles(metadata: dict, sliders, ranges) -> list[HandleInfo]:
+    """The handles that get a slider: those the model gives one (`Model.sliders`: the core's rule,
+    every handle not named "unused") whose range is not empty."""
+    names = handle_names(metadata, len(sliders))
     out = []
     for i, name in enumerate(names):
         lo, hi = float(ranges[i][0]), float(ranges[i][1])
-        if name.lower() == UNUSED or not hi > lo:
+        if not sliders[i] or not hi > lo:
             continue
         out.append(HandleInfo(i, name, property_name(i, name)))
     return out

@@ -125,7 +125,7 @@ def meta_handles(model, analysis: Analysis, progress: Progress = _quiet, *, rigi
     w = analysis.weights
     progress(0.6, "predicting meta-handles")
     pred = model.predict_handles(w["points"], w["point_weights"], w["control_positions"], **_floor(analysis))
-    handles = used_handles(model.metadata, pred["ranges"], len(pred["ranges"]))
+    handles = used_handles(model.metadata, model.sliders, pred["ranges"])
     if not handles:
         raise ValueError("the model gives no usable meta-handle for this mesh (all ranges empty)")
     idx = [h.index for h in handles]

@@ -28,9 +28,10 @@ fn upright(name: &str, model: &Model) -> (Vec<Vec3>, Weights) {
     (m.vertices, w)
 }
 
-fn with_floor(name: &str) -> Model {
+/// A shipped model with its handles keeping the floor or not (the shipped files keep it).
+fn with_floor(name: &str, floor: bool) -> Model {
     let model = Model::load_named(name).unwrap();
-    let layout = HandleLayout { floor: true, ..model.generator.meta.layout() };
+    let layout = HandleLayout { floor, ..model.generator.meta.layout() };
     model.generator.meta.set_layout(layout);
     model
 }
@@ -67,14 +68,21 @@ fn worst_floor_drift(vertices: &[Vec3], fields: &Array2<f64>, ranges: &Array2<f6
 }
 
 #[test]
+fn the_shipped_models_keep_the_floor() {
+    for name in ["chair", "table"] {
+        assert!(Model::load_named(name).unwrap().generator.meta.layout().floor, "{name}");
+    }
+}
+
+#[test]
 fn every_slider_end_of_a_floor_keeping_model_leaves_the_feet_on_the_floor() {
     for (name, category) in [("chair-teck-scopia", "chair"), ("table-bar-scopia", "table")] {
-        let plain = Model::load_named(category).unwrap();
+        let plain = with_floor(category, false);
         let (vertices, w) = upright(name, &plain);
         let floor = w.weights.select(ndarray::Axis(0), &floor_rows(&vertices));
         assert!(floor.nrows() >= 4, "{name}: {} floor contacts", floor.nrows());
         let (before, ranges_before) = vertical_fields(&plain, &w, &floor);
-        let kept = with_floor(category);
+        let kept = with_floor(category, true);
         let (after, ranges_after) = vertical_fields(&kept, &w, &floor);
         let drift_before = worst_floor_drift(&vertices, &before, &ranges_before);
         let drift_after = worst_floor_drift(&vertices, &after, &ranges_after);
@@ -91,8 +99,8 @@ fn every_slider_end_of_a_floor_keeping_model_leaves_the_feet_on_the_floor() {
 
 #[test]
 fn floor_keeping_handles_stay_mirror_symmetric_and_keep_most_of_their_motion() {
-    let plain = Model::load_named("chair").unwrap();
-    let kept = with_floor("chair");
+    let plain = with_floor("chair", false);
+    let kept = with_floor("chair", true);
     let (vertices, w) = upright("chair-teck-scopia", &plain);
     let floor = w.weights.select(ndarray::Axis(0), &floor_rows(&vertices));
     let predict = |model: &Model| -> Array3<f64> {

@@ -19,6 +19,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Model>()?;
     m.add_function(wrap_pyfunction!(load_model, m)?)?;
     m.add_function(wrap_pyfunction!(shipped_models, m)?)?;
+    m.add_function(wrap_pyfunction!(model_metadata, m)?)?;
     m.add_function(wrap_pyfunction!(global_handles, m)?)?;
     m.add_function(wrap_pyfunction!(init_model, m)?)?;
     m.add_function(wrap_pyfunction!(import_checkpoint, m)?)?;
@@ -109,16 +110,7 @@ impl Model {
     /// The model file's metadata: strings, with the counts as ints.
     #[getter]
     fn metadata<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let m = &self.inner.metadata;
-        let d = PyDict::new(py);
-        for (k, v) in m.to_map() {
-            d.set_item(k, v)?;
-        }
-        d.set_item("control_points", m.control_points)?;
-        d.set_item("handles", m.handles)?;
-        d.set_item("points", m.points)?;
-        d.set_item("format_version", metahandles::nets::FORMAT_VERSION)?;
-        Ok(d)
+        metadata_dict(py, &self.inner.metadata)
     }
 
     /// Whether the model's handles are mirror-symmetric, so that its shapes' control points
@@ -164,6 +156,13 @@ impl Model {
         floor_weights: Option<Weights<'py>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         self.fit_pair(py, [points, control_positions, target_points], point_weights, floor_weights, CoreModel::fit)
+    }
+
+    /// Per handle, whether it gets a slider (every handle not named "unused"): the rule the
+    /// core's fit and eval follow, for the extension to follow too.
+    #[getter]
+    fn sliders(&self) -> Vec<bool> {
+        self.inner.metadata.sliders()
     }
 
     /// Whether the model's handles keep the floor contacts on the floor by construction.
@@ -233,6 +232,27 @@ fn load_model(py: Python<'_>, path: PathBuf) -> PyResult<Model> {
     let name = path.to_string_lossy().into_owned();
     let inner = py.detach(|| CoreModel::load_named(&name)).map_err(to_py)?;
     Ok(Model { inner })
+}
+
+/// A model file's metadata (a shipped model's name or a path) from its header alone, checked as
+/// `load_model` checks it: strings, with the counts as ints. Cheap: no tensor is read.
+#[pyfunction]
+fn model_metadata(py: Python<'_>, path: PathBuf) -> PyResult<Bound<'_, PyDict>> {
+    let name = path.to_string_lossy().into_owned();
+    let m = py.detach(|| ModelMetadata::read(&name)).map_err(to_py)?;
+    metadata_dict(py, &m)
+}
+
+fn metadata_dict<'py>(py: Python<'py>, m: &ModelMetadata) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for (k, v) in m.to_map() {
+        d.set_item(k, v)?;
+    }
+    d.set_item("control_points", m.control_points)?;
+    d.set_item("handles", m.handles)?;
+    d.set_item("points", m.points)?;
+    d.set_item("format_version", metahandles::nets::FORMAT_VERSION)?;
+    Ok(d)
 }
 
 /// The names of the models built into the module.

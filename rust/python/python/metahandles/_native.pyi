@@ -124,7 +124,9 @@ class Model:
     @property
     def mirror_pairs(self) -> bool: ...  # mirror-symmetric handles: compute weights with mirror_pairs=True
     @property
-    def keeps_floor(self) -> bool: ...  # handles keep the floor contacts (pass floor_weights)
+    def keeps_floor(self) -> bool: ...
+    @property
+    def sliders(self) -> list[bool]: ...  # per handle: gets a slider (not named "unused")  # handles keep the floor contacts (pass floor_weights)
     def predict_handles(
         self,
         points: npt.ArrayLike,
@@ -154,6 +156,7 @@ class Model:
 
 def load_model(path: str | PathLike[str]) -> Model: ...  # a shipped model's name, or a path
 def shipped_models() -> list[str]: ...
+def model_metadata(path: str | PathLike[str]) -> dict[str, str | int]: ...  # from the header alone
 def global_handles(
     points: npt.ArrayLike, control_positions: npt.ArrayLike
 ) -> dict[str, FloatArray | list[str]]: ...  # handles (4, c, 3), ranges (4, 2), names

@@ -202,6 +202,44 @@ impl ModelMetadata {
     }
 }
 
+/// A safetensors header is JSON of a few tens of kB (a model's metadata); larger is no model.
+const MAX_HEADER: u64 = 16 << 20;
+
+impl ModelMetadata {
+    /// A model file's metadata from its header alone, checked as `Model::load` checks it, without
+    /// reading the tensors or building the networks: cheap enough for a panel to show a model's
+    /// control point count. A shipped model's name (`chair`) reads the built-in file's.
+    pub fn read(name_or_path: &str) -> Result<ModelMetadata> {
+        let path = Path::new(name_or_path);
+        let bad = |message: String| Error::Model { path: name_or_path.to_string(), message };
+        let header: Vec<u8> = match super::shipped::bytes(name_or_path) {
+            Some(bytes) => bytes.to_vec(),
+            None => {
+                let (file, size) = crate::files::open(path)?;
+                let mut start = [0u8; 8];
+                let mut file = std::io::Read::take(file, size);
+                std::io::Read::read_exact(&mut file, &mut start)
+                    .map_err(|_| bad("not a safetensors file (shorter than its header)".into()))?;
+                let n = u64::from_le_bytes(start);
+                if n > MAX_HEADER.min(size.saturating_sub(8)) {
+                    return Err(bad(format!("not a safetensors file (a header of {n} bytes)")));
+                }
+                let mut header = start.to_vec();
+                std::io::Read::read_to_end(&mut std::io::Read::take(file, n), &mut header)
+                    .map_err(|e| Error::io(path, e))?;
+                header
+            }
+        };
+        let n = header.get(..8).map_or(0, |b| u64::from_le_bytes(b.try_into().unwrap_or_default())) as usize;
+        let json = header.get(8..8 + n).ok_or_else(|| bad("not a safetensors file (truncated header)".into()))?;
+        let value: serde_json::Value =
+            serde_json::from_slice(json).map_err(|e| bad(format!("not a safetensors file ({e})")))?;
+        let map: HashMap<String, String> = serde_json::from_value(value["__metadata__"].clone())
+            .map_err(|_| bad("a safetensors file without metahandles metadata (no \"format\" key)".into()))?;
+        ModelMetadata::from_map(&map, path)
+    }
+}
+
 /// A model as its file holds it: the generator (MetaHandleNet + DeformNet), the metadata, and
 /// the shape prior when it has one.
 pub struct Model {
