@@ -37,10 +37,13 @@ demo: cli $(VENV)/.installed
 	$(BPY_PY) addon/examples/demo.py --zip $(EXT_ZIP) --out $(OUT)/demo
 
 # The style gate (CI runs it before the tests): rustfmt, clippy with warnings as errors over
-# every crate and target (the pyo3 crate included), ruff with its settings in pyproject.toml.
+# every crate and target (the pyo3 crate included, and the fuzz targets, a workspace of their
+# own), ruff with its settings in pyproject.toml.
 lint: $(VENV)/.ruff
 	cargo fmt --all --check
+	cargo fmt --manifest-path rust/fuzz/Cargo.toml --check
 	cargo clippy --workspace --all-targets --release -- -D warnings
+	cargo clippy --manifest-path rust/fuzz/Cargo.toml --target-dir target/fuzz -- -D warnings
 	$(VENV)/bin/ruff check addon tests rust/python/python
 
 $(VENV)/.ruff: Makefile

@@ -58,7 +58,9 @@ impl FloorProjector {
             return Ok(FloorProjector { matrix: Array2::eye(k) });
         }
         if floor_weights.iter().any(|x| !x.is_finite()) {
-            return Err(Error::InvalidArgument("floor projector: the floor weights hold NaN or infinite values".into()));
+            return Err(Error::InvalidArgument(
+                "floor projector: the floor weights hold NaN or infinite values".into(),
+            ));
         }
         let mut gram = floor_weights.t().dot(&floor_weights);
         if !partners.is_empty() {

@@ -20,7 +20,8 @@ fn declared_order() -> Vec<String> {
             test_only = true;
             continue;
         }
-        let name = line.strip_prefix("pub mod ").or_else(|| line.strip_prefix("mod ")).and_then(|r| r.strip_suffix(';'));
+        let name =
+            line.strip_prefix("pub mod ").or_else(|| line.strip_prefix("mod ")).and_then(|r| r.strip_suffix(';'));
         if let (Some(name), false) = (name, test_only) {
             order.push(name.to_string());
         }
@@ -228,7 +229,8 @@ fn no_modules_import_each_other_in_a_circle() {
 #[test]
 fn the_reader_sees_imports_of_every_form() {
     let module = vec!["nets".to_string(), "io".to_string(), "model_file".to_string()];
-    let text = "use crate::{limits, Error};\nuse super::prior_tensors;\nlet x = crate::orient::prior::X; // crate::eval\n\
+    let text =
+        "use crate::{limits, Error};\nuse super::prior_tensors;\nlet x = crate::orient::prior::X; // crate::eval\n\
                 #[cfg(test)]\nmod tests { use crate::train; }";
     let found = imports(&module, text);
     let names: Vec<String> = found.iter().map(|p| p.join("::")).collect();

@@ -6,9 +6,9 @@
 mod common;
 
 use metahandles::data::frame::Frame;
-use metahandles::geometry::bounding_box;
 use metahandles::data::sweethome3d::{self, Category, Selection, DEFAULT_FURNITURE_DIR};
 use metahandles::data::{folder, preprocess, Dataset, Manifest, Settings, Split, Status};
+use metahandles::geometry::bounding_box;
 use metahandles::mesh;
 use metahandles::synth::{self, Kind};
 use metahandles::Error;

@@ -47,7 +47,12 @@ fn weights(model: &Model, path: &Path) -> (mesh::PreparedMesh, Weights) {
 }
 
 fn input(w: &Weights) -> ShapeInput<'_> {
-    ShapeInput { points: &w.points, point_weights: w.point_weights.view(), control_positions: &w.control_positions, floor_weights: None }
+    ShapeInput {
+        points: &w.points,
+        point_weights: w.point_weights.view(),
+        control_positions: &w.control_positions,
+        floor_weights: None,
+    }
 }
 
 fn diagonal(v: &[Vec3]) -> f64 {

@@ -128,7 +128,8 @@ fn floor_keeping_handles_stay_mirror_symmetric_and_keep_most_of_their_motion() {
         }
         // each slider keeps most of its motion: the projection turns it by a few degrees (an
         // unused handle that mostly pushed the feet down may turn into one raising the rest)
-        let cos: f64 = (0..c).flat_map(|k| (0..3).map(move |d| (k, d))).map(|(k, d)| h0[[j, k, d]] * h1[[j, k, d]]).sum();
+        let cos: f64 =
+            (0..c).flat_map(|k| (0..3).map(move |d| (k, d))).map(|(k, d)| h0[[j, k, d]] * h1[[j, k, d]]).sum();
         if sliders[j] {
             assert!(cos > 0.9, "handle {j}: cos {cos}");
         }
@@ -152,7 +153,8 @@ fn a_floor_keeping_model_trains_and_its_handles_keep_the_sampled_floor() {
     let key: Vec<f32> = keep.iter().flat_map(|&k| w.control_positions[k]).map(|x| x as f32).collect();
     let dev = candle_core::Device::Cpu;
     let p = candle_core::Tensor::from_vec(points, (1, 256, 3), &dev).unwrap();
-    let wt = candle_core::Tensor::from_vec(pw.iter().map(|&x| x as f32).collect::<Vec<_>>(), (1, 256, 12), &dev).unwrap();
+    let wt =
+        candle_core::Tensor::from_vec(pw.iter().map(|&x| x as f32).collect::<Vec<_>>(), (1, 256, 12), &dev).unwrap();
     let k = candle_core::Tensor::from_vec(key, (1, 12, 3), &dev).unwrap();
     let out = model.generator.forward(&p, &p, &k, &wt, Mode::Train).unwrap();
     // a training step's graph reaches the parameters through the projected handles

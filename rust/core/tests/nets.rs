@@ -2,13 +2,13 @@
 //! plain formulation (values and gradients), finite differences, model files.
 
 use candle_core::{DType, Device, Tensor, Var};
-use metahandles::nets::{Model, ShapeInput};
 use metahandles::nets::io::keep_handles;
 use metahandles::nets::io::model_file::{self, ModelMetadata};
 use metahandles::nets::model::discriminator::Discriminator;
 use metahandles::nets::model::generator::{Generator, GeneratorConfig};
 use metahandles::nets::model::layers::Mode;
 use metahandles::nets::model::pair_block::PairBlock;
+use metahandles::nets::{Model, ShapeInput};
 use metahandles::Error;
 use ndarray::Array2;
 use rand::{RngExt, SeedableRng};

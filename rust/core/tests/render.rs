@@ -5,14 +5,14 @@
 mod common;
 
 use candle_core::{DType, Device, Tensor, Var};
+use metahandles::nets::model::discriminator::discriminator_images;
 use metahandles::nets::model::discriminator::Discriminator;
 use metahandles::nets::Mode;
-use metahandles::nets::model::discriminator::discriminator_images;
-use metahandles::render::SoftRasterizer;
 use metahandles::render::camera::Camera;
 use metahandles::render::contact_sheet::contact_sheet;
 use metahandles::render::image::{write_png, Image};
 use metahandles::render::preview::{Colouring, Preview, DEFAULT_COLOUR};
+use metahandles::render::SoftRasterizer;
 use metahandles::Error;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;

@@ -43,7 +43,12 @@ fn run_dir(name: &str) -> PathBuf {
 }
 
 fn input(s: &Shape) -> ShapeInput<'_> {
-    ShapeInput { points: &s.points, point_weights: s.point_weights.view(), control_positions: &s.control_positions, floor_weights: None }
+    ShapeInput {
+        points: &s.points,
+        point_weights: s.point_weights.view(),
+        control_positions: &s.control_positions,
+        floor_weights: None,
+    }
 }
 
 /// Mean target-driven Chamfer distance over every ordered pair of the shapes.

@@ -8,10 +8,10 @@
 //! ("Living room"), so the furniture kinds are chosen by catalog name (see `Category`).
 
 use super::frame::Frame;
-use crate::geometry::bounding_box;
 use super::manifest::{Manifest, Source};
 use super::properties;
 use super::writer::DatasetWriter;
+use crate::geometry::bounding_box;
 use crate::mesh::{read_bytes, Format, RawMesh};
 use crate::{Error, Result};
 use std::collections::{BTreeMap, HashMap};

@@ -58,9 +58,8 @@ pub fn measure(model: &Model, shape: &Shape, variants: usize, rng: &mut ChaCha8R
     let height = (top - floor).max(1e-300);
     let rows = crate::floor::floor_rows(&shape.vertices);
     // the vertical field of each slider over the vertices: W M_j,z
-    let used: Vec<usize> = (0..m)
-        .filter(|&j| sliders[j] && h.ranges[[j, 0]].abs().max(h.ranges[[j, 1]].abs()) >= EMPTY_RANGE)
-        .collect();
+    let used: Vec<usize> =
+        (0..m).filter(|&j| sliders[j] && h.ranges[[j, 0]].abs().max(h.ranges[[j, 1]].abs()) >= EMPTY_RANGE).collect();
     let mz = Array2::from_shape_fn((c, used.len()), |(k, i)| h.handles[[used[i], k, 2]]);
     let fields = shape.weights.dot(&mz); // (n, sliders)
     let kept = |(drift, sink): (f64, f64)| drift <= KEEP && sink <= KEEP;

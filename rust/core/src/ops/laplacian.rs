@@ -5,9 +5,9 @@
 //! delta = A d with the constant A = diag(row_scale) L - I, so one custom op computes it in a
 //! single sparse pass and its backward is A^T g = L (row_scale * g) - g (L is symmetric).
 
+use super::mesh_terms::{check_meshes, CotLaplacian, MeshTerms};
 use super::row_norm::row_norm;
 use super::storage as cpu;
-use super::mesh_terms::{check_meshes, CotLaplacian, MeshTerms};
 use crate::Result;
 use candle_core::{CpuStorage, CustomOp1, Layout, Shape, Tensor};
 use std::sync::Arc;

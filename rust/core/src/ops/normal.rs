@@ -8,9 +8,9 @@
 //! the cosine's gradient scattered through the cross products), where candle's ops took a
 //! dozen strided passes each way.
 
+use super::mesh_terms::{check_meshes, MeshTerms, SourceFaces};
 use super::storage as cpu;
 use crate::geometry::{cross, dot};
-use super::mesh_terms::{check_meshes, MeshTerms, SourceFaces};
 use crate::Result;
 use candle_core::{CpuStorage, CustomOp1, Layout, Shape, Tensor};
 use std::sync::Arc;

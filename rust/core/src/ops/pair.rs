@@ -60,7 +60,8 @@ pub fn pair_block(
     }
     let guard = saved.lock().map_err(|_| Error::Network("pair block state poisoned".into()))?;
     let s = guard.as_ref().ok_or_else(|| Error::Network("pair block ran no forward pass".into()))?;
-    let moments = PairMoments { mean1: s.mean1.clone(), var1: s.var1.clone(), mean2: s.mean2.clone(), var2: s.var2.clone() };
+    let moments =
+        PairMoments { mean1: s.mean1.clone(), var1: s.var1.clone(), mean2: s.mean2.clone(), var2: s.var2.clone() };
     Ok((out, Some(moments)))
 }
 

@@ -10,8 +10,8 @@
 use super::descriptor::describe;
 use super::frame::{Frame, FrameRequest};
 use super::prior::ShapePrior;
-use crate::geometry::bounding_box;
 use crate::data::symmetry::asymmetry;
+use crate::geometry::bounding_box;
 use crate::geometry::Vec3;
 use crate::sampling::sample_surface;
 use crate::{Error, Result};

@@ -12,9 +12,9 @@ pub mod preview;
 pub mod silhouette;
 pub(crate) mod soft_raster;
 
-pub use silhouette::SoftRasterizer;
 pub use camera::Camera;
 pub use contact_sheet::contact_sheet;
 pub use image::{write_png, Channels, Image};
 pub use plot::plot_losses;
 pub use preview::{Colouring, Preview};
+pub use silhouette::SoftRasterizer;

@@ -59,7 +59,12 @@ fn half(s: &Shape, parity: usize) -> Half {
 }
 
 fn input<'a>(s: &'a Shape, h: &'a Half) -> ShapeInput<'a> {
-    ShapeInput { points: &h.points, point_weights: h.weights.view(), control_positions: &s.control_positions, floor_weights: None }
+    ShapeInput {
+        points: &h.points,
+        point_weights: h.weights.view(),
+        control_positions: &s.control_positions,
+        floor_weights: None,
+    }
 }
 
 /// The odd samples moved by a fit's control offsets.

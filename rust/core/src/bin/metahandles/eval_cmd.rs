@@ -51,10 +51,7 @@ pub fn run(args: Args) -> Result<()> {
     let mut model = Model::load_named(&args.model)?;
     let record_into = args.record.then(|| shipped::writable_path(&args.model, "--record")).transpose()?;
     if let Some((done, planned)) = model.metadata.training_progress().filter(|(done, planned)| done < planned) {
-        eprintln!(
-            "note: {} is a snapshot at iteration {done} of {planned}; its run may still be training",
-            args.model
-        );
+        eprintln!("note: {} is a snapshot at iteration {done} of {planned}; its run may still be training", args.model);
     }
     let (test, _) = load_shapes(&args.data, Split::Test)?;
     let (train, _) = load_shapes(&args.data, Split::Train)?;

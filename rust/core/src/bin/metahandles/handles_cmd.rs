@@ -94,7 +94,12 @@ pub fn floor_weights(prepared: &PreparedMesh, w: &Weights) -> ndarray::Array2<f6
 }
 
 pub fn shape(w: &Weights) -> ShapeInput<'_> {
-    ShapeInput { points: &w.points, point_weights: w.point_weights.view(), control_positions: &w.control_positions, floor_weights: None }
+    ShapeInput {
+        points: &w.points,
+        point_weights: w.point_weights.view(),
+        control_positions: &w.control_positions,
+        floor_weights: None,
+    }
 }
 
 /// The learned handles and ranges, and the global handles (`fit::GLOBAL_NAMES`, in that order)

@@ -182,7 +182,9 @@ fn bench(model: &str, data: &[PathBuf], split: Which, other: &[PathBuf]) -> Resu
                 .map(|s| {
                     // A training shape is judged by the prior without itself (leave one out).
                     let own = match p {
-                        Some(p) if split != Which::Test => Some(without(p, &upright_descriptor(&s.vertices, &s.faces)?)),
+                        Some(p) if split != Which::Test => {
+                            Some(without(p, &upright_descriptor(&s.vertices, &s.faces)?))
+                        }
                         _ => None,
                     };
                     trials(&s.vertices, &s.faces, own.as_ref().or(p)).map(|t| (s.name.clone(), t))

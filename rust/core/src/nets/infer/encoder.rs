@@ -7,9 +7,9 @@
 
 use crate::nets::model::layers::Unit;
 use crate::nets::model::metahandle_net::MetaHandleNet;
+use crate::nets::model::pair_block::PAIR_FEATURES;
 use crate::nets::model::pointnet::{PointNet, GLOBAL_FEATURES};
 use crate::ops::gemm::{matmul, Mat};
-use crate::nets::model::pair_block::PAIR_FEATURES;
 use crate::{Error, Result};
 use rayon::prelude::*;
 

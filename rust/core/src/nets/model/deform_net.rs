@@ -3,10 +3,10 @@
 
 use super::layers::{LastUnit, Mlp, Mode};
 use super::metahandle_net::{over_handles, MetaHandles};
+use super::pair_block::PAIR_FEATURES;
 use super::param_store::ParamStore;
 use super::pointnet::GLOBAL_FEATURES;
 use crate::ops::max_pool::max_middle;
-use super::pair_block::PAIR_FEATURES;
 use crate::Result;
 use candle_core::Tensor;
 

@@ -1,8 +1,8 @@
 //! The authors' generator module: one PointNet encoder (run on the source and, separately, on
 //! the target), MetaHandleNet and DeformNet, with the deformation they drive.
 
-use super::handle_layout::floor_operator;
 use super::deform_net::DeformNet;
+use super::handle_layout::floor_operator;
 use super::layers::Mode;
 use super::metahandle_net::{combine, MetaHandleNet, MetaHandles};
 use super::param_store::ParamStore;

@@ -117,7 +117,11 @@ pub fn floor_operator(points: &Tensor, w: &Tensor, key: &Tensor, mirror: bool) -
 pub fn floor_operator_of_rows(floor_weights: ArrayView2<'_, f64>, key: &Tensor, mirror: bool) -> Result<Tensor> {
     let (b, k, _) = key.dims3()?;
     if b != 1 || floor_weights.ncols() != k {
-        return Err(Error::Network(format!("floor: weights {:?} for control points {:?}", floor_weights.dim(), key.dims())));
+        return Err(Error::Network(format!(
+            "floor: weights {:?} for control points {:?}",
+            floor_weights.dim(),
+            key.dims()
+        )));
     }
     let controls = key.to_dtype(candle_core::DType::F64)?.to_vec3::<f64>()?;
     let q = projector_t(floor_weights, &triples(&controls[0]), mirror)?;

@@ -3,10 +3,10 @@
 
 use super::handle_layout::{self, HandleLayout};
 use super::layers::{l2_normalize_last, LastUnit, Mlp, Mode};
+use super::pair_block::{PairBlock, PAIR_FEATURES};
 use super::param_store::ParamStore;
 use super::pointnet::{PointFeatures, GLOBAL_FEATURES, POINT_FEATURES};
 use crate::ops::max_pool::max_middle;
-use super::pair_block::{PairBlock, PAIR_FEATURES};
 use crate::{Error, Result};
 use candle_core::Tensor;
 

@@ -24,12 +24,12 @@ mod term;
 
 pub use crate::ops::bce::bce_with_logits;
 pub use crate::ops::laplacian::{laplacian, laplacian_offsets};
+pub use crate::ops::mesh_terms::{face_cotangents, CotLaplacian, MeshTerms};
 pub use crate::ops::normal::normal;
 pub use crate::ops::row_norm::row_norm;
 pub use chamfer::chamfer;
 pub use fields::{distinctness, travel};
 pub use handles::{covariance, decorrelation, orthogonality, sparsity};
-pub use crate::ops::mesh_terms::{face_cotangents, CotLaplacian, MeshTerms};
 pub use points::{fitting, symmetry};
 pub use svd::{smallest_eigen, svd};
 pub use term::{LossWeights, Term};

@@ -2,8 +2,8 @@
 //! of the authors' formulas (laplacian.py with L += L^T on a dense matrix, losses.py
 //! normal_loss with the packed batch), f32 against f64, and gradients by finite differences.
 
-use crate::test_util::{cross, finite_difference_sample, noise, norm, plain_normal_loss, real_mesh, rows, sub, F, V};
 use super::{laplacian, normal, MeshTerms};
+use crate::test_util::{cross, finite_difference_sample, noise, norm, plain_normal_loss, real_mesh, rows, sub, F, V};
 use candle_core::{DType, Device, Tensor};
 
 /// laplacian.py "cot", dense: sides A (opposite v0), B, C; Heron area clamped; cot / 4 placed at
