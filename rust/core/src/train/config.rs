@@ -84,8 +84,9 @@ impl TrainConfig {
     /// coefficients on held-out chairs), with 0.02 they part (0.32) and the fits get closer.
     /// And what an artist needs of the handles: mirror-symmetric handles and balanced ranges
     /// (the data's control points in mirror pairs: `dataset preprocess --mirror-pairs`),
-    /// distinct fields (0.05), travel to 10 % of the diagonal (0.03), and handles that keep the
-    /// floor contacts on the floor (`crate::floor`).
+    /// distinct fields (0.05) and travel to 10 % of the diagonal (0.03). Handles that keep the
+    /// floor (`--keep-floor true`) are not the default yet: on a 60-iteration two-chair run they
+    /// lowered the fitting error by 3 % where the layout without them lowers it by 64 %.
     pub fn cpu() -> TrainConfig {
         let iterations = 2_400;
         TrainConfig {
@@ -97,7 +98,7 @@ impl TrainConfig {
             lr: 1e-3,
             range_scale: 0.1,
             weights: LossWeights { decorrelation: 0.02, distinctness: 0.05, travel: 0.03, ..LossWeights::default() },
-            layout: HandleLayout { floor: true, ..HandleLayout::symmetric_balanced() },
+            layout: HandleLayout::symmetric_balanced(),
             checkpoint_every: 100,
             ..TrainConfig::paper(0)
         }
@@ -228,8 +229,8 @@ pub struct TrainOverrides {
     /// Balanced ranges, the shorter end at least half the longer (cpu true, paper false).
     #[cfg_attr(feature = "cli", arg(long))]
     pub balanced_ranges: Option<bool>,
-    /// Handles that keep the floor contacts on the floor (cpu true, paper false; the shipped
-    /// models were trained before it, with false, and had it switched on after).
+    /// Handles that keep the floor contacts on the floor (false in both presets; the shipped
+    /// models were trained without it and had it switched on after, `model --keep-floor`).
     #[cfg_attr(feature = "cli", arg(long))]
     pub keep_floor: Option<bool>,
 }
@@ -312,7 +313,7 @@ mod tests {
             TrainConfig::cpu().weights,
             LossWeights { decorrelation: 0.02, distinctness: 0.05, travel: 0.03, ..LossWeights::default() }
         );
-        assert_eq!(TrainConfig::cpu().layout, HandleLayout { floor: true, ..HandleLayout::symmetric_balanced() });
+        assert_eq!(TrainConfig::cpu().layout, HandleLayout::symmetric_balanced());
     }
 
     #[test]
@@ -322,14 +323,14 @@ mod tests {
         assert_eq!(config, TrainConfig::cpu());
         let o = TrainOverrides {
             iterations: Some(10),
-            keep_floor: Some(false),
+            keep_floor: Some(true),
             travel_cap: Some(0.2),
             weights: vec![(Term::Svd, 0.5)],
             ..TrainOverrides::default()
         };
         config.apply(&o);
         assert_eq!((config.iterations, config.batch), (10, TrainConfig::cpu().batch));
-        assert_eq!(config.layout, HandleLayout::symmetric_balanced());
+        assert_eq!(config.layout, HandleLayout { floor: true, ..HandleLayout::symmetric_balanced() });
         assert_eq!(config.weights.travel_cap, Some(0.2));
         assert_eq!(config.weights.of(Term::Svd), 0.5);
     }
