@@ -1,25 +1,31 @@
-"""metahandles.pull on its own: a real rig (a real mesh's biharmonic coordinates times a model's
-predicted handles, plus the three size sliders), vertices pulled to positions the sliders can
-reach, pins, limits, the floor, bad input."""
+"""metahandles.pull on its own: a real rig (a real chair's biharmonic coordinates times the shipped
+chair's sliders, plus the three size sliders), vertices pulled to positions the sliders can reach,
+pins, limits, the floor, bad input."""
 import numpy as np
 import pytest
 from conftest import DATA
 
 import metahandles as mh
 
-LEARNED = 8  # with the 3 size sliders: the 11 sliders of the issue's artist
+# the furniture test meshes are Y up, front +Z; the models' frame is Z up, front -Y
+Y_UP = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
 
 
 @pytest.fixture(scope="module")
 def rig():
-    m = mh.load_mesh(DATA / "meshes" / "clean" / "spot.obj")
-    w = mh.compute_weights(m["vertices"], m["faces"], count=50, points=4096, resolution=16)
-    pred = mh.init_model(seed=3).predict_handles(w["points"], w["point_weights"], w["control_positions"])
+    """The shipped chair's sliders and the size sliders on a real chair, in the models' frame."""
+    m = mh.load_mesh(DATA / "meshes" / "furniture" / "chair-teck-scopia.obj")
+    vertices = m["vertices"] @ Y_UP.T
+    model = mh.load_model("chair")
+    w = mh.compute_weights(vertices, m["faces"], count=50, points=4096, resolution=16, mirror_pairs=True)
+    floor = w["weights"][mh.floor_rows(vertices)]
+    pred = model.predict_handles(w["points"], w["point_weights"], w["control_positions"], floor_weights=floor)
+    sliders = np.flatnonzero(model.sliders)
     sizes = mh.global_handles(w["points"], w["control_positions"])
-    handles = np.concatenate([pred["handles"][:LEARNED], sizes["handles"]])
-    ranges = np.concatenate([pred["ranges"][:LEARNED], sizes["ranges"]])
+    handles = np.concatenate([pred["handles"][sliders], sizes["handles"]])
+    ranges = np.concatenate([pred["ranges"][sliders], sizes["ranges"]])
     offsets = np.einsum("nc,kcd->knd", w["weights"], handles)
-    return m["vertices"], offsets, ranges
+    return vertices, offsets, ranges
 
 
 def deform(rig, values, vertices=slice(None)):
@@ -44,7 +50,7 @@ def floor_keeping(rig, start, now, rng):
         mean = lifts.mean(axis=0) * width  # how each slider moves the floor's mean height
         change -= mean * (mean @ change) / (mean @ mean)
     change *= width
-    for scale in 0.5 ** np.arange(12):  # as large as stays in the plausible ranges
+    for scale in 0.8 ** np.arange(30):  # as large as stays in the plausible ranges
         truth = now + scale * change
         if np.all((ranges[:, 0] <= truth) & (truth <= ranges[:, 1])):
             return truth
@@ -64,7 +70,8 @@ def test_a_reachable_target_is_recovered_within_one_percent_of_the_diagonal(rig)
         start = mh.drag_start(basis, offsets, ranges, now)
         assert start["diagonal"] == pytest.approx(np.linalg.norm(np.ptp(deform(rig, now), axis=0)))
         truth = floor_keeping(rig, start, now, rng)
-        vertex = int(np.argmax(deform(rig, truth)[:, 2]))  # the top, as an artist would grab it
+        # the point that moves most, as an artist grabs the part to move
+        vertex = int(np.argmax(np.linalg.norm(deform(rig, truth) - deform(rig, now), axis=1)))
         target = deform(rig, truth, [vertex])
         assert np.linalg.norm(target - deform(rig, now, [vertex])) > 0.02 * start["diagonal"], "a real move"
         out = mh.pull(basis, offsets, ranges, now, [vertex], target)

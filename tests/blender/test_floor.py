@@ -31,7 +31,10 @@ def test_slider_ends_size_sliders_and_variants_keep_the_feet_on_the_floor(ext):
     obj = mhtest.chair()
     V = mhtest.positions(obj.data)
     generate(obj, "chair", global_handles=True)
-    assert len(mhtest.handle_props(obj)) >= 10
+    import metahandles
+
+    assert metahandles.load_model("chair").keeps_floor
+    assert len(mhtest.handle_props(obj)) == sum(metahandles.load_model("chair").sliders) + 3  # + size sliders
     for p, values in slider_ends(obj):
         mhtest.set_props(obj, values)
         drift, sink = floor_moves(obj, V)
