@@ -1,7 +1,7 @@
 """Feet on the floor, in the mesh Blender shows: with the shipped models (their handles keep the
 floor contacts by construction), every slider at either end of its plausible range, the size
 sliders, and Randomize's variants leave a chair's feet on the floor plane and sink nothing
-below it; an untrained model without the layout does not."""
+below it (tests/floor.rs shows the same networks without the layout lifting and sinking feet)."""
 import bpy
 import numpy as np
 
@@ -45,13 +45,3 @@ def test_slider_ends_size_sliders_and_variants_keep_the_feet_on_the_floor(ext):
         drift, sink = floor_moves(obj, V)
         assert drift < 1e-4 and sink < 0.01, (seed, drift, sink)
 
-
-def test_a_model_without_the_layout_lifts_or_sinks_feet(ext, model_file):
-    obj = mhtest.chair()
-    V = mhtest.positions(obj.data)
-    generate(obj, model_file)
-    worst = 0.0
-    for _, values in slider_ends(obj):
-        mhtest.set_props(obj, values)
-        worst = max(worst, floor_moves(obj, V)[0])
-    assert worst > 1e-3

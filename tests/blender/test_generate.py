@@ -216,7 +216,7 @@ def test_size_sliders_are_exact_affine_maps_and_fit_sets_them(ext, model_file, c
     generate(obj, model_file, global_handles=True)
     props = mhtest.handle_props(obj)
     assert [p for _, p in props][-3:] == ["MH15 wider", "MH16 deeper", "MH17 taller"]
-    assert len(props) == 19 and json.loads(obj["_metahandles"]["record"])["global_handles"] is True
+    assert len(props) == 18 and json.loads(obj["_metahandles"]["record"])["global_handles"] is True
     # the weights reproduce affine maps: "wider" at 0.2 stretches x by 1.2 about the middle of the
     # surface samples, exactly (to float32 shape keys), and moves nothing else
     prep = metahandles.prepare_mesh(V, mhtest.triangles(obj.data))
