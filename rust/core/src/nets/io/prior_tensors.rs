@@ -47,8 +47,11 @@ pub fn read(
     ShapePrior::with_info(descriptors, others, info).map(Some).map_err(|e| bad(e.to_string()))
 }
 
+/// A prior as a file holds it: named tensors, and one metadata entry (key, JSON).
+pub type PriorEntries = (Vec<(String, Tensor)>, (String, String));
+
 /// The prior's tensors and its metadata entry, to be written beside the network's.
-pub fn write(prior: &ShapePrior) -> Result<(Vec<(String, Tensor)>, (String, String))> {
+pub fn write(prior: &ShapePrior) -> Result<PriorEntries> {
     let tensor = |rows: &[Vec<f32>]| {
         let flat: Vec<f32> = rows.iter().flatten().copied().collect();
         Tensor::from_vec(flat, (rows.len(), LENGTH), &Device::Cpu)
