@@ -82,14 +82,7 @@ fn a_model_of_many_control_points_loads_in_little_memory() {
     let many = dir.join("many.safetensors");
     doctored(&model, &many, &[("control_points", "10000")], |_, _| {});
     // Its load self-test ran on 10000 control points: 20 s and 3.8 GB, an abort under this limit.
-    let r = run_with_timeout(
-        Command::new("bash")
-            .arg("-c")
-            .arg("ulimit -v 2000000 && exec \"$@\"")
-            .arg("bash")
-            .arg(env!("CARGO_BIN_EXE_metahandles"))
-            .args(["model", utf8(&many)]),
-    );
+    let r = cli_under_ulimit("-v 2000000", &["model", utf8(&many)]);
     assert!(r.status.success(), "{}", stderr(&r));
     assert!(String::from_utf8_lossy(&r.stdout).contains("control points: 10000"));
     let _ = std::fs::remove_dir_all(&dir);
@@ -179,6 +172,18 @@ fn run_with_timeout(command: &mut Command) -> Output {
     child.wait_with_output().unwrap()
 }
 
+/// The CLI with `args` under `ulimit LIMIT` (a file size or address-space limit of its own).
+fn cli_under_ulimit(limit: &str, args: &[&str]) -> Output {
+    run_with_timeout(
+        Command::new("bash")
+            .arg("-c")
+            .arg(format!("ulimit {limit} && exec \"$@\""))
+            .arg("bash")
+            .arg(env!("CARGO_BIN_EXE_metahandles"))
+            .args(args),
+    )
+}
+
 fn stderr(r: &Output) -> String {
     String::from_utf8_lossy(&r.stderr).into_owned()
 }
@@ -213,15 +218,7 @@ fn a_failed_write_keeps_the_old_output_and_says_why() {
     std::fs::write(&out, b"the old weights").unwrap();
     let mesh = data("meshes/clean/spot.obj");
     // A file size limit of 64 blocks: the weights of spot (over 1 MB) cannot be written.
-    let r = run_with_timeout(
-        Command::new("bash")
-            .arg("-c")
-            .arg("ulimit -f 64 && exec \"$@\"")
-            .arg("bash")
-            .arg(env!("CARGO_BIN_EXE_metahandles"))
-            .args(["weights", utf8(&mesh), "-o", utf8(&out)])
-            .args(["--resolution", "16"]),
-    );
+    let r = cli_under_ulimit("-f 64", &["weights", utf8(&mesh), "-o", utf8(&out), "--resolution", "16"]);
     assert_eq!(r.status.code(), Some(1), "{}", stderr(&r));
     let text = stderr(&r);
     assert!(
@@ -317,14 +314,7 @@ fn a_fan_of_coincident_vertices_loads_in_little_memory() {
     let out = dir.join("fan.png");
     // Every copy of the centre was paired with every earlier one: 1.25e9 pairs, 20 GB, an abort.
     // Under a 4 GB address space the file now previews.
-    let r = run_with_timeout(
-        Command::new("bash")
-            .arg("-c")
-            .arg("ulimit -v 4000000 && exec \"$@\"")
-            .arg("bash")
-            .arg(env!("CARGO_BIN_EXE_metahandles"))
-            .args(["preview", utf8(&fan), "-o", utf8(&out), "--size", "64"]),
-    );
+    let r = cli_under_ulimit("-v 4000000", &["preview", utf8(&fan), "-o", utf8(&out), "--size", "64"]);
     assert!(r.status.success(), "{}", stderr(&r));
     let prepared = metahandles::mesh::load(&fan).unwrap();
     assert_eq!(prepared.report.file_vertices, 150_000);
@@ -386,14 +376,7 @@ fn memory_checks_read_the_process_limit() {
     // Under a 2 GB address space, a resolution the machine has memory for (about 6 GB) aborted:
     // the check read the machine's free memory only. Now refused, naming the limit and a
     // resolution that fits.
-    let r = run_with_timeout(
-        Command::new("bash")
-            .arg("-c")
-            .arg("ulimit -v 2000000 && exec \"$@\"")
-            .arg("bash")
-            .arg(env!("CARGO_BIN_EXE_metahandles"))
-            .args(["weights", utf8(&bunny), "-o", utf8(&out), "--resolution", "112"]),
-    );
+    let r = cli_under_ulimit("-v 2000000", &["weights", utf8(&bunny), "-o", utf8(&out), "--resolution", "112"]);
     let text = stderr(&r);
     assert_eq!(r.status.code(), Some(1), "{text}");
     let message = text.lines().find(|l| l.starts_with("error: ")).unwrap_or_default();
