@@ -9,7 +9,10 @@
 //!   + STIFFNESS sum_j ((x_j - x0_j) / s_j)^2                        stay near the current values
 //!   + SOFT_WEIGHT sum_j (dist(x_j, [lo_j, hi_j]) / s_j)^2          stay in the plausible ranges
 //!
-//! (a range widened to include x0_j when the slider is past it already)
+//! (a range widened to include x0_j when the slider is past it already). It is solved first with
+//! the plausible ranges as the limits; only when that leaves a target more than REACHED of the
+//! diagonal away is it solved again inside the hard limits, with the penalty: values leave
+//! their plausible ranges only when the targets cannot be reached otherwise.
 //!
 //! with L the shape's diagonal and s_j the width of slider j's plausible range, so the weights
 //! mean the same for any mesh size and slider scale. Without the stiffness one dragged vertex
@@ -33,6 +36,9 @@ pub const STIFFNESS: f64 = 1e-4;
 /// Weight of leaving a plausible range, per range width squared: going a tenth of its width
 /// past the range costs as much as missing a target by 1 % of the diagonal.
 pub const SOFT_WEIGHT: f64 = 1e-2;
+/// A target is reached within this share of the diagonal: the sliders go past their plausible
+/// ranges only when staying inside leaves a target farther away.
+pub const REACHED: f64 = 0.01;
 /// Weight of the floor contacts' heights together, against a target's weight of 1.
 pub const FLOOR_WEIGHT: f64 = 100.0;
 /// Vertices this fraction of the shape's height above its lowest point or lower are on the floor.
@@ -192,19 +198,28 @@ impl<'a> Rig<'a> {
         // a slider the artist already took past its range is not pushed back by pulling elsewhere
         let allowed: Vec<(f64, f64)> = soft.iter().zip(values).map(|(&(lo, hi), &x)| (lo.min(x), hi.max(x))).collect();
         let penalty = SoftRanges { ranges: &allowed, weights: &soft_weights };
-        let start_values: Vec<f64> = values.iter().zip(&limits).map(|(&x, &(lo, hi))| x.clamp(lo, hi)).collect();
-        let x = minimize(&g, &h, &start_values, &limits, &free, Some(&penalty));
+        let distances = |x: &[f64]| -> Vec<f64> {
+            targets
+                .iter()
+                .map(|t| {
+                    let p = self.position(x, t.vertex);
+                    (0..3).map(|d| (p[d] - t.position[d]).powi(2)).sum::<f64>().sqrt()
+                })
+                .collect()
+        };
+        // Inside the plausible ranges first; past them only when that leaves a target unreached.
+        let inside: Vec<f64> = values.iter().zip(&allowed).map(|(&x, &(lo, hi))| x.clamp(lo, hi)).collect();
+        let mut x = minimize(&g, &h, &inside, &allowed, &free, None);
+        let mut missed = distances(&x);
+        if missed.iter().any(|&m| m > REACHED * start.diagonal) {
+            let start_values: Vec<f64> = values.iter().zip(&limits).map(|(&x, &(lo, hi))| x.clamp(lo, hi)).collect();
+            x = minimize(&g, &h, &start_values, &limits, &free, Some(&penalty));
+            missed = distances(&x);
+        }
         // past the range by more than rounding (the descent stops within 1e-10 of a width)
         let past_soft =
             x.iter().zip(&soft).zip(&widths).map(|((&x, &(lo, hi)), &w)| x < lo - 1e-9 * w || x > hi + 1e-9 * w);
-        let distances = targets
-            .iter()
-            .map(|t| {
-                let p = self.position(&x, t.vertex);
-                (0..3).map(|d| (p[d] - t.position[d]).powi(2)).sum::<f64>().sqrt()
-            })
-            .collect();
-        Ok(Pulled { past_soft: past_soft.collect(), values: x, distances })
+        Ok(Pulled { past_soft: past_soft.collect(), values: x, distances: missed })
     }
 
     fn check_values(&self, values: &[f64]) -> Result<()> {
