@@ -239,7 +239,7 @@ fn load_model(py: Python<'_>, path: PathBuf) -> PyResult<Model> {
 #[pyfunction]
 fn model_metadata(py: Python<'_>, path: PathBuf) -> PyResult<Bound<'_, PyDict>> {
     let name = path.to_string_lossy().into_owned();
-    let m = py.detach(|| ModelMetadata::read(&name)).map_err(to_py)?;
+    let m = py.detach(|| metahandles::nets::io::shipped::read_metadata(&name)).map_err(to_py)?;
     metadata_dict(py, &m)
 }
 

@@ -208,30 +208,31 @@ const MAX_HEADER: u64 = 16 << 20;
 impl ModelMetadata {
     /// A model file's metadata from its header alone, checked as `Model::load` checks it, without
     /// reading the tensors or building the networks: cheap enough for a panel to show a model's
-    /// control point count. A shipped model's name (`chair`) reads the built-in file's.
-    pub fn read(name_or_path: &str) -> Result<ModelMetadata> {
-        let path = Path::new(name_or_path);
-        let bad = |message: String| Error::Model { path: name_or_path.to_string(), message };
-        let header: Vec<u8> = match super::shipped::bytes(name_or_path) {
-            Some(bytes) => bytes.to_vec(),
-            None => {
-                let (file, size) = crate::files::open(path)?;
-                let mut start = [0u8; 8];
-                let mut file = std::io::Read::take(file, size);
-                std::io::Read::read_exact(&mut file, &mut start)
-                    .map_err(|_| bad("not a safetensors file (shorter than its header)".into()))?;
-                let n = u64::from_le_bytes(start);
-                if n > MAX_HEADER.min(size.saturating_sub(8)) {
-                    return Err(bad(format!("not a safetensors file (a header of {n} bytes)")));
-                }
-                let mut header = start.to_vec();
-                std::io::Read::read_to_end(&mut std::io::Read::take(file, n), &mut header)
-                    .map_err(|e| Error::io(path, e))?;
-                header
-            }
-        };
-        let n = header.get(..8).map_or(0, |b| u64::from_le_bytes(b.try_into().unwrap_or_default())) as usize;
-        let json = header.get(8..8 + n).ok_or_else(|| bad("not a safetensors file (truncated header)".into()))?;
+    /// control point count (`shipped::read_metadata` also takes a shipped model's name).
+    pub fn read_header(path: &Path) -> Result<ModelMetadata> {
+        let bad = |message: String| Error::Model { path: path.display().to_string(), message };
+        let (file, size) = crate::files::open(path)?;
+        let mut file = std::io::Read::take(file, size);
+        let mut start = [0u8; 8];
+        std::io::Read::read_exact(&mut file, &mut start)
+            .map_err(|_| bad("not a safetensors file (shorter than its header)".into()))?;
+        let n = u64::from_le_bytes(start);
+        if n > MAX_HEADER.min(size.saturating_sub(8)) {
+            return Err(bad(format!("not a safetensors file (a header of {n} bytes)")));
+        }
+        let mut header = start.to_vec();
+        std::io::Read::read_to_end(&mut std::io::Read::take(file, n), &mut header).map_err(|e| Error::io(path, e))?;
+        ModelMetadata::from_header(&header, path)
+    }
+
+    /// The metadata of a model file's bytes, from their header (the tensors may be left out).
+    pub fn from_header(bytes: &[u8], path: &Path) -> Result<ModelMetadata> {
+        let bad = |message: String| Error::Model { path: path.display().to_string(), message };
+        let n = bytes.get(..8).map_or(0, |b| u64::from_le_bytes(b.try_into().unwrap_or_default()));
+        let json = usize::try_from(n)
+            .ok()
+            .and_then(|n| bytes.get(8..8usize.checked_add(n)?))
+            .ok_or_else(|| bad("not a safetensors file (truncated header)".into()))?;
         let value: serde_json::Value =
             serde_json::from_slice(json).map_err(|e| bad(format!("not a safetensors file ({e})")))?;
         let map: HashMap<String, String> = serde_json::from_value(value["__metadata__"].clone())

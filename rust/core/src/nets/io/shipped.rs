@@ -1,7 +1,7 @@
 //! The trained models that ship with metahandles, built into the library, so the CLI and the
 //! Python module find them by name wherever they run, with no path to the repository.
 
-use super::model_file::Model;
+use super::model_file::{Model, ModelMetadata};
 use crate::{Error, Result};
 use std::path::Path;
 
@@ -19,6 +19,15 @@ pub fn names() -> Vec<&'static str> {
 /// A shipped model's file, by name.
 pub fn bytes(name: &str) -> Option<&'static [u8]> {
     SHIPPED.iter().find(|(n, _)| *n == name).map(|(_, b)| *b)
+}
+
+/// A shipped model's metadata by name, or a model file's by path, from the header alone
+/// (`ModelMetadata::read_header`).
+pub fn read_metadata(name_or_path: &str) -> Result<ModelMetadata> {
+    match bytes(name_or_path) {
+        Some(b) => ModelMetadata::from_header(b, Path::new(&format!("<shipped {name_or_path} model>"))),
+        None => ModelMetadata::read_header(Path::new(name_or_path)),
+    }
 }
 
 /// The file behind `name_or_path` to write a changed model over: an error for a shipped model,
