@@ -96,21 +96,6 @@ impl FloorProjector {
         };
         Ok(FloorProjector { matrix })
     }
-
-    /// The projector of a shape's vertices (Z up) and their weights (n x K), with the control
-    /// points' mirror partners.
-    pub fn of_shape(vertices: &[Vec3], weights: ArrayView2<'_, f64>, partners: &[Option<usize>]) -> Result<Self> {
-        if weights.nrows() != vertices.len() {
-            return Err(Error::InvalidArgument(format!(
-                "floor projector: {} vertices but {} rows of weights",
-                vertices.len(),
-                weights.nrows()
-            )));
-        }
-        let rows = floor_rows(vertices);
-        let floor = weights.select(ndarray::Axis(0), &rows);
-        FloorProjector::new(floor.view(), partners)
-    }
 }
 
 #[cfg(test)]

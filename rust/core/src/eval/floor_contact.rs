@@ -4,8 +4,7 @@
 //! plane and no vertex sinks below the plane by more. Measured on the mesh's own vertices.
 
 use crate::data::Shape;
-use crate::nets::Model;
-use crate::Result;
+use crate::nets::{HandlesResult, Model};
 use ndarray::Array2;
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
@@ -48,9 +47,9 @@ fn floor_moves(z: &[f64], rows: &[usize], dz: &[f64], floor: f64, height: f64) -
     (drift / height, ((floor - lowest) / height).max(0.0))
 }
 
-/// The measures of `model`'s sliders on `shape`, with `variants` random variants from `rng`.
-pub fn measure(model: &Model, shape: &Shape, variants: usize, rng: &mut ChaCha8Rng) -> Result<ShapeFloor> {
-    let h = model.predict_handles(super::input(shape))?;
+/// The measures of `model`'s sliders (handles `h`) on `shape`, with `variants` random variants
+/// from `rng`.
+pub fn measure(model: &Model, shape: &Shape, h: &HandlesResult, variants: usize, rng: &mut ChaCha8Rng) -> ShapeFloor {
     let (m, c, _) = h.handles.dim();
     let sliders = model.metadata.sliders();
     let z: Vec<f64> = shape.vertices.iter().map(|v| v[2]).collect();
@@ -84,7 +83,7 @@ pub fn measure(model: &Model, shape: &Shape, variants: usize, rng: &mut ChaCha8R
         let dz: Vec<f64> = fields.rows().into_iter().map(|r| r.iter().zip(&a).map(|(d, a)| d * a).sum()).collect();
         variants_kept += usize::from(kept(floor_moves(&z, &rows, &dz, floor, height)));
     }
-    Ok(ShapeFloor { ends_kept, ends: 2 * used.len(), variants_kept, variants, drift_max: 100.0 * drift_max })
+    ShapeFloor { ends_kept, ends: 2 * used.len(), variants_kept, variants, drift_max: 100.0 * drift_max }
 }
 
 /// The group's shares.

@@ -12,7 +12,7 @@
 use crate::data::symmetry::asymmetry as shape_asymmetry;
 use crate::data::Shape;
 use crate::geometry::{bounding_box, norm, Vec3};
-use crate::nets::Model;
+use crate::nets::{HandlesResult, Model};
 use crate::Result;
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use serde::Serialize;
@@ -59,10 +59,8 @@ pub struct HandleQuality {
     pub twin_pairs: Vec<(usize, usize, f64)>,
 }
 
-/// The measures of every slider handle of `model` on one shape.
-pub fn measure(model: &Model, shape: &Shape) -> Result<ShapeHandles> {
-    let input = super::input(shape);
-    let h = model.predict_handles(input)?;
+/// The measures of every slider handle of `model` on one shape, its handles `h`.
+pub fn measure(model: &Model, shape: &Shape, h: &HandlesResult) -> Result<ShapeHandles> {
     let (m, c, _) = h.handles.dim();
     let sliders = model.metadata.sliders();
     let diagonal = diagonal(&shape.vertices);

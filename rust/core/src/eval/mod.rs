@@ -356,8 +356,9 @@ fn group_report(
     let (mut measured, mut floors) = (Vec::with_capacity(test.len()), Vec::with_capacity(test.len()));
     for (i, shape) in test.iter().enumerate() {
         progress(&format!("{group} sliders"), i, test.len());
-        measured.push(handle_quality::measure(model, shape)?);
-        floors.push(floor_contact::measure(model, shape, opts.variants, &mut rng)?);
+        let h = model.predict_handles(input(shape))?;
+        measured.push(handle_quality::measure(model, shape, &h)?);
+        floors.push(floor_contact::measure(model, shape, &h, opts.variants, &mut rng));
     }
     let handles = handle_quality::summarize(group, &measured, model.metadata.handles);
     let floor = floor_contact::summarize(&floors);

@@ -41,8 +41,6 @@ pub const SOFT_WEIGHT: f64 = 1e-2;
 pub const REACHED: f64 = 0.01;
 /// Weight of the floor contacts' heights together, against a target's weight of 1.
 pub const FLOOR_WEIGHT: f64 = 100.0;
-/// Vertices this fraction of the shape's height above its lowest point or lower are on the floor.
-pub const FLOOR_BAND: f64 = 0.01;
 
 /// Floor contacts (vertex, height) as z-targets that weigh FLOOR_WEIGHT together, so the floor
 /// holds as firmly on a dense mesh as on a coarse one (and a size slider that moves the contacts
@@ -132,10 +130,12 @@ impl<'a> Rig<'a> {
         let diagonal = (0..3).map(|d| (hi[d] - lo[d]).powi(2)).sum::<f64>().sqrt();
         // a single point has no size: measure in its own units
         let diagonal = if diagonal > 0.0 { diagonal } else { 1.0 };
-        let top = lo[2] + FLOOR_BAND * (hi[2] - lo[2]);
         let lifted = |v: usize| (0..self.sliders()).any(|j| self.offsets[[j, v, 2]] != 0.0);
-        let contacts: Vec<(usize, f64)> =
-            (0..n).filter(|&v| positions[v][2] <= top && lifted(v)).map(|v| (v, positions[v][2])).collect();
+        let contacts: Vec<(usize, f64)> = crate::floor::floor_rows(&positions)
+            .into_iter()
+            .filter(|&v| lifted(v))
+            .map(|v| (v, positions[v][2]))
+            .collect();
         Ok(DragStart { floor: floor_targets(&contacts), diagonal })
     }
 

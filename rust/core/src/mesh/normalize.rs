@@ -4,7 +4,7 @@
 
 use super::Normalization;
 
-pub(crate) use crate::geometry::bounding_box;
+use crate::geometry::bounding_box;
 
 /// The box diagonal's length (infinite if the extent overflows).
 pub(crate) fn diagonal((lo, hi): ([f64; 3], [f64; 3])) -> f64 {

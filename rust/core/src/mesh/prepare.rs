@@ -3,9 +3,10 @@
 //! vertices stay, and a mesh left with no faces is not an error here (a point cloud is
 //! readable): callers that need faces check.
 
-use super::normalize::{bounding_box, diagonal, length};
+use super::normalize::{diagonal, length};
 use super::triangulate::Triangulator;
 use super::{read, weld::weld, Mesh, Normalization, RawMesh};
+use crate::geometry::bounding_box;
 use crate::geometry::cross;
 use crate::{Error, Result};
 use rayon::prelude::*;
